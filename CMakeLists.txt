@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.25)
+project(kneeimu VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(KNEEIMU_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(KNEEIMU_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# Where the shared reference data lives (tests skip with a message where it is absent).
+set(KNEEIMU_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH "Shared reference data")
+
+find_package(Eigen3 REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(FastFloat REQUIRED)
+
+# One library per stage; each links only the stages before it, so the one-way data flow
+# (read -> align -> calibrate -> angle -> gait -> write) is enforced by the build.
+function(kneeimu_stage name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(kneeimu_${name} STATIC ${ARG_SOURCES})
+  add_library(kneeimu::${name} ALIAS kneeimu_${name})
+  target_include_directories(kneeimu_${name}
+    PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(kneeimu_${name} PUBLIC Eigen3::Eigen ${ARG_DEPS}
+    PRIVATE fmt::fmt ${ARG_PRIVATE_DEPS})
+  target_compile_options(kneeimu_${name} PRIVATE -Wall -Wextra)
+endfunction()
+
+kneeimu_stage(util SOURCES src/util/atomic_write.cpp)
+kneeimu_stage(read SOURCES src/read/xsens_text.cpp
+  DEPS kneeimu_util PRIVATE_DEPS FastFloat::fast_float)
+kneeimu_stage(align SOURCES src/align/align.cpp DEPS kneeimu_read)
+kneeimu_stage(simulate SOURCES src/simulate/simulate.cpp
+  DEPS kneeimu_read PRIVATE_DEPS nlohmann_json::nlohmann_json)
+kneeimu_stage(calibrate SOURCES src/calibrate/calibrate.cpp src/calibrate/calibration_io.cpp
+  DEPS kneeimu_align PRIVATE_DEPS Ceres::ceres nlohmann_json::nlohmann_json)
+kneeimu_stage(angle SOURCES src/angle/knee_angle.cpp DEPS kneeimu_calibrate)
+kneeimu_stage(report SOURCES src/report/angles_csv.cpp DEPS kneeimu_angle)
+
+# The whole toolkit as one target.
+add_library(kneeimu INTERFACE)
+add_library(kneeimu::kneeimu ALIAS kneeimu)
+target_link_libraries(kneeimu INTERFACE kneeimu_report kneeimu_simulate)
+
+add_executable(kneeimu_cli apps/kneeimu.cpp)
+set_target_properties(kneeimu_cli PROPERTIES OUTPUT_NAME kneeimu)
+target_link_libraries(kneeimu_cli PRIVATE kneeimu::kneeimu CLI11::CLI11 fmt::fmt)
+target_compile_options(kneeimu_cli PRIVATE -Wall -Wextra)
+
+if(KNEEIMU_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(KNEEIMU_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,69 @@
+// The project's own ground truth: a two-segment hinge (thigh, shank) with two simulated IMUs.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kneeimu/recording.hpp"
+
+namespace kneeimu {
+
+enum class SimMounting {
+    Upright,     ///< as in the thesis: both sensors on the lateral side, facing out, x up the leg
+    UpsideDown,  ///< as Upright but the shank sensor turned 180 deg (x down the leg)
+    Random,      ///< any orientation of each sensor, drawn from mounting_seed
+};
+
+enum class SimMotion {
+    Calibration,  ///< 2 s still straight-leg standing, then arbitrary 3D leg motion
+    Walking,      ///< 2 s still standing, then steady straight walking
+    SitToStand,   ///< repeated sit-to-stand from a chair (starts seated)
+    StaticHold,   ///< a long hold at hold_flexion_deg (with slight sway)
+};
+
+struct SimConfig {
+    SimMotion motion = SimMotion::Walking;
+    double duration_s = 30.0;       ///< length of the recording [s]
+    double rate_hz = 100.0;         ///< sample rate [Hz]
+    SimMounting mounting = SimMounting::Upright;
+    /// Seeds the mounting (sensor orientations and positions). The same seed gives the same
+    /// mounting in every recording, so a calibration and a trial can share one.
+    std::uint64_t mounting_seed = 1;
+    std::uint64_t noise_seed = 1;   ///< seeds noise, bias and packet loss
+    double gyr_noise_rad_s = 0.005;         ///< white gyroscope noise, std per axis [rad/s]
+    double gyr_bias_rad_s = 0.005;          ///< initial gyroscope bias, std per axis [rad/s]
+    double gyr_bias_walk_rad_s2 = 1e-4;     ///< bias random walk, std per axis per sqrt(s) [rad/s/sqrt(s)]
+    double acc_noise_m_s2 = 0.05;           ///< white accelerometer noise, std per axis [m/s^2]
+    double packet_loss = 0.0;               ///< probability that a packet of a sensor is lost [0..1]
+    double start_flexion_deg = 0.0;         ///< Walking: knee flexion while standing at the start [deg]
+    double hold_flexion_deg = 55.0;         ///< StaticHold: knee flexion held [deg]
+    double stride_time_s = 1.1;             ///< Walking: duration of one gait cycle [s]
+    std::uint16_t first_counter = 65000;    ///< PacketCounter of the first sample (tests wrap-around)
+};
+
+/// What the simulated recordings really hold, in each sensor's own frame.
+struct SimTruth {
+    /// Unit hinge axis in each sensor frame, signed so that the flexion rate is
+    /// gyr_thigh . j_thigh - gyr_shank . j_shank (kneeimu's convention) [-].
+    Eigen::Vector3d j_thigh, j_shank;
+    Eigen::Vector3d o_thigh_m, o_shank_m;  ///< joint centre to sensor [m]
+    std::vector<double> time_s;            ///< time of every sample from the first [s]
+    std::vector<double> knee_flexion_rad;  ///< true knee flexion at every sample [rad]
+    std::vector<double> heel_strike_s;     ///< Walking: true initial contacts [s]
+};
+
+struct SimResult {
+    ImuRecording thigh, shank;  ///< lost packets are absent rows (counter gaps)
+    SimTruth truth;
+};
+
+SimResult simulate(const SimConfig& config);
+
+/// Writes PREFIX_thigh.txt and PREFIX_shank.txt (Xsens text), PREFIX_truth.csv
+/// (time_s,knee_flexion_deg) and PREFIX_truth.json (axes and positions in each sensor frame).
+void write_simulation(const SimResult& sim, const std::string& prefix);
+
+}  // namespace kneeimu
