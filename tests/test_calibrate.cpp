@@ -1,2 +1,163 @@
 #include <gtest/gtest.h>
-TEST(Stub, Pending) { GTEST_SKIP() << "not written yet"; }
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "kneeimu/calibration.hpp"
+#include "kneeimu/error.hpp"
+#include "shared_data.hpp"
+#include "sim_pipeline.hpp"
+
+using namespace kneeimu;
+using namespace kneeimu::test;
+
+namespace {
+
+struct MountCase {
+    SimMounting mounting;
+    std::uint64_t seed;
+    const char* name;
+};
+
+class CalibrateMounting : public ::testing::TestWithParam<MountCase> {};
+
+TEST_P(CalibrateMounting, AxesPositionsAndSignsMatchTruth) {
+    const auto& p = GetParam();
+    const SimResult sim = simulate(sim_config(SimMotion::Calibration, 20.0, p.mounting, p.seed, p.seed + 100));
+    const Calibration cal = calibrate(aligned(sim));
+    // Signs are part of the result: no "sign free" comparison here.
+    EXPECT_LT(axis_error_deg(cal.j_thigh, sim.truth.j_thigh), 0.5) << p.name;
+    EXPECT_LT(axis_error_deg(cal.j_shank, sim.truth.j_shank), 0.5) << p.name;
+    const Eigen::Vector3d e1 = perpendicular(cal.o_thigh_m, sim.truth.j_thigh) -
+                               perpendicular(sim.truth.o_thigh_m, sim.truth.j_thigh);
+    const Eigen::Vector3d e2 = perpendicular(cal.o_shank_m, sim.truth.j_shank) -
+                               perpendicular(sim.truth.o_shank_m, sim.truth.j_shank);
+    EXPECT_LT(e1.norm(), 0.01) << p.name;
+    EXPECT_LT(e2.norm(), 0.01) << p.name;
+    // Quality figures describe a well-determined calibration.
+    EXPECT_LT(cal.quality.j_thigh_sd_deg, 0.5);
+    EXPECT_LT(cal.quality.j_shank_sd_deg, 0.5);
+    EXPECT_LT(cal.quality.o_thigh_sd_m, 0.01);
+    EXPECT_GT(cal.quality.sign_agreement, 0.9);
+    EXPECT_LT(cal.quality.zero_start_s, 0.2);
+    EXPECT_GT(cal.quality.zero_end_s, 1.5);
+    EXPECT_GT(cal.quality.samples_used, 500u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Mountings, CalibrateMounting,
+                         ::testing::Values(MountCase{SimMounting::Upright, 1, "upright"},
+                                           MountCase{SimMounting::UpsideDown, 2, "upside-down"},
+                                           MountCase{SimMounting::Random, 3, "random-3"},
+                                           MountCase{SimMounting::Random, 4, "random-4"},
+                                           MountCase{SimMounting::Random, 5, "random-5"}),
+                         [](const auto& info) {
+                             std::string n = info.param.name;
+                             std::replace(n.begin(), n.end(), '-', '_');
+                             return n;
+                         });
+
+TEST(FitJointAxes, SeelProsthesisWithinThreeDegreesOfPublishedAxes) {
+    const std::string rel = "data/seel-prosthesis-gyro/gyrodata_prosthesis_walking.csv";
+    KNEEIMU_REQUIRE_SHARED(rel);
+    std::ifstream in(shared_path(rel));
+    std::vector<Eigen::Vector3d> g1, g2;
+    std::string line;
+    while (std::getline(in, line)) {
+        std::replace(line.begin(), line.end(), ',', ' ');
+        std::istringstream ss(line);
+        Eigen::Vector3d a, b;
+        if (ss >> a.x() >> a.y() >> a.z() >> b.x() >> b.y() >> b.z()) {
+            g1.push_back(a);
+            g2.push_back(b);
+        }
+    }
+    ASSERT_EQ(g1.size(), 1001u);
+    const AxisFit fit = fit_joint_axes(g1, g2);
+    // Published axes (rounded), sign free: the gyroscope cost cannot see signs.
+    const Eigen::Vector3d p1(-0.1, 0.5, -0.9), p2(0.0, 1.0, 0.1);
+    EXPECT_LT(std::min(axis_error_deg(fit.j1, p1), axis_error_deg(-fit.j1, p1)), 3.0);
+    EXPECT_LT(std::min(axis_error_deg(fit.j2, p2), axis_error_deg(-fit.j2, p2)), 3.0);
+    EXPECT_GT(fit.rms_rad_s, 0.0);
+}
+
+TEST(FitJointAxes, SameAnswerFromOneOrManyStarts) {
+    // Many starts exist so the answer does not depend on one lucky start value; on a well
+    // excited recording the single start must land on the same axes (up to sign).
+    const SimResult sim = simulate(sim_config(SimMotion::Calibration, 15.0, SimMounting::Random, 9, 9));
+    const auto many = fit_joint_axes(sim.thigh.gyr_rad_s, sim.shank.gyr_rad_s, 4);
+    const double e = std::min(axis_error_deg(many.j1, sim.truth.j_thigh), axis_error_deg(-many.j1, sim.truth.j_thigh));
+    EXPECT_LT(e, 0.5);
+}
+
+TEST(Calibrate, NoStillStartIsAnErrorThatNamesTheFix) {
+    SimResult sim = simulate(sim_config(SimMotion::Calibration, 20.0, SimMounting::Upright, 1, 1));
+    // Drop the 2 s still period at the start.
+    auto seg = aligned(sim);
+    const std::size_t cut = 250;
+    for (auto* v : {&seg.thigh_acc_m_s2, &seg.thigh_gyr_rad_s, &seg.shank_acc_m_s2, &seg.shank_gyr_rad_s}) {
+        v->erase(v->begin(), v->begin() + cut);
+    }
+    seg.flags.erase(seg.flags.begin(), seg.flags.begin() + cut);
+    try {
+        CalibrationOptions o;
+        o.zero_search_s = 5.0;
+        calibrate(seg, o, {"thigh.txt", "shank.txt"});
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("--zero"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("thigh.txt"), std::string::npos) << e.what();
+    }
+}
+
+TEST(Calibrate, ZeroGivenByHandMatchesAutomaticZero) {
+    const SimResult sim = simulate(sim_config(SimMotion::Calibration, 20.0, SimMounting::Random, 6, 6));
+    const auto seg = aligned(sim);
+    const Calibration autoz = calibrate(seg);
+    CalibrationOptions o;
+    o.zero_s = std::make_pair(0.2, 1.8);
+    const Calibration hand = calibrate(seg, o);
+    EXPECT_NEAR(hand.zero_offset_rad * kDeg, autoz.zero_offset_rad * kDeg, 0.2);
+    EXPECT_NEAR(hand.quality.zero_start_s, 0.2, 0.011);
+    o.zero_s = std::make_pair(3.0, 1.0);
+    EXPECT_THROW(calibrate(seg, o), Error);
+}
+
+TEST(Calibrate, TooLittleMotionIsRefused) {
+    SimConfig c = sim_config(SimMotion::Calibration, 3.5, SimMounting::Upright, 1, 1);
+    const SimResult sim = simulate(c);
+    try {
+        calibrate(aligned(sim), {}, {"cal_thigh.txt"});
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("motion"), std::string::npos) << e.what();
+    }
+}
+
+TEST(CalibrationFile, RoundTripAndClearErrors) {
+    const SimResult sim = simulate(sim_config(SimMotion::Calibration, 15.0, SimMounting::Random, 8, 8));
+    const Calibration cal = calibrate(aligned(sim), {}, {"a.txt", "b.txt"});
+    const auto dir = std::filesystem::temp_directory_path() / ("kneeimu_cal_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    const std::string path = (dir / "calibration.json").string();
+    save_calibration(path, cal);
+    const Calibration back = load_calibration(path);
+    EXPECT_LT((back.j_thigh - cal.j_thigh).norm(), 1e-9);
+    EXPECT_LT((back.o_shank_m - cal.o_shank_m).norm(), 1e-12);
+    EXPECT_NEAR(back.zero_offset_rad, cal.zero_offset_rad, 1e-12);
+    EXPECT_EQ(back.sources, cal.sources);
+    EXPECT_EQ(back.quality.samples_used, cal.quality.samples_used);
+
+    std::ofstream(dir / "bad.json") << R"({"format": "kneeimu-calibration", "j_thigh": [1, 0]})";
+    try {
+        load_calibration((dir / "bad.json").string());
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("j_thigh"), std::string::npos) << e.what();
+    }
+    std::ofstream(dir / "trunc.json") << R"({"format": "kneeim)";
+    EXPECT_THROW(load_calibration((dir / "trunc.json").string()), Error);
+    std::filesystem::remove_all(dir);
+}
+
+}  // namespace

@@ -1,2 +1,113 @@
+// The command line end to end: simulate -> calibrate -> angle, and its errors.
 #include <gtest/gtest.h>
-TEST(Stub, Pending) { GTEST_SKIP() << "not written yet"; }
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+    int status;
+    std::string out;  // stdout and stderr
+};
+
+Result run(const std::string& args) {
+    const std::string cmd = std::string(KNEEIMU_CLI) + " " + args + " 2>&1";
+    Result r{0, {}};
+    FILE* p = popen(cmd.c_str(), "r");
+    char buf[4096];
+    while (std::size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
+    const int st = pclose(p);
+    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return r;
+}
+
+class Cli : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir = fs::temp_directory_path() / ("kneeimu_cli_" + std::to_string(::getpid()) + "_" +
+                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::create_directories(dir);
+    }
+    void TearDown() override { fs::remove_all(dir); }
+    std::string p(const std::string& name) const { return (dir / name).string(); }
+    fs::path dir;
+};
+
+TEST_F(Cli, SimulateCalibrateAngle) {
+    ASSERT_EQ(run("simulate --motion calibration --duration 15 --mounting random --mounting-seed 4 -o " + p("cal")).status, 0);
+    ASSERT_EQ(run("simulate --motion walking --duration 10 --mounting random --mounting-seed 4 --noise-seed 2 "
+                  "--packet-loss 0.01 -o " + p("walk")).status, 0);
+    auto r = run("calibrate --thigh " + p("cal_thigh.txt") + " --shank " + p("cal_shank.txt") + " -o " + p("c.json"));
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("axis thigh"), std::string::npos);
+    r = run("angle --calibration " + p("c.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
+            p("walk_shank.txt") + " -o " + p("angles.csv"));
+    ASSERT_EQ(r.status, 0) << r.out;
+
+    // angles.csv against the truth, row by row (lost packets are interpolated, so every truth
+    // sample has a row).
+    std::ifstream a(p("angles.csv")), t(p("walk_truth.csv"));
+    std::string ha, ht;
+    std::getline(a, ha);
+    std::getline(t, ht);
+    EXPECT_EQ(ha, "time_s,knee_flexion_deg,gyr_only_deg,acc_only_deg,shank_rate_deg_s,flags");
+    EXPECT_EQ(ht, "time_s,knee_flexion_deg");
+    std::string la, lt;
+    double se = 0;
+    int n = 0, flagged = 0;
+    while (std::getline(a, la) && std::getline(t, lt)) {
+        double ta, fa, tt, ft;
+        ASSERT_EQ(std::sscanf(la.c_str(), "%lf,%lf", &ta, &fa), 2) << la;
+        ASSERT_EQ(std::sscanf(lt.c_str(), "%lf,%lf", &tt, &ft), 2) << lt;
+        ASSERT_NEAR(ta, tt, 1e-3);
+        if (ta > 3.0) {
+            se += (fa - ft) * (fa - ft);
+            ++n;
+        }
+        flagged += la.back() != '0';
+    }
+    EXPECT_GT(n, 600);
+    EXPECT_LT(std::sqrt(se / n), 1.0);
+    EXPECT_GT(flagged, 0);
+}
+
+TEST_F(Cli, ErrorsAreOneLineAndLeaveNoOutput) {
+    std::ofstream(p("bad.txt")) << "PacketCounter\tAcc_X\tAcc_Y\tAcc_Z\n1\t0\t0\t9.8\n";
+    auto r = run("calibrate --rate 100 --thigh " + p("bad.txt") + " --shank " + p("bad.txt") + " -o " + p("c.json"));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.out.find("bad.txt"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("gyroscope"), std::string::npos) << r.out;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+    EXPECT_FALSE(fs::exists(p("c.json")));
+
+    r = run("angle --calibration " + p("missing.json") + " --thigh " + p("bad.txt") + " --shank " + p("bad.txt") +
+            " -o " + p("a.csv"));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_FALSE(fs::exists(p("a.csv")));
+
+    // An output may not name an input.
+    ASSERT_EQ(run("simulate --motion calibration --duration 10 -o " + p("s")).status, 0);
+    const auto before = fs::file_size(p("s_thigh.txt"));
+    r = run("calibrate --thigh " + p("s_thigh.txt") + " --shank " + p("s_shank.txt") + " -o " + p("s_thigh.txt"));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(fs::file_size(p("s_thigh.txt")), before);
+}
+
+TEST_F(Cli, DemoRunsAndReportsItsError) {
+    const auto r = run("demo -o " + p("demo"));
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(fs::exists(p("demo/angles.csv")));
+    EXPECT_TRUE(fs::exists(p("demo/calibration.json")));
+    EXPECT_NE(r.out.find("RMSE"), std::string::npos);
+}
+
+}  // namespace

@@ -1,2 +1,519 @@
+// Tests of the simulator against independent facts: kinematic identities that any correct rigid
+// two-segment hinge must satisfy, gravity, the configured statistics, and the stated gait curve.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <set>
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
-TEST(Stub, Pending) { GTEST_SKIP() << "not written yet"; }
+#include <nlohmann/json.hpp>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/simulate.hpp"
+
+namespace {
+
+using kneeimu::SimConfig;
+using kneeimu::SimMotion;
+using kneeimu::SimMounting;
+using kneeimu::SimResult;
+using Eigen::Vector3d;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kG = 9.81;
+
+const SimMounting kMountings[] = {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random};
+const SimMotion kMotions[] = {SimMotion::Calibration, SimMotion::Walking, SimMotion::SitToStand,
+                              SimMotion::StaticHold};
+
+SimConfig noise_free(SimMotion motion, SimMounting mounting, double duration_s, double rate_hz) {
+    SimConfig c;
+    c.motion = motion;
+    c.mounting = mounting;
+    c.duration_s = duration_s;
+    c.rate_hz = rate_hz;
+    c.gyr_noise_rad_s = c.gyr_bias_rad_s = c.gyr_bias_walk_rad_s2 = c.acc_noise_m_s2 = 0.0;
+    c.packet_loss = 0.0;
+    return c;
+}
+
+/// Fourth-order (5-point) central first derivative of samples x at index k.
+template <class T>
+T derivative(const std::vector<T>& x, std::size_t k, double dt) {
+    return (x[k - 2] - 8.0 * x[k - 1] + 8.0 * x[k + 1] - x[k + 2]) / (12.0 * dt);
+}
+
+std::string name(SimMounting m) {
+    return m == SimMounting::Upright ? "Upright" : m == SimMounting::UpsideDown ? "UpsideDown" : "Random";
+}
+std::string name(SimMotion m) {
+    switch (m) {
+    case SimMotion::Calibration: return "Calibration";
+    case SimMotion::Walking: return "Walking";
+    case SimMotion::SitToStand: return "SitToStand";
+    case SimMotion::StaticHold: return "StaticHold";
+    }
+    return "?";
+}
+
+// --- kinematic identities ---------------------------------------------------------------------
+
+// d theta/dt (from the truth angle, differentiated here) = gyr_thigh . j_thigh - gyr_shank . j_shank.
+TEST(Simulate, FlexionRateIdentityEveryMountingAndMotion) {
+    for (SimMounting mounting : kMountings) {
+        for (SimMotion motion : kMotions) {
+            SCOPED_TRACE(name(mounting) + " " + name(motion));
+            const double rate = 1000.0;
+            const SimResult sim = simulate(noise_free(motion, mounting, 8.0, rate));
+            const auto& tr = sim.truth;
+            ASSERT_EQ(sim.thigh.size(), tr.time_s.size());
+            ASSERT_EQ(sim.shank.size(), tr.time_s.size());
+            double worst = 0.0, worst_flipped = 0.0, max_rate = 0.0;
+            for (std::size_t k = 2; k + 2 < tr.time_s.size(); ++k) {
+                const double truth_rate = derivative(tr.knee_flexion_rad, k, 1.0 / rate);
+                const double g1 = sim.thigh.gyr_rad_s[k].dot(tr.j_thigh);
+                const double g2 = sim.shank.gyr_rad_s[k].dot(tr.j_shank);
+                worst = std::max(worst, std::abs(truth_rate - (g1 - g2)));
+                worst_flipped = std::max(worst_flipped, std::abs(truth_rate - (g1 + g2)));
+                max_rate = std::max(max_rate, std::abs(truth_rate));
+            }
+            EXPECT_LT(worst, 1e-6) << "rad/s";
+            EXPECT_GT(max_rate, 0.5) << "the knee must move for the identity to mean anything";
+            EXPECT_GT(worst_flipped, 0.1) << "the identity must discriminate the sign of j_shank";
+        }
+    }
+}
+
+// The accelerations shifted to the joint centre are one physical vector: in world coordinates
+// R_i (acc_i - gyr_i x (gyr_i x o_i) - dgyr_i/dt x o_i) agree for both sensors.
+TEST(Simulate, ShiftedAccelerationsAgreeAtTheJointCentre) {
+    for (SimMounting mounting : kMountings) {
+        for (SimMotion motion : {SimMotion::Calibration, SimMotion::Walking}) {
+            SCOPED_TRACE(name(mounting) + " " + name(motion));
+            const double rate = 1000.0, dt = 1.0 / rate;
+            const SimResult sim = simulate(noise_free(motion, mounting, 8.0, rate));
+            const auto& tr = sim.truth;
+            const auto& g1 = sim.thigh.gyr_rad_s;
+            const auto& g2 = sim.shank.gyr_rad_s;
+            auto shifted = [&](const Vector3d& a, const Vector3d& w, const Vector3d& dw, const Vector3d& o) {
+                return Vector3d(a - w.cross(w.cross(o)) - dw.cross(o));
+            };
+            double worst = 0.0, worst_unshifted = 0.0, max_dynamic = 0.0;
+            for (std::size_t k = 2; k + 2 < tr.time_s.size(); ++k) {
+                const Vector3d s1 = tr.thigh_orientation[k] *
+                                    shifted(sim.thigh.acc_m_s2[k], g1[k], derivative(g1, k, dt), tr.o_thigh_m);
+                const Vector3d s2 = tr.shank_orientation[k] *
+                                    shifted(sim.shank.acc_m_s2[k], g2[k], derivative(g2, k, dt), tr.o_shank_m);
+                worst = std::max(worst, (s1 - s2).norm());
+                const Vector3d u1 = tr.thigh_orientation[k] * sim.thigh.acc_m_s2[k];
+                const Vector3d u2 = tr.shank_orientation[k] * sim.shank.acc_m_s2[k];
+                worst_unshifted = std::max(worst_unshifted, (u1 - u2).norm());
+                max_dynamic = std::max(max_dynamic, (s1 - Vector3d(0, 0, kG)).norm());
+            }
+            EXPECT_LT(worst, 1e-4) << "m/s^2";
+            EXPECT_GT(worst_unshifted, 1.0) << "without the shift the accelerations must differ";
+            EXPECT_GT(max_dynamic, 0.3) << "the joint centre must accelerate (hip moves)";
+        }
+    }
+}
+
+// The world orientations agree with the gyroscopes: R(t+dt) ~ R(t) exp(gyr dt).
+TEST(Simulate, OrientationTruthMatchesGyroscopes) {
+    const double rate = 1000.0, dt = 1.0 / rate;
+    const SimResult sim = simulate(noise_free(SimMotion::Calibration, SimMounting::Random, 6.0, rate));
+    const auto& tr = sim.truth;
+    double worst = 0.0;
+    for (std::size_t k = 1; k + 1 < tr.time_s.size(); ++k) {
+        for (int s = 0; s < 2; ++s) {
+            const auto& q = s == 0 ? tr.thigh_orientation : tr.shank_orientation;
+            const auto& g = s == 0 ? sim.thigh.gyr_rad_s : sim.shank.gyr_rad_s;
+            const Eigen::AngleAxisd d(q[k - 1].conjugate() * q[k + 1]);
+            const Vector3d w = d.angle() / (2 * dt) * d.axis();
+            worst = std::max(worst, (w - g[k]).norm());
+        }
+    }
+    EXPECT_LT(worst, 1e-3);  // O(dt^2) of the finite difference on this side
+}
+
+// --- still periods and gravity ----------------------------------------------------------------
+
+TEST(Simulate, StillStandingMeasuresOnlyGravity) {
+    for (SimMounting mounting : kMountings) {
+        for (SimMotion motion : {SimMotion::Calibration, SimMotion::Walking, SimMotion::StaticHold}) {
+            SCOPED_TRACE(name(mounting) + " " + name(motion));
+            const SimResult sim = simulate(noise_free(motion, mounting, 3.0, 100.0));
+            const auto& tr = sim.truth;
+            // In straight, upright standing the thigh frame is the world frame: gravity in the thigh
+            // sensor is M1^T (0,0,1), in the shank sensor M2^T (0,0,1).
+            const Vector3d up1 = tr.thigh_from_sensor.transpose() * Vector3d::UnitZ();
+            const Vector3d up2 = tr.shank_from_sensor.transpose() * Vector3d::UnitZ();
+            for (std::size_t k = 0; tr.time_s[k] < 1.9; ++k) {
+                const auto& a1 = sim.thigh.acc_m_s2[k];
+                const auto& a2 = sim.shank.acc_m_s2[k];
+                ASSERT_NEAR(a1.norm(), kG, 1e-6);
+                ASSERT_NEAR(a2.norm(), kG, 1e-6);
+                ASSERT_LT(sim.thigh.gyr_rad_s[k].norm(), 1e-9);
+                ASSERT_LT(sim.shank.gyr_rad_s[k].norm(), 1e-9);
+                ASSERT_LT((a1 - kG * up1).norm(), 1e-6);
+                ASSERT_LT((a2 - kG * up2).norm(), 1e-6);
+                // The hinge axis is horizontal when standing straight.
+                ASSERT_LT(std::abs(tr.j_thigh.dot(a1)), 1e-6);
+                ASSERT_LT(std::abs(tr.j_shank.dot(a2)), 1e-6);
+                // Consistent with the orientation truth.
+                ASSERT_LT((tr.thigh_orientation[k] * a1 - Vector3d(0, 0, kG)).norm(), 1e-6);
+                ASSERT_LT((tr.shank_orientation[k] * a2 - Vector3d(0, 0, kG)).norm(), 1e-6);
+            }
+            const auto& a1 = sim.thigh.acc_m_s2[0];
+            const auto& a2 = sim.shank.acc_m_s2[0];
+            const double tol = std::cos(5.0 * kDeg);  // misalignment is at most 4 deg
+            if (mounting != SimMounting::Random) {
+                EXPECT_GT(a1.x(), kG * tol) << "thigh sensor x points up the leg";
+                EXPECT_GT(-tr.j_thigh.z(), tol) << "thigh sensor z is lateral, j medial";
+                EXPECT_GT(-tr.j_shank.z(), tol);
+            }
+            if (mounting == SimMounting::Upright) EXPECT_GT(a2.x(), kG * tol) << "shank x up";
+            if (mounting == SimMounting::UpsideDown) EXPECT_LT(a2.x(), -kG * tol) << "shank x down";
+        }
+    }
+}
+
+TEST(Simulate, AxesAndPositionsArePlausible) {
+    for (std::uint64_t seed : {1u, 2u, 3u, 77u}) {
+        SimConfig c = noise_free(SimMotion::Calibration, SimMounting::Upright, 1.0, 100.0);
+        c.mounting_seed = seed;
+        const auto tr = simulate(c).truth;
+        EXPECT_NEAR(tr.j_thigh.norm(), 1.0, 1e-12);
+        EXPECT_NEAR(tr.j_shank.norm(), 1.0, 1e-12);
+        // Upright: sensor x up the segment, z lateral. Thigh sensor 0.15-0.25 m above the knee,
+        // shank sensor 0.10-0.20 m below, both 0.05-0.08 m lateral (up to 4 deg misalignment).
+        EXPECT_GT(tr.o_thigh_m.x(), 0.13);
+        EXPECT_LT(tr.o_thigh_m.x(), 0.26);
+        EXPECT_LT(tr.o_shank_m.x(), -0.08);
+        EXPECT_GT(tr.o_shank_m.x(), -0.21);
+        EXPECT_GT(tr.o_thigh_m.z(), 0.03);
+        EXPECT_LT(tr.o_thigh_m.z(), 0.10);
+        EXPECT_GT(tr.o_shank_m.z(), 0.03);
+        EXPECT_LT(tr.o_shank_m.z(), 0.10);
+        c.mounting = SimMounting::UpsideDown;
+        const auto ud = simulate(c).truth;
+        EXPECT_LT((ud.j_thigh - tr.j_thigh).norm(), 1e-12) << "the thigh is mounted as in Upright";
+        EXPECT_LT((ud.o_thigh_m - tr.o_thigh_m).norm(), 1e-12);
+        // Turned 180 deg about its own z: x and y change sign, z (lateral, the axis) does not.
+        EXPECT_NEAR(ud.o_shank_m.x(), -tr.o_shank_m.x(), 1e-12);
+        EXPECT_NEAR(ud.o_shank_m.y(), -tr.o_shank_m.y(), 1e-12);
+        EXPECT_NEAR(ud.o_shank_m.z(), tr.o_shank_m.z(), 1e-12);
+        EXPECT_LT((ud.j_shank - tr.j_shank).norm(), 1e-12);
+    }
+}
+
+// --- mounting seeds ---------------------------------------------------------------------------
+
+TEST(Simulate, SameMountingSeedSameMountingInEveryRecording) {
+    for (SimMounting mounting : kMountings) {
+        SCOPED_TRACE(name(mounting));
+        SimConfig a;
+        a.motion = SimMotion::Calibration;
+        a.mounting = mounting;
+        a.duration_s = 3.0;
+        a.mounting_seed = 42;
+        a.noise_seed = 1;
+        SimConfig b = a;
+        b.motion = SimMotion::Walking;
+        b.noise_seed = 999;
+        b.start_flexion_deg = 30.0;
+        const auto ta = simulate(a).truth, tb = simulate(b).truth;
+        EXPECT_EQ(ta.j_thigh, tb.j_thigh);
+        EXPECT_EQ(ta.j_shank, tb.j_shank);
+        EXPECT_EQ(ta.o_thigh_m, tb.o_thigh_m);
+        EXPECT_EQ(ta.o_shank_m, tb.o_shank_m);
+        SimConfig c = a;
+        c.mounting_seed = 43;
+        const auto tc = simulate(c).truth;
+        auto angle = [](const Vector3d& x, const Vector3d& y) { return std::acos(std::clamp(x.dot(y), -1.0, 1.0)); };
+        EXPECT_GT(angle(ta.j_thigh, tc.j_thigh), 0.05 * kDeg);
+        EXPECT_GT(angle(ta.j_shank, tc.j_shank), 0.05 * kDeg);
+        EXPECT_GT((ta.o_thigh_m - tc.o_thigh_m).norm(), 1e-4);
+        EXPECT_GT((ta.o_shank_m - tc.o_shank_m).norm(), 1e-4);
+        // And the whole simulation is deterministic.
+        const SimResult r1 = simulate(a), r2 = simulate(a);
+        ASSERT_EQ(r1.thigh.size(), r2.thigh.size());
+        for (std::size_t k = 0; k < r1.thigh.size(); ++k) {
+            ASSERT_EQ(r1.thigh.gyr_rad_s[k], r2.thigh.gyr_rad_s[k]);
+            ASSERT_EQ(r1.shank.acc_m_s2[k], r2.shank.acc_m_s2[k]);
+        }
+    }
+}
+
+// --- noise, loss, counters --------------------------------------------------------------------
+
+TEST(Simulate, NoiseHasTheConfiguredStatistics) {
+    const SimConfig clean = noise_free(SimMotion::Walking, SimMounting::Upright, 60.0, 100.0);
+    SimConfig white = clean;
+    white.gyr_noise_rad_s = 0.01;
+    white.acc_noise_m_s2 = 0.05;
+    const SimResult c = simulate(clean), w = simulate(white);
+    const std::size_t n = c.thigh.size();
+    for (int s = 0; s < 2; ++s) {
+        const auto& cr = s == 0 ? c.thigh : c.shank;
+        const auto& wr = s == 0 ? w.thigh : w.shank;
+        double sg = 0, sa = 0, mg = 0;
+        for (std::size_t k = 0; k < n; ++k) {
+            const Vector3d dg = wr.gyr_rad_s[k] - cr.gyr_rad_s[k];
+            sg += dg.squaredNorm();
+            mg += dg.sum();
+            sa += (wr.acc_m_s2[k] - cr.acc_m_s2[k]).squaredNorm();
+        }
+        // 18000 values each: the sample std is within about 1.5 % (3 sigma).
+        EXPECT_NEAR(std::sqrt(sg / (3.0 * n)), 0.01, 0.01 * 0.03);
+        EXPECT_NEAR(std::sqrt(sa / (3.0 * n)), 0.05, 0.05 * 0.03);
+        EXPECT_NEAR(mg / (3.0 * n), 0.0, 5 * 0.01 / std::sqrt(3.0 * n)) << "no bias configured";
+    }
+    // A constant bias only: the difference is constant per axis, the same in every sample.
+    SimConfig biased = clean;
+    biased.gyr_bias_rad_s = 0.01;
+    const SimResult b = simulate(biased);
+    const Vector3d b0 = b.thigh.gyr_rad_s[0] - c.thigh.gyr_rad_s[0];
+    EXPECT_GT(b0.norm(), 1e-4);
+    EXPECT_LT(b0.norm(), 0.06);
+    for (std::size_t k = 0; k < n; ++k) ASSERT_LT((b.thigh.gyr_rad_s[k] - c.thigh.gyr_rad_s[k] - b0).norm(), 1e-12);
+    EXPECT_GT((b.shank.gyr_rad_s[0] - c.shank.gyr_rad_s[0] - b0).norm(), 1e-6) << "each sensor its own bias";
+    // A random walk only: the bias wanders; its increments have std walk * sqrt(dt).
+    SimConfig walking = clean;
+    walking.gyr_bias_walk_rad_s2 = 1e-3;
+    const SimResult rw = simulate(walking);
+    double s2 = 0;
+    for (std::size_t k = 1; k < n; ++k) {
+        const Vector3d d0 = rw.thigh.gyr_rad_s[k - 1] - c.thigh.gyr_rad_s[k - 1];
+        const Vector3d d1 = rw.thigh.gyr_rad_s[k] - c.thigh.gyr_rad_s[k];
+        s2 += (d1 - d0).squaredNorm();
+    }
+    EXPECT_NEAR(std::sqrt(s2 / (3.0 * (n - 1))), 1e-3 * std::sqrt(0.01), 1e-4 * 0.05);
+}
+
+TEST(Simulate, PacketLossRemovesRowsAndLeavesCounterGaps) {
+    SimConfig c;
+    c.motion = SimMotion::Walking;
+    c.duration_s = 60.0;
+    c.rate_hz = 100.0;
+    c.first_counter = 0;
+    SimConfig lossy = c;
+    lossy.packet_loss = 0.02;
+    const SimResult full = simulate(c), sim = simulate(lossy);
+    const std::size_t n = full.thigh.size();
+    ASSERT_EQ(n, 6000u);
+    ASSERT_EQ(sim.truth.time_s.size(), n) << "truth keeps every sample";
+    std::set<std::int64_t> kept[2];
+    for (int s = 0; s < 2; ++s) {
+        const auto& r = s == 0 ? sim.thigh : sim.shank;
+        const std::size_t lost = n - r.size();
+        // Binomial(5998, 0.02): mean 120, sd 10.8; 5 sd bounds.
+        EXPECT_GT(lost, 65u);
+        EXPECT_LT(lost, 175u);
+        ASSERT_EQ(r.acc_m_s2.size(), r.size());
+        ASSERT_EQ(r.gyr_rad_s.size(), r.size());
+        ASSERT_EQ(r.line.size(), r.size());
+        EXPECT_EQ(r.counter.front(), 0);
+        EXPECT_EQ(r.counter.back(), static_cast<std::int64_t>(n) - 1) << "the last sample is never lost";
+        std::size_t gaps = 0;
+        for (std::size_t i = 0; i < r.size(); ++i) {
+            EXPECT_EQ(r.line[i], i + 1);
+            if (i > 0) {
+                ASSERT_GT(r.counter[i], r.counter[i - 1]);
+                if (r.counter[i] - r.counter[i - 1] > 1) ++gaps;
+            }
+            // A kept row is the same sample as without loss.
+            const auto k = static_cast<std::size_t>(r.counter[i]);
+            const auto& f = s == 0 ? full.thigh : full.shank;
+            ASSERT_EQ(r.gyr_rad_s[i], f.gyr_rad_s[k]);
+            ASSERT_EQ(r.acc_m_s2[i], f.acc_m_s2[k]);
+            kept[s].insert(r.counter[i]);
+        }
+        EXPECT_GT(gaps, 50u);
+    }
+    EXPECT_NE(kept[0], kept[1]) << "the sensors lose packets independently";
+    EXPECT_EQ(sim.thigh.source, "simulated thigh");
+    EXPECT_EQ(sim.shank.source, "simulated shank");
+    EXPECT_FALSE(sim.thigh.device_id.empty());
+    EXPECT_NE(sim.thigh.device_id, sim.shank.device_id);
+    EXPECT_EQ(sim.thigh.rate_hz, 100.0);
+}
+
+TEST(Simulate, CountersAreStoredUnwrapped) {
+    SimConfig c = noise_free(SimMotion::StaticHold, SimMounting::Upright, 30.0, 100.0);
+    c.first_counter = 65000;
+    const SimResult sim = simulate(c);
+    ASSERT_EQ(sim.thigh.size(), 3000u);
+    for (std::size_t k = 0; k < sim.thigh.size(); ++k) {
+        ASSERT_EQ(sim.thigh.counter[k], 65000 + static_cast<std::int64_t>(k));
+        ASSERT_EQ(sim.shank.counter[k], 65000 + static_cast<std::int64_t>(k));
+    }
+    EXPECT_GT(sim.thigh.counter.back(), 65535);
+}
+
+// --- motions ----------------------------------------------------------------------------------
+
+TEST(Simulate, WalkingHasANormalKneeCurveEveryStride) {
+    for (double stride : {1.1, 0.95}) {
+        SCOPED_TRACE(stride);
+        SimConfig c = noise_free(SimMotion::Walking, SimMounting::Upright, 30.0, 100.0);
+        c.stride_time_s = stride;
+        const auto tr = simulate(c).truth;
+        const auto& hs = tr.heel_strike_s;
+        ASSERT_GE(hs.size(), static_cast<std::size_t>((30.0 - 2.0) / stride) - 3);
+        EXPECT_GE(hs.front(), 2.0) << "no heel strike while standing still";
+        EXPECT_LE(hs.back(), 30.0);
+        for (std::size_t i = 1; i < hs.size(); ++i) EXPECT_NEAR(hs[i] - hs[i - 1], stride, 1e-9);
+        for (std::size_t i = 0; i + 1 < hs.size(); ++i) {
+            SCOPED_TRACE(hs[i]);
+            double peak = -1e9, peak_t = 0, at_ic = 0, loading = -1e9, lo = 1e9;
+            for (std::size_t k = 0; k < tr.time_s.size(); ++k) {
+                const double t = tr.time_s[k], deg = tr.knee_flexion_rad[k] / kDeg;
+                if (t < hs[i] || t >= hs[i + 1]) continue;
+                const double phase = (t - hs[i]) / stride;
+                if (phase < 0.01) at_ic = deg;
+                if (deg > peak) { peak = deg; peak_t = phase; }
+                if (phase > 0.05 && phase < 0.25) loading = std::max(loading, deg);
+                lo = std::min(lo, deg);
+            }
+            EXPECT_GT(peak, 55.0);
+            EXPECT_LT(peak, 70.0);
+            EXPECT_GT(peak_t, 0.65);
+            EXPECT_LT(peak_t, 0.80);
+            EXPECT_NEAR(at_ic, 5.0, 4.0);
+            EXPECT_GT(loading, 12.0);
+            EXPECT_LT(loading, 25.0);
+            EXPECT_GT(lo, -2.0) << "no hyperextension";
+        }
+    }
+}
+
+TEST(Simulate, WalkingCanStartFlexedAndBlendsSmoothly) {
+    SimConfig c = noise_free(SimMotion::Walking, SimMounting::Upright, 10.0, 100.0);
+    c.start_flexion_deg = 30.0;
+    const auto tr = simulate(c).truth;
+    EXPECT_NEAR(tr.knee_flexion_rad[0] / kDeg, 30.0, 1e-9);
+    for (std::size_t k = 0; tr.time_s[k] < 2.0; ++k) ASSERT_NEAR(tr.knee_flexion_rad[k] / kDeg, 30.0, 1e-9);
+    // Smooth: the second difference of the angle stays bounded (no jump, no kink).
+    for (std::size_t k = 1; k + 1 < tr.time_s.size(); ++k) {
+        const double d2 = (tr.knee_flexion_rad[k + 1] - 2 * tr.knee_flexion_rad[k] + tr.knee_flexion_rad[k - 1]) * 1e4;
+        ASSERT_LT(std::abs(d2), 300.0) << "rad/s^2 at " << tr.time_s[k];
+    }
+}
+
+TEST(Simulate, SitToStandStartsSeatedAndStandsUp) {
+    const SimConfig c = noise_free(SimMotion::SitToStand, SimMounting::Upright, 20.0, 100.0);
+    const SimResult sim = simulate(c);
+    const auto& tr = sim.truth;
+    EXPECT_NEAR(tr.knee_flexion_rad[0] / kDeg, 90.0, 5.0);
+    // Seated, thigh horizontal: gravity is perpendicular to the thigh sensor's x (up the thigh).
+    EXPECT_LT(std::abs(sim.thigh.acc_m_s2[0].x()), kG * std::sin(5.0 * kDeg));
+    ASSERT_GE(tr.stand_up_s.size(), 3u);
+    for (std::size_t i = 1; i < tr.stand_up_s.size(); ++i) EXPECT_NEAR(tr.stand_up_s[i] - tr.stand_up_s[i - 1], 6.0, 1e-9);
+    for (double t0 : tr.stand_up_s) {
+        if (t0 + 3.0 > 20.0) break;
+        const auto k = static_cast<std::size_t>(std::lround((t0 + 2.0) * 100.0));  // standing
+        EXPECT_LT(tr.knee_flexion_rad[k] / kDeg, 1.0);
+        EXPECT_GT(sim.thigh.acc_m_s2[k].x(), kG * std::cos(5.0 * kDeg)) << "standing: thigh vertical";
+    }
+}
+
+TEST(Simulate, SixMinuteStaticHoldIsFastAndHolds) {
+    SimConfig c;
+    c.motion = SimMotion::StaticHold;
+    c.duration_s = 360.0;
+    c.rate_hz = 100.0;
+    c.hold_flexion_deg = 55.0;
+    const auto t0 = std::chrono::steady_clock::now();
+    const SimResult sim = simulate(c);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    RecordProperty("simulate_seconds", std::to_string(seconds));
+    EXPECT_LT(seconds, 2.0) << "36000 samples must take well under a second (loaded machine: 2 s)";
+    const auto& tr = sim.truth;
+    ASSERT_EQ(tr.time_s.size(), 36000u);
+    EXPECT_NEAR(tr.knee_flexion_rad[0], 0.0, 1e-12);
+    const Eigen::Quaterniond ref = tr.thigh_orientation[400];
+    for (std::size_t k = 0; k < tr.time_s.size(); ++k) {
+        if (tr.time_s[k] < 4.0) continue;
+        ASSERT_NEAR(tr.knee_flexion_rad[k] / kDeg, 55.0, 1.0);
+        ASSERT_LT(ref.angularDistance(tr.thigh_orientation[k]) / kDeg, 2.0) << "sway < 1 deg about the mean";
+    }
+}
+
+TEST(Simulate, RejectsBadConfig) {
+    SimConfig c;
+    c.rate_hz = 0.0;
+    EXPECT_THROW(simulate(c), kneeimu::Error);
+    c = SimConfig{};
+    c.packet_loss = 1.5;
+    EXPECT_THROW(simulate(c), kneeimu::Error);
+    c = SimConfig{};
+    c.duration_s = -1.0;
+    EXPECT_THROW(simulate(c), kneeimu::Error);
+    c = SimConfig{};
+    c.acc_noise_m_s2 = -0.1;
+    EXPECT_THROW(simulate(c), kneeimu::Error);
+}
+
+// --- files ------------------------------------------------------------------------------------
+
+TEST(Simulate, WriteSimulationWritesFourFiles) {
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::temp_directory_path() / ("kneeimu_sim_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+                                                     "_" + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+    fs::create_directories(dir);
+    SimConfig c;
+    c.motion = SimMotion::Walking;
+    c.duration_s = 12.0;
+    c.packet_loss = 0.01;
+    const SimResult sim = simulate(c);
+    const std::string prefix = (dir / "walk").string();
+    kneeimu::write_simulation(sim, prefix);
+    for (const char* suffix : {"_thigh.txt", "_shank.txt", "_truth.csv", "_truth.json"})
+        EXPECT_TRUE(fs::exists(prefix + suffix)) << suffix;
+    EXPECT_GT(fs::file_size(prefix + "_thigh.txt"), 1000u);
+    {
+        std::ifstream csv(prefix + "_truth.csv");
+        std::string line;
+        ASSERT_TRUE(std::getline(csv, line));
+        EXPECT_EQ(line, "time_s,knee_flexion_deg");
+        std::size_t rows = 0;
+        std::string last;
+        while (std::getline(csv, line)) {
+            ++rows;
+            last = line;
+        }
+        EXPECT_EQ(rows, sim.truth.time_s.size());
+        EXPECT_EQ(rows, 1200u);
+        const double t_last = std::stod(last.substr(0, last.find(',')));
+        const double deg_last = std::stod(last.substr(last.find(',') + 1));
+        EXPECT_NEAR(t_last, 11.99, 1e-9);
+        EXPECT_NEAR(deg_last, sim.truth.knee_flexion_rad.back() / kDeg, 1e-5);
+    }
+    {
+        std::ifstream in(prefix + "_truth.json");
+        const auto j = nlohmann::json::parse(in);
+        for (int i = 0; i < 3; ++i) {
+            EXPECT_DOUBLE_EQ(j["j_thigh"][i].get<double>(), sim.truth.j_thigh[i]);
+            EXPECT_DOUBLE_EQ(j["j_shank"][i].get<double>(), sim.truth.j_shank[i]);
+            EXPECT_DOUBLE_EQ(j["o_thigh_m"][i].get<double>(), sim.truth.o_thigh_m[i]);
+            EXPECT_DOUBLE_EQ(j["o_shank_m"][i].get<double>(), sim.truth.o_shank_m[i]);
+        }
+        EXPECT_EQ(j["rate_hz"].get<double>(), 100.0);
+        EXPECT_EQ(j["motion"].get<std::string>(), "walking");
+        EXPECT_EQ(j["mounting"].get<std::string>(), "upright");
+        EXPECT_EQ(j["mounting_seed"].get<std::uint64_t>(), 1u);
+        EXPECT_EQ(j["noise_seed"].get<std::uint64_t>(), 1u);
+        EXPECT_EQ(j["heel_strike_s"].get<std::vector<double>>(), sim.truth.heel_strike_s);
+    }
+    // No temporary files left behind.
+    for (const auto& e : fs::directory_iterator(dir))
+        EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+    fs::remove_all(dir);
+}
+
+}  // namespace

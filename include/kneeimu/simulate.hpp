@@ -6,15 +6,24 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "kneeimu/recording.hpp"
 
 namespace kneeimu {
 
+/// The simulated leg is a LEFT leg. Segment frames: x forward, y left (= lateral, the hinge
+/// axis), z up along the segment. R_shank = R_thigh * Rot(y, theta): theta > 0 moves the foot
+/// backward (anatomical flexion). Thigh length (hip to knee) 0.45 m, shank (knee to ankle) 0.43 m.
 enum class SimMounting {
-    Upright,     ///< as in the thesis: both sensors on the lateral side, facing out, x up the leg
-    UpsideDown,  ///< as Upright but the shank sensor turned 180 deg (x down the leg)
-    Random,      ///< any orientation of each sensor, drawn from mounting_seed
+    /// As in the thesis: both sensors on the lateral side, sensor x up the segment, sensor z
+    /// laterally outward (so j of both sensors is about (0,0,-1)), y forward; each with a
+    /// misalignment of 1-4 deg about a random axis drawn from mounting_seed.
+    Upright,
+    /// As Upright (same misalignments) but the shank sensor turned 180 deg about its own z (in the
+    /// plane of the skin): shank x points down the leg, y backward, z still laterally outward.
+    UpsideDown,
+    Random,  ///< uniformly random orientation of each sensor, drawn from mounting_seed
 };
 
 enum class SimMotion {
@@ -53,6 +62,14 @@ struct SimTruth {
     std::vector<double> time_s;            ///< time of every sample from the first [s]
     std::vector<double> knee_flexion_rad;  ///< true knee flexion at every sample [rad]
     std::vector<double> heel_strike_s;     ///< Walking: true initial contacts [s]
+    std::vector<double> stand_up_s;        ///< SitToStand: times each stand-up starts [s]
+    /// Mounting rotations: segment frame from sensor frame (M1, M2) [-]. The hinge axis is the
+    /// segments' y axis, so j_thigh = -M1^T e_y, j_shank = -M2^T e_y.
+    Eigen::Matrix3d thigh_from_sensor, shank_from_sensor;
+    /// World from sensor orientation of each sensor at every sample (incl. lost ones) [-].
+    /// World frame: z up, gravity (0,0,-9.81) m/s^2, walking along +x.
+    std::vector<Eigen::Quaterniond> thigh_orientation, shank_orientation;
+    SimConfig config;  ///< the configuration that produced this recording
 };
 
 struct SimResult {

@@ -1,1 +1,101 @@
-// stub: to be written
+#include "kneeimu/angle.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "calibrate/derivative.hpp"
+#include "kneeimu/error.hpp"
+
+namespace kneeimu {
+
+KneeAngleEstimator::KneeAngleEstimator(const Calibration& calibration, double rate_hz,
+                                       const KneeAngleParams& params)
+    : cal_(calibration),
+      planes_(JointPlanes::from(calibration.j_thigh, calibration.j_shank)),
+      params_(params),
+      rate_hz_(rate_hz),
+      dt_s_(1.0 / rate_hz) {
+    if (!(rate_hz > 0) || !std::isfinite(rate_hz)) {
+        throw Error("", fmt::format("sample rate must be positive, got {}", rate_hz));
+    }
+    if (!(params.fusion_time_constant_s >= 0) || !std::isfinite(params.fusion_time_constant_s)) {
+        throw Error("", fmt::format("fusion time constant must be >= 0 s, got {}", params.fusion_time_constant_s));
+    }
+    gain_ = dt_s_ / (params.fusion_time_constant_s + dt_s_);
+    reset();
+}
+
+void KneeAngleEstimator::reset() { state_ = KneeAngleState{}; }
+
+KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Eigen::Vector3d& gyr1,
+                                           const Eigen::Vector3d& acc2, const Eigen::Vector3d& gyr2,
+                                           std::uint8_t flags_in) {
+    KneeAngleState& s = state_;
+    KneeAngleSample out;
+    out.flags = flags_in;
+
+    // Angular acceleration for the tangential term, causal so that live output has no delay.
+    Eigen::Vector3d dg1 = Eigen::Vector3d::Zero(), dg2 = Eigen::Vector3d::Zero();
+    if (s.samples >= 2) {
+        dg1 = detail::derivative_backward(gyr1, s.prev_gyr1[0], s.prev_gyr1[1], rate_hz_);
+        dg2 = detail::derivative_backward(gyr2, s.prev_gyr2[0], s.prev_gyr2[1], rate_hz_);
+    } else if (s.samples == 1) {
+        dg1 = (gyr1 - s.prev_gyr1[0]) * rate_hz_;
+        dg2 = (gyr2 - s.prev_gyr2[0]) * rate_hz_;
+    }
+
+    const double raw = raw_acc_angle_rad(cal_, planes_, acc1, gyr1, dg1, acc2, gyr2, dg2,
+                                         params_.min_plane_fraction);
+    const double acc = std::isfinite(raw) ? wrap_pi(raw - cal_.zero_offset_rad)
+                                          : std::numeric_limits<double>::quiet_NaN();
+    out.acc_rad = acc;
+    if (!std::isfinite(acc)) out.flags |= kFlagAccUndefined;
+
+    // Gyroscope increment (Eq. 4.8, trapezoidal).
+    const double rate1 = gyr1.dot(cal_.j_thigh), rate2 = gyr2.dot(cal_.j_shank);
+    const double flex_rate = rate1 - rate2;
+    if (s.samples > 0) {
+        const double step = 0.5 * (flex_rate + s.last_rate_rad_s.z()) * dt_s_;
+        s.fused_rad += step;
+        s.gyr_rad += step;
+    }
+
+    if (std::isfinite(acc)) {
+        // Until tau has passed, average the accelerometer angles seen so far (gain 1/k): the
+        // start value is then not one noisy sample. Wrapped difference: never unwrap.
+        const double k = static_cast<double>(s.acc_samples + 1);
+        const double g = std::max(gain_, 1.0 / k);
+        const double correction = g * wrap_pi(acc - s.fused_rad);
+        s.fused_rad += correction;
+        if (s.acc_samples == 0) s.gyr_rad = s.fused_rad;
+        ++s.acc_samples;
+    }
+
+    s.prev_gyr1[1] = s.prev_gyr1[0];
+    s.prev_gyr1[0] = gyr1;
+    s.prev_gyr2[1] = s.prev_gyr2[0];
+    s.prev_gyr2[0] = gyr2;
+    s.last_rate_rad_s = Eigen::Vector3d(rate1, rate2, flex_rate);
+    ++s.samples;
+
+    out.fused_rad = s.fused_rad;
+    out.gyr_rad = s.gyr_rad;
+    out.shank_rate_rad_s = rate2;
+    return out;
+}
+
+std::vector<KneeAngleSample> estimate_angles(const AlignedSegment& seg, const Calibration& calibration,
+                                             const KneeAngleParams& params) {
+    KneeAngleEstimator est(calibration, seg.rate_hz, params);
+    std::vector<KneeAngleSample> out;
+    out.reserve(seg.size());
+    for (std::size_t k = 0; k < seg.size(); ++k) {
+        out.push_back(est.update(seg.thigh_acc_m_s2[k], seg.thigh_gyr_rad_s[k], seg.shank_acc_m_s2[k],
+                                 seg.shank_gyr_rad_s[k], seg.flags[k]));
+    }
+    return out;
+}
+
+}  // namespace kneeimu

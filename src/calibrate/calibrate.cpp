@@ -1,1 +1,448 @@
-// stub: to be written
+// Joint axis and position identification (Seel et al. 2012; thesis 4.5) and the angle zero.
+#include "kneeimu/calibration.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include <ceres/ceres.h>
+#include <Eigen/Dense>
+#include <fmt/format.h>
+
+#include "calibrate/derivative.hpp"
+#include "kneeimu/error.hpp"
+
+namespace kneeimu {
+namespace {
+
+using Eigen::Vector3d;
+constexpr double kGravity_m_s2 = 9.81;
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+// sqrt(x.x) that stays differentiable at 0: the gyroscope cost has zero-rate samples.
+template <typename T>
+T smooth_norm(const Eigen::Matrix<T, 3, 1>& v) {
+    return ceres::sqrt(v.squaredNorm() + T(1e-12));
+}
+
+// Gyroscope constraint, thesis Eq. 4.1: |g1 x j1| - |g2 x j2| = 0 for every sample.
+struct AxisCost {
+    std::span<const Vector3d> g1, g2;
+    template <typename T>
+    bool operator()(const T* j1p, const T* j2p, T* r) const {
+        const Eigen::Map<const Eigen::Matrix<T, 3, 1>> j1(j1p), j2(j2p);
+        for (std::size_t i = 0; i < g1.size(); ++i) {
+            const Eigen::Matrix<T, 3, 1> c1 = g1[i].cast<T>().cross(j1);
+            const Eigen::Matrix<T, 3, 1> c2 = g2[i].cast<T>().cross(j2);
+            r[i] = smooth_norm(c1) - smooth_norm(c2);
+        }
+        return true;
+    }
+};
+
+// Rotation-induced acceleration at a point o of a rigid body: g x (g x o) + dg x o (Eq. 4.4).
+Eigen::Matrix3d gamma_matrix(const Vector3d& g, const Vector3d& dg) {
+    auto skew = [](const Vector3d& v) {
+        Eigen::Matrix3d s;
+        s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+        return s;
+    };
+    const Eigen::Matrix3d g_x = skew(g);
+    return g_x * g_x + skew(dg);
+}
+
+// Accelerometer constraint, thesis Eq. 4.4: |a1 - G1 o1| - |a2 - G2 o2| = 0.
+struct PositionCost {
+    std::span<const Vector3d> a1, a2;
+    std::span<const Eigen::Matrix3d> G1, G2;
+    template <typename T>
+    bool operator()(const T* o1p, const T* o2p, T* r) const {
+        const Eigen::Map<const Eigen::Matrix<T, 3, 1>> o1(o1p), o2(o2p);
+        for (std::size_t i = 0; i < a1.size(); ++i) {
+            const Eigen::Matrix<T, 3, 1> s1 = a1[i].cast<T>() - G1[i].cast<T>() * o1;
+            const Eigen::Matrix<T, 3, 1> s2 = a2[i].cast<T>() - G2[i].cast<T>() * o2;
+            r[i] = smooth_norm(s1) - smooth_norm(s2);
+        }
+        return true;
+    }
+};
+
+// Evenly spread unit vectors on the upper hemisphere (Fibonacci lattice); the lower half is
+// redundant because j and -j give the same cost.
+std::vector<Vector3d> hemisphere_directions(int n) {
+    std::vector<Vector3d> dirs;
+    const double golden = std::numbers::pi * (3.0 - std::sqrt(5.0));
+    for (int i = 0; i < n; ++i) {
+        const double z = 1.0 - (i + 0.5) / n;
+        const double r = std::sqrt(1.0 - z * z);
+        const double phi = golden * i + 0.3;
+        dirs.emplace_back(r * std::cos(phi), r * std::sin(phi), z);
+    }
+    return dirs;
+}
+
+// Orthonormal basis of the tangent plane of the unit sphere at j.
+Eigen::Matrix<double, 3, 2> tangent_basis(const Vector3d& j) {
+    const Vector3d any = std::abs(j.x()) < 0.9 ? Vector3d::UnitX() : Vector3d::UnitY();
+    const Vector3d t1 = j.cross(any).normalized();
+    Eigen::Matrix<double, 3, 2> b;
+    b << t1, j.cross(t1);
+    return b;
+}
+
+// Covariance sigma^2 (J^T J)^-1 of a least-squares solution, from its Jacobian (rows =
+// residuals). Directions listed in `null_space` (unobservable by construction) are projected
+// out first. Returns +inf entries where the problem is (nearly) singular: the data do not
+// determine that unknown.
+Eigen::MatrixXd covariance(const Eigen::MatrixXd& J, double sigma2, const Eigen::MatrixXd& null_space) {
+    Eigen::MatrixXd JtJ = J.transpose() * J;
+    const auto n = JtJ.rows();
+    Eigen::MatrixXd P = Eigen::MatrixXd::Identity(n, n);
+    if (null_space.cols() > 0) {
+        const Eigen::MatrixXd Q = null_space.householderQr().householderQ() *
+                                  Eigen::MatrixXd::Identity(n, null_space.cols());
+        P -= Q * Q.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P * JtJ * P);
+    const double max_ev = es.eigenvalues().maxCoeff();
+    Eigen::MatrixXd inv = Eigen::MatrixXd::Zero(n, n);
+    const auto keep = n - null_space.cols();
+    // Eigenvalues ascend; the first null_space.cols() belong to the projected-out directions.
+    for (Eigen::Index k = n - keep; k < n; ++k) {
+        const double ev = es.eigenvalues()(k);
+        if (!(ev > 1e-12 * max_ev) || !(ev > 0)) {
+            return Eigen::MatrixXd::Constant(n, n, std::numeric_limits<double>::infinity());
+        }
+        inv += es.eigenvectors().col(k) * es.eigenvectors().col(k).transpose() / ev;
+    }
+    return sigma2 * inv;
+}
+
+double max_sd(const Eigen::MatrixXd& cov_block) {
+    if (!cov_block.allFinite()) return std::numeric_limits<double>::infinity();
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(cov_block);
+    return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
+}
+
+ceres::Solver::Options solver_options() {
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = 100;
+    o.function_tolerance = 1e-12;
+    o.gradient_tolerance = 1e-12;
+    o.parameter_tolerance = 1e-12;
+    o.logging_type = ceres::SILENT;
+    o.num_threads = 1;
+    return o;
+}
+
+double circular_mean(const std::vector<double>& a) {
+    double s = 0, c = 0;
+    for (double x : a) {
+        if (std::isfinite(x)) {
+            s += std::sin(x);
+            c += std::cos(x);
+        }
+    }
+    return std::atan2(s, c);
+}
+
+double percentile(std::vector<double> v, double p) {
+    if (v.empty()) return 0.0;
+    const auto k = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1));
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return v[k];
+}
+
+}  // namespace
+
+double wrap_pi(double a) {
+    a = std::remainder(a, 2.0 * std::numbers::pi);
+    return a <= -std::numbers::pi ? a + 2.0 * std::numbers::pi : a;
+}
+
+JointPlanes JointPlanes::from(const Vector3d& j1, const Vector3d& j2) {
+    auto plane = [](const Vector3d& j, Vector3d& x, Vector3d& y) {
+        // The sensor axis least aligned with j: never parallel, unlike a fixed c = [1 0 0].
+        Eigen::Index k;
+        j.cwiseAbs().minCoeff(&k);
+        x = j.cross(Vector3d::Unit(k)).normalized();
+        y = j.cross(x);
+    };
+    JointPlanes p;
+    plane(j1, p.x1, p.y1);
+    plane(j2, p.x2, p.y2);
+    return p;
+}
+
+double raw_acc_angle_rad(const Calibration& c, const JointPlanes& p, const Vector3d& acc1,
+                         const Vector3d& gyr1, const Vector3d& dgyr1, const Vector3d& acc2,
+                         const Vector3d& gyr2, const Vector3d& dgyr2, double min_plane_fraction) {
+    // Shift both accelerations to the joint centre (Eq. 4.9): one physical vector, seen in two
+    // frames that differ by the knee angle about the axis.
+    const Vector3d s1 = acc1 - gyr1.cross(gyr1.cross(c.o_thigh_m)) - dgyr1.cross(c.o_thigh_m);
+    const Vector3d s2 = acc2 - gyr2.cross(gyr2.cross(c.o_shank_m)) - dgyr2.cross(c.o_shank_m);
+    const double u1 = s1.dot(p.x1), v1 = s1.dot(p.y1);
+    const double u2 = s2.dot(p.x2), v2 = s2.dot(p.y2);
+    const double n1 = std::hypot(u1, v1), n2 = std::hypot(u2, v2);
+    if (!(n1 >= min_plane_fraction * s1.norm()) || !(n2 >= min_plane_fraction * s2.norm()) ||
+        n1 < 1.0 || n2 < 1.0) {
+        return std::numeric_limits<double>::quiet_NaN();
+    }
+    // Angle of the shank's view minus the thigh's view, matching the sign of the gyroscope angle
+    // integral of g1.j1 - g2.j2 (Eq. 4.8).
+    return wrap_pi(std::atan2(v2, u2) - std::atan2(v1, u1));
+}
+
+AxisFit fit_joint_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g2, int start_directions) {
+    if (g1.size() != g2.size() || g1.size() < 10) {
+        throw Error("", fmt::format("axis fit needs at least 10 samples of both sensors, got {}", g1.size()));
+    }
+    const int n = static_cast<int>(g1.size());
+    const auto dirs = hemisphere_directions(std::max(1, start_directions));
+    double best_cost = std::numeric_limits<double>::infinity();
+    Vector3d best1 = Vector3d::UnitZ(), best2 = Vector3d::UnitZ();
+    for (const auto& d1 : dirs) {
+        for (const auto& d2 : dirs) {
+            Vector3d j1 = d1, j2 = d2;
+            ceres::Problem problem;
+            auto* cost = new ceres::AutoDiffCostFunction<AxisCost, ceres::DYNAMIC, 3, 3>(
+                new AxisCost{g1, g2}, n);
+            problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
+            problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
+            problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
+            ceres::Solver::Summary summary;
+            ceres::Solve(solver_options(), &problem, &summary);
+            if (summary.final_cost < best_cost) {
+                best_cost = summary.final_cost;
+                best1 = j1.normalized();
+                best2 = j2.normalized();
+            }
+        }
+    }
+    AxisFit fit;
+    fit.j1 = best1;
+    fit.j2 = best2;
+    fit.rms_rad_s = std::sqrt(2.0 * best_cost / n);
+    // Uncertainty from the Jacobian in the tangent planes of both axes.
+    const auto B1 = tangent_basis(best1), B2 = tangent_basis(best2);
+    Eigen::MatrixXd J(n, 4);
+    for (int i = 0; i < n; ++i) {
+        const Vector3d c1 = g1[i].cross(best1), c2 = g2[i].cross(best2);
+        const double l1 = std::sqrt(c1.squaredNorm() + 1e-12), l2 = std::sqrt(c2.squaredNorm() + 1e-12);
+        // d|g x j|/dj = ((g x j) x g) / |g x j|.
+        const Vector3d d1 = (c1.cross(g1[i])) / l1;
+        const Vector3d d2 = -(c2.cross(g2[i])) / l2;
+        J.block<1, 2>(i, 0) = d1.transpose() * B1;
+        J.block<1, 2>(i, 2) = d2.transpose() * B2;
+    }
+    const double sigma2 = 2.0 * best_cost / std::max(1, n - 4);
+    const Eigen::MatrixXd cov = covariance(J, sigma2, Eigen::MatrixXd(4, 0));
+    fit.j1_sd_deg = max_sd(cov.block(0, 0, 2, 2)) * kRadToDeg;
+    fit.j2_sd_deg = max_sd(cov.block(2, 2, 2, 2)) * kRadToDeg;
+    return fit;
+}
+
+Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
+                      std::vector<std::string> sources) {
+    const std::string where = sources.empty() ? std::string("calibration") : sources.front();
+    const std::size_t n = seg.size();
+    const double rate = seg.rate_hz;
+    if (n < 5 || !(rate > 0)) {
+        throw Error(where, fmt::format("calibration recording has only {} samples", n));
+    }
+
+    const auto dg1 = detail::derivative_5point(seg.thigh_gyr_rad_s, rate);
+    const auto dg2 = detail::derivative_5point(seg.shank_gyr_rad_s, rate);
+
+    // Samples that carry information about the axes: at least one segment turning. Still
+    // periods only add noise and bias to the fits.
+    std::vector<std::size_t> moving;
+    for (std::size_t k = 2; k + 2 < n; ++k) {
+        if (seg.thigh_gyr_rad_s[k].norm() > opt.still_gyr_rad_s ||
+            seg.shank_gyr_rad_s[k].norm() > opt.still_gyr_rad_s) {
+            moving.push_back(k);
+        }
+    }
+    const double motion_s = static_cast<double>(moving.size()) / rate;
+    if (motion_s < opt.min_motion_s) {
+        throw Error(where, fmt::format(
+            "only {:.1f} s of leg motion in {:.1f} s of recording; calibration needs at least "
+            "{:.1f} s: repeat it, moving the whole leg (thigh and shank) and bending the knee",
+            motion_s, static_cast<double>(n) / rate, opt.min_motion_s));
+    }
+    std::vector<std::size_t> used;
+    const std::size_t step = std::max<std::size_t>(1, (moving.size() + opt.max_fit_samples - 1) / opt.max_fit_samples);
+    for (std::size_t i = 0; i < moving.size(); i += step) used.push_back(moving[i]);
+
+    std::vector<Vector3d> g1, g2, a1, a2;
+    std::vector<Eigen::Matrix3d> G1, G2;
+    double motion_sq = 0;
+    for (std::size_t k : used) {
+        g1.push_back(seg.thigh_gyr_rad_s[k]);
+        g2.push_back(seg.shank_gyr_rad_s[k]);
+        a1.push_back(seg.thigh_acc_m_s2[k]);
+        a2.push_back(seg.shank_acc_m_s2[k]);
+        G1.push_back(gamma_matrix(g1.back(), dg1[k]));
+        G2.push_back(gamma_matrix(g2.back(), dg2[k]));
+        motion_sq += 0.5 * (g1.back().squaredNorm() + g2.back().squaredNorm());
+    }
+    const int m = static_cast<int>(used.size());
+
+    Calibration cal;
+    cal.rate_hz = rate;
+    cal.sources = std::move(sources);
+    cal.quality.samples_total = n;
+    cal.quality.samples_used = used.size();
+    cal.quality.motion_rms_rad_s = std::sqrt(motion_sq / m);
+
+    // 1. Axes from the gyroscope constraint.
+    const AxisFit axes = fit_joint_axes(g1, g2, opt.axis_start_directions);
+    Vector3d j1 = axes.j1, j2 = axes.j2;
+    cal.quality.axis_rms_rad_s = axes.rms_rad_s;
+    cal.quality.j_thigh_sd_deg = axes.j1_sd_deg;
+    cal.quality.j_shank_sd_deg = axes.j2_sd_deg;
+
+    // 2. Positions from the accelerometer constraint (independent of the axis signs).
+    Vector3d o1 = Vector3d::Zero(), o2 = Vector3d::Zero();
+    {
+        ceres::Problem problem;
+        auto* cost = new ceres::AutoDiffCostFunction<PositionCost, ceres::DYNAMIC, 3, 3>(
+            new PositionCost{a1, a2, G1, G2}, m);
+        problem.AddResidualBlock(cost, nullptr, o1.data(), o2.data());
+        ceres::Solver::Summary summary;
+        ceres::Solve(solver_options(), &problem, &summary);
+        cal.quality.position_rms_m_s2 = std::sqrt(2.0 * summary.final_cost / m);
+    }
+
+    // 3. Relative sign: the shifted accelerations are one physical vector, so their components
+    // along the axis agree only when j1 and j2 point the same way (METHOD-NOTES; Olsson 2019).
+    {
+        double same = 0, flipped = 0, s11 = 0, s22 = 0, s12 = 0;
+        for (int i = 0; i < m; ++i) {
+            const double p1 = (a1[i] - G1[i] * o1).dot(j1);
+            const double p2 = (a2[i] - G2[i] * o2).dot(j2);
+            same += (p1 - p2) * (p1 - p2);
+            flipped += (p1 + p2) * (p1 + p2);
+            s11 += p1 * p1;
+            s22 += p2 * p2;
+            s12 += p1 * p2;
+        }
+        if (flipped < same) {
+            j2 = -j2;
+            s12 = -s12;
+        }
+        cal.quality.sign_agreement = s12 / std::sqrt(std::max(1e-300, s11 * s22));
+    }
+
+    // 4. Shift both positions along the axis to the point nearest the sensors (Eq. 4.6): only the
+    // part perpendicular to the axis is observable.
+    const double shift = 0.5 * (o1.dot(j1) + o2.dot(j2));
+    o1 -= shift * j1;
+    o2 -= shift * j2;
+    {
+        // Position uncertainty: Jacobian of the accelerometer residuals, with the unobservable
+        // slide along the axis projected out.
+        Eigen::MatrixXd J(m, 6);
+        double cost = 0;
+        for (int i = 0; i < m; ++i) {
+            const Vector3d s1 = a1[i] - G1[i] * o1, s2 = a2[i] - G2[i] * o2;
+            const double l1 = std::sqrt(s1.squaredNorm() + 1e-12), l2 = std::sqrt(s2.squaredNorm() + 1e-12);
+            J.block<1, 3>(i, 0) = -(s1.transpose() * G1[i]) / l1;
+            J.block<1, 3>(i, 3) = (s2.transpose() * G2[i]) / l2;
+            const double r = l1 - l2;
+            cost += r * r;
+        }
+        Eigen::MatrixXd null(6, 1);
+        null << j1, j2;
+        const Eigen::MatrixXd cov = covariance(J, cost / std::max(1, m - 5), null);
+        cal.quality.o_thigh_sd_m = max_sd(cov.block(0, 0, 3, 3));
+        cal.quality.o_shank_sd_m = max_sd(cov.block(3, 3, 3, 3));
+    }
+
+    cal.j_thigh = j1;
+    cal.j_shank = j2;
+    cal.o_thigh_m = o1;
+    cal.o_shank_m = o2;
+
+    // 5. Zero: a still, straight-leg period, found or given.
+    std::size_t z0 = 0, z1 = 0;
+    if (opt.zero_s) {
+        const auto [t0, t1] = *opt.zero_s;
+        const double first = seg.time_s(0), last = seg.time_s(n - 1);
+        if (!(t1 > t0) || t0 < first - 1e-9 || t1 > last + 1e-9) {
+            throw Error(where, fmt::format("--zero {}:{} is not a time range inside the recording "
+                                           "({:.2f} s to {:.2f} s)", t0, t1, first, last));
+        }
+        z0 = static_cast<std::size_t>(std::ceil((t0 - seg.t0_s) * rate));
+        z1 = std::min(n, static_cast<std::size_t>(std::floor((t1 - seg.t0_s) * rate)) + 1);
+    } else {
+        auto still = [&](std::size_t k) {
+            return seg.thigh_gyr_rad_s[k].norm() < opt.still_gyr_rad_s &&
+                   seg.shank_gyr_rad_s[k].norm() < opt.still_gyr_rad_s &&
+                   std::abs(seg.thigh_acc_m_s2[k].norm() - kGravity_m_s2) < opt.still_acc_dev_m_s2 &&
+                   std::abs(seg.shank_acc_m_s2[k].norm() - kGravity_m_s2) < opt.still_acc_dev_m_s2;
+        };
+        const auto need = static_cast<std::size_t>(std::ceil(opt.min_still_s * rate));
+        const auto search_end = std::min(n, static_cast<std::size_t>(opt.zero_search_s * rate));
+        for (std::size_t k = 0; k < search_end; ++k) {
+            if (!still(k)) continue;
+            std::size_t e = k;
+            while (e < n && still(e)) ++e;
+            if (e - k >= need) {
+                z0 = k;
+                z1 = e;
+                break;
+            }
+            k = e;
+        }
+        if (z1 == 0) {
+            throw Error(where, fmt::format(
+                "no still, straight-leg period of {:.1f} s in the first {:.0f} s: start the "
+                "calibration standing still with the leg straight for 2 s, or name the straight-leg "
+                "period with --zero START:END (seconds)", opt.min_still_s, opt.zero_search_s));
+        }
+    }
+    if (z1 <= z0) throw Error(where, "the zero period holds no samples");
+    cal.quality.zero_start_s = seg.time_s(z0);
+    cal.quality.zero_end_s = seg.time_s(z1 - 1);
+
+    // Raw accelerometer angles, for the zero and the global sign. Still samples have no
+    // rotation terms, so the zero needs no derivative.
+    auto raw_angles = [&](const Calibration& c, std::size_t from, std::size_t to) {
+        const JointPlanes planes = JointPlanes::from(c.j_thigh, c.j_shank);
+        std::vector<double> out;
+        for (std::size_t k = from; k < to; ++k) {
+            out.push_back(raw_acc_angle_rad(c, planes, seg.thigh_acc_m_s2[k], seg.thigh_gyr_rad_s[k], dg1[k],
+                                            seg.shank_acc_m_s2[k], seg.shank_gyr_rad_s[k], dg2[k], 0.2));
+        }
+        return out;
+    };
+    auto zero_of = [&](const Calibration& c) {
+        const double z = circular_mean(raw_angles(c, z0, z1));
+        return z;
+    };
+    cal.zero_offset_rad = zero_of(cal);
+    if (!std::isfinite(cal.zero_offset_rad)) {
+        throw Error(where, "the accelerometer angle is undefined throughout the zero period "
+                           "(knee axis vertical?): give another --zero period");
+    }
+
+    // 6. Global sign: flexion positive. A knee bends far one way and hyperextends little.
+    {
+        std::vector<double> rel;
+        for (double a : raw_angles(cal, 0, n)) {
+            if (std::isfinite(a)) rel.push_back(wrap_pi(a - cal.zero_offset_rad));
+        }
+        const double lo = percentile(rel, 0.02), hi = percentile(rel, 0.98);
+        if (-lo > hi) {
+            cal.j_thigh = -cal.j_thigh;
+            cal.j_shank = -cal.j_shank;
+            cal.zero_offset_rad = zero_of(cal);
+        }
+    }
+    return cal;
+}
+
+}  // namespace kneeimu

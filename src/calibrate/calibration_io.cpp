@@ -1,1 +1,122 @@
-// stub: to be written
+// calibration.json: the calibration and its quality, reused for any number of trials.
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "kneeimu/calibration.hpp"
+#include "kneeimu/error.hpp"
+#include "util/atomic_write.hpp"
+
+namespace kneeimu {
+namespace {
+
+using nlohmann::json;
+
+json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+// JSON has no infinity: an undetermined unknown is written as null.
+json num(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+Eigen::Vector3d get_vec(const json& j, const char* key, const std::string& path) {
+    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3) {
+        throw Error(path, fmt::format("field '{}' missing or not an array of 3 numbers", key));
+    }
+    Eigen::Vector3d v;
+    for (int i = 0; i < 3; ++i) {
+        if (!j[key][i].is_number()) throw Error(path, fmt::format("field '{}' holds a non-number", key));
+        v[i] = j[key][i].get<double>();
+    }
+    if (!v.allFinite()) throw Error(path, fmt::format("field '{}' is not finite", key));
+    return v;
+}
+
+double get_num(const json& j, const char* key, const std::string& path) {
+    if (!j.contains(key) || !j[key].is_number()) {
+        throw Error(path, fmt::format("field '{}' missing or not a number", key));
+    }
+    return j[key].get<double>();
+}
+
+double opt_num(const json& j, const char* key) {
+    return j.contains(key) && j[key].is_number() ? j[key].get<double>()
+                                                 : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+void save_calibration(const std::string& path, const Calibration& c) {
+    const auto& q = c.quality;
+    json j;
+    j["format"] = "kneeimu-calibration";
+    j["version"] = 1;
+    j["j_thigh"] = vec(c.j_thigh);
+    j["j_shank"] = vec(c.j_shank);
+    j["o_thigh_m"] = vec(c.o_thigh_m);
+    j["o_shank_m"] = vec(c.o_shank_m);
+    j["zero_offset_deg"] = c.zero_offset_rad * 180.0 / M_PI;
+    j["rate_hz"] = c.rate_hz;
+    j["sources"] = c.sources;
+    j["quality"] = {
+        {"axis_rms_rad_s", num(q.axis_rms_rad_s)},
+        {"motion_rms_rad_s", num(q.motion_rms_rad_s)},
+        {"position_rms_m_s2", num(q.position_rms_m_s2)},
+        {"j_thigh_sd_deg", num(q.j_thigh_sd_deg)},
+        {"j_shank_sd_deg", num(q.j_shank_sd_deg)},
+        {"o_thigh_sd_m", num(q.o_thigh_sd_m)},
+        {"o_shank_sd_m", num(q.o_shank_sd_m)},
+        {"sign_agreement", num(q.sign_agreement)},
+        {"samples_total", q.samples_total},
+        {"samples_used", q.samples_used},
+        {"zero_start_s", q.zero_start_s},
+        {"zero_end_s", q.zero_end_s},
+    };
+    detail::write_atomically(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+}
+
+Calibration load_calibration(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw Error(path, "cannot open calibration file");
+    json j;
+    try {
+        j = json::parse(in);
+    } catch (const json::parse_error& e) {
+        throw Error(path, fmt::format("not valid JSON (byte {}): {}", e.byte, e.what()));
+    }
+    if (!j.is_object() || j.value("format", "") != "kneeimu-calibration") {
+        throw Error(path, "not a kneeimu calibration file (no \"format\": \"kneeimu-calibration\")");
+    }
+    Calibration c;
+    c.j_thigh = get_vec(j, "j_thigh", path).normalized();
+    c.j_shank = get_vec(j, "j_shank", path).normalized();
+    c.o_thigh_m = get_vec(j, "o_thigh_m", path);
+    c.o_shank_m = get_vec(j, "o_shank_m", path);
+    c.zero_offset_rad = get_num(j, "zero_offset_deg", path) * M_PI / 180.0;
+    c.rate_hz = get_num(j, "rate_hz", path);
+    if (j.contains("sources") && j["sources"].is_array()) {
+        for (const auto& s : j["sources"]) {
+            if (s.is_string()) c.sources.push_back(s.get<std::string>());
+        }
+    }
+    if (j.contains("quality") && j["quality"].is_object()) {
+        const json& q = j["quality"];
+        auto& o = c.quality;
+        o.axis_rms_rad_s = opt_num(q, "axis_rms_rad_s");
+        o.motion_rms_rad_s = opt_num(q, "motion_rms_rad_s");
+        o.position_rms_m_s2 = opt_num(q, "position_rms_m_s2");
+        o.j_thigh_sd_deg = opt_num(q, "j_thigh_sd_deg");
+        o.j_shank_sd_deg = opt_num(q, "j_shank_sd_deg");
+        o.o_thigh_sd_m = opt_num(q, "o_thigh_sd_m");
+        o.o_shank_sd_m = opt_num(q, "o_shank_sd_m");
+        o.sign_agreement = opt_num(q, "sign_agreement");
+        o.samples_total = q.value("samples_total", std::size_t{0});
+        o.samples_used = q.value("samples_used", std::size_t{0});
+        o.zero_start_s = q.value("zero_start_s", 0.0);
+        o.zero_end_s = q.value("zero_end_s", 0.0);
+    }
+    return c;
+}
+
+}  // namespace kneeimu

@@ -1,1 +1,415 @@
-// stub: to be written
+// Reading stage: Xsens MT Manager text exports (old 4.x and new 2019+ headers, any delimiter).
+#include "kneeimu/read.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+#include <fast_float/fast_float.h>
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+#include "util/atomic_write.hpp"
+
+namespace kneeimu {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kTicksPerSecond = 10000.0;  // SampleTimeFine unit: 100 us
+constexpr double kMaxRateHz = 10000.0;
+
+std::string_view trim(std::string_view s) {
+    while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
+    while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+    return s;
+}
+
+bool iequals(std::string_view a, std::string_view b) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        char x = a[i], y = b[i];
+        if (x >= 'A' && x <= 'Z') x = static_cast<char>(x - 'A' + 'a');
+        if (y >= 'A' && y <= 'Z') y = static_cast<char>(y - 'A' + 'a');
+        if (x != y) return false;
+    }
+    return true;
+}
+
+/// Blank and the spellings of NaN/Inf that exports use: all stored as NaN.
+bool is_missing_value(std::string_view f) {
+    if (f.empty()) return true;
+    if (f.front() == '+' || f.front() == '-') f.remove_prefix(1);
+    return iequals(f, "nan") || iequals(f, "inf") || iequals(f, "infinity") || iequals(f, "1.#IND") ||
+           iequals(f, "1.#INF") || iequals(f, "1.#QNAN");
+}
+
+/// Parses a whole (trimmed) field as a double. `decimal_comma` accepts "9,81" (semicolon- or
+/// tab-delimited exports made with a comma decimal separator). Returns nullopt if unparsable.
+std::optional<double> parse_double(std::string_view f, bool decimal_comma) {
+    if (!f.empty() && f.front() == '+') f.remove_prefix(1);  // fast_float 3.x rejects a leading '+'
+    if (f.empty()) return std::nullopt;
+    double v = 0.0;
+    const char* end = f.data() + f.size();
+    fast_float::from_chars_result r;
+    if (decimal_comma && f.find(',') != std::string_view::npos) {
+        const fast_float::parse_options opt{fast_float::chars_format::general, ','};
+        r = fast_float::from_chars_advanced(f.data(), end, v, opt);
+    } else {
+        r = fast_float::from_chars(f.data(), end, v);
+    }
+    if (r.ec != std::errc() || r.ptr != end) return std::nullopt;
+    return v;
+}
+
+/// Splits on the single delimiter character; consecutive delimiters give empty fields.
+void split(std::string_view line, char delim, std::vector<std::string_view>& out) {
+    out.clear();
+    std::size_t start = 0;
+    while (true) {
+        const std::size_t pos = line.find(delim, start);
+        if (pos == std::string_view::npos) {
+            out.push_back(line.substr(start));
+            return;
+        }
+        out.push_back(line.substr(start, pos - start));
+        start = pos + 1;
+    }
+}
+
+char detect_delimiter(std::string_view header) {
+    const std::array<char, 3> candidates{'\t', ';', ','};
+    char best = ' ';
+    std::size_t best_count = 0;
+    for (char c : candidates) {
+        const auto n = static_cast<std::size_t>(std::count(header.begin(), header.end(), c));
+        if (n > best_count) {
+            best = c;
+            best_count = n;
+        }
+    }
+    return best;  // single space when none of the others occurs
+}
+
+std::string file_name_device_id(const std::string& path) {
+    const std::string name = std::filesystem::path(path).filename().string();
+    // ..._XXXXXXXX.txt with 8 hex digits
+    if (name.size() < 13) return {};
+    const std::string_view ext(name.data() + name.size() - 4, 4);
+    if (!iequals(ext, ".txt")) return {};
+    const std::size_t us = name.size() - 13;
+    if (name[us] != '_') return {};
+    std::string id = name.substr(us + 1, 8);
+    for (char c : id)
+        if (!std::isxdigit(static_cast<unsigned char>(c))) return {};
+    return id;
+}
+
+std::string read_whole_file(const std::string& path) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    if (!fs::exists(path, ec)) throw Error(path, "no such file");
+    if (fs::is_directory(path, ec)) throw Error(path, "is a directory, not an Xsens text export");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(path, "cannot open for reading");
+    std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (in.bad()) throw Error(path, "read error");
+    return data;
+}
+
+struct Column {
+    const char* name;
+    std::ptrdiff_t index = -1;
+};
+
+std::string format_rate(double hz) { return fmt::format("{:g} Hz", hz); }
+
+}  // namespace
+
+ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& options) {
+    if (!(options.rate_hz >= 0.0) || !std::isfinite(options.rate_hz) || options.rate_hz > kMaxRateHz)
+        throw Error(path, fmt::format("invalid --rate {}: give a sample rate in (0, {:g}] Hz",
+                                      options.rate_hz, kMaxRateHz));
+
+    const std::string data = read_whole_file(path);
+    if (data.empty()) throw Error(path, "empty file");
+    std::string_view text(data);
+    if (text.size() >= 3 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // UTF-8 BOM
+
+    ImuRecording rec;
+    rec.source = path;
+
+    std::optional<double> header_rate;
+    std::size_t header_rate_line = 0;
+    std::string header_device_id;
+
+    // Header state
+    bool have_header = false;
+    std::size_t header_line_no = 0;
+    char delim = '\t';
+    std::size_t n_header_fields = 0;
+    Column counter_col{"PacketCounter"}, stf_col{"SampleTimeFine"};
+    std::array<Column, 3> acc_cols{Column{"Acc_X"}, Column{"Acc_Y"}, Column{"Acc_Z"}};
+    std::array<Column, 3> gyr_cols{Column{"Gyr_X"}, Column{"Gyr_Y"}, Column{"Gyr_Z"}};
+    std::size_t needed_fields = 0;  // 1 + largest index of a needed column
+
+    // SampleTimeFine of each row (nullopt when blank/NaN)
+    std::vector<std::optional<std::uint32_t>> stf;
+
+    std::vector<std::string_view> fields;
+    std::int64_t counter = 0;
+    std::uint32_t prev_raw_counter = 0;
+    std::size_t prev_counter_line = 0;
+
+    std::size_t line_no = 0;
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+        std::size_t eol = text.find('\n', pos);
+        if (eol == std::string_view::npos) eol = text.size();
+        std::string_view line = text.substr(pos, eol - pos);
+        pos = eol + 1;
+        ++line_no;
+        if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+        const auto where = [&] { return path + ":" + std::to_string(line_no); };
+
+        if (trim(line).empty()) continue;  // blank lines anywhere are ignored
+        if (line.substr(0, 2) == "//") {
+            std::string_view body = trim(line.substr(2));
+            if (body.substr(0, 12) == "Update Rate:") {
+                std::string_view v = trim(body.substr(12));
+                if (v.size() >= 2 && iequals(v.substr(v.size() - 2), "hz")) v = trim(v.substr(0, v.size() - 2));
+                const auto r = parse_double(v, true);
+                if (!r) throw Error(where(), fmt::format("cannot read the update rate '{}'", trim(body.substr(12))));
+                header_rate = *r;
+                header_rate_line = line_no;
+            } else if (body.substr(0, 9) == "DeviceId:") {
+                header_device_id = std::string(trim(body.substr(9)));
+            }
+            continue;
+        }
+
+        if (!have_header) {
+            have_header = true;
+            header_line_no = line_no;
+            delim = detect_delimiter(line);
+            split(line, delim, fields);
+            n_header_fields = fields.size();
+            auto find = [&](Column& c) {
+                for (std::size_t i = 0; i < fields.size(); ++i) {
+                    if (trim(fields[i]) == c.name) {
+                        if (c.index >= 0)
+                            throw Error(where(), fmt::format("column {} appears twice in the header", c.name));
+                        c.index = static_cast<std::ptrdiff_t>(i);
+                    }
+                }
+            };
+            find(counter_col);
+            find(stf_col);
+            for (auto& c : acc_cols) find(c);
+            for (auto& c : gyr_cols) find(c);
+            if (counter_col.index < 0 && stf_col.index < 0 &&
+                std::all_of(acc_cols.begin(), acc_cols.end(), [](const Column& c) { return c.index < 0; }) &&
+                std::all_of(gyr_cols.begin(), gyr_cols.end(), [](const Column& c) { return c.index < 0; }))
+                throw Error(where(), fmt::format("'{}' is not an Xsens column header (no PacketCounter, Acc_X, "
+                                                 "Gyr_X, ... column): not an MT Manager text export",
+                                                 line.substr(0, 60)));
+            auto check_group = [&](std::array<Column, 3>& cols, const char* what, const char* option) {
+                const bool none = std::all_of(cols.begin(), cols.end(), [](const Column& c) { return c.index < 0; });
+                if (none)
+                    throw Error(path, fmt::format("no {} columns ({}, {}, {}): kneeimu needs acceleration and "
+                                                  "angular rate; re-export from MT Manager with '{}' enabled",
+                                                  what, cols[0].name, cols[1].name, cols[2].name, option));
+                for (const auto& c : cols)
+                    if (c.index < 0) throw Error(where(), fmt::format("header has no column {}", c.name));
+            };
+            check_group(gyr_cols, "gyroscope", "Rate of Turn");
+            check_group(acc_cols, "accelerometer", "Acceleration");
+            for (const Column* c : {&counter_col, &stf_col, &acc_cols[0], &acc_cols[1], &acc_cols[2], &gyr_cols[0],
+                                    &gyr_cols[1], &gyr_cols[2]})
+                if (c->index >= 0) needed_fields = std::max(needed_fields, static_cast<std::size_t>(c->index) + 1);
+            continue;
+        }
+
+        // Data row
+        split(line, delim, fields);
+        if (fields.size() < needed_fields) {
+            std::string missing;
+            for (const Column* c : {&counter_col, &stf_col, &acc_cols[0], &acc_cols[1], &acc_cols[2], &gyr_cols[0],
+                                    &gyr_cols[1], &gyr_cols[2]})
+                if (c->index >= static_cast<std::ptrdiff_t>(fields.size())) {
+                    missing = c->name;
+                    break;
+                }
+            throw Error(where(), fmt::format("row has {} fields but the header (line {}) has {}: column {} is missing",
+                                           fields.size(), header_line_no, n_header_fields, missing));
+        }
+        const bool decimal_comma = delim != ',';
+        auto value = [&](const Column& c) -> double {
+            const std::string_view f = trim(fields[static_cast<std::size_t>(c.index)]);
+            if (is_missing_value(f)) return kNaN;
+            const auto v = parse_double(f, decimal_comma);
+            if (!v) throw Error(where(), fmt::format("column {}: cannot read '{}' as a number", c.name, f));
+            return std::isfinite(*v) ? *v : kNaN;  // an overflowing literal is as unusable as Inf
+        };
+
+        if (counter_col.index >= 0) {
+            const std::string_view f = trim(fields[static_cast<std::size_t>(counter_col.index)]);
+            std::uint32_t raw = 0;
+            const auto r = std::from_chars(f.data(), f.data() + f.size(), raw);
+            if (f.empty() || r.ec != std::errc() || r.ptr != f.data() + f.size())
+                throw Error(where(), fmt::format("column PacketCounter: cannot read '{}' as a packet counter", f));
+            if (raw > 65535)
+                throw Error(where(), fmt::format("PacketCounter {} is out of range 0..65535", raw));
+            if (rec.counter.empty()) {
+                counter = raw;
+            } else {
+                const std::int64_t delta = (static_cast<std::int64_t>(raw) - prev_raw_counter + 65536) % 65536;
+                if (delta == 0)
+                    throw Error(where(), fmt::format("PacketCounter {} repeats the counter of line {}: the file "
+                                                   "has duplicated rows or is not one sensor's recording",
+                                                   f, prev_counter_line));
+                counter += delta;
+            }
+            prev_raw_counter = raw;
+            prev_counter_line = line_no;
+        } else {
+            counter = static_cast<std::int64_t>(rec.counter.size());
+        }
+
+        if (stf_col.index >= 0) {
+            const double t = value(stf_col);
+            if (std::isfinite(t) && t >= 0.0 && t <= 4294967295.0 && t == std::floor(t))
+                stf.emplace_back(static_cast<std::uint32_t>(t));
+            else if (std::isnan(t))
+                stf.emplace_back(std::nullopt);
+            else
+                throw Error(where(), fmt::format("column SampleTimeFine: '{}' is not a 32-bit tick count",
+                                               trim(fields[static_cast<std::size_t>(stf_col.index)])));
+        }
+
+        Eigen::Vector3d acc, gyr;
+        for (int k = 0; k < 3; ++k) {
+            acc[k] = value(acc_cols[static_cast<std::size_t>(k)]);
+            gyr[k] = value(gyr_cols[static_cast<std::size_t>(k)]);
+        }
+        rec.counter.push_back(counter);
+        rec.acc_m_s2.push_back(acc);
+        rec.gyr_rad_s.push_back(gyr);
+        rec.line.push_back(line_no);
+    }
+
+    if (!have_header)
+        throw Error(path, "no header line (PacketCounter, Acc_X, ...): not an Xsens MT Manager text export");
+    if (rec.counter.empty())
+        throw Error(path, fmt::format("no data rows after the header (line {})", header_line_no));
+
+    // Rate from SampleTimeFine: median ticks per packet, then the mean over the packets near it.
+    std::optional<double> stf_rate;
+    if (!stf.empty()) {
+        std::vector<std::pair<double, double>> steps;  // (ticks, packets)
+        std::optional<std::size_t> prev;
+        for (std::size_t i = 0; i < stf.size(); ++i) {
+            if (!stf[i]) continue;
+            if (prev) {
+                const std::uint32_t dt = *stf[i] - *stf[*prev];  // uint32 wrap
+                const std::int64_t dc = rec.counter[i] - rec.counter[*prev];
+                if (dt > 0 && dc > 0) steps.emplace_back(static_cast<double>(dt), static_cast<double>(dc));
+            }
+            prev = i;
+        }
+        if (!steps.empty()) {
+            std::vector<double> per_packet;
+            per_packet.reserve(steps.size());
+            for (const auto& [dt, dc] : steps) per_packet.push_back(dt / dc);
+            auto mid = per_packet.begin() + static_cast<std::ptrdiff_t>(per_packet.size() / 2);
+            std::nth_element(per_packet.begin(), mid, per_packet.end());
+            const double median = *mid;
+            double ticks = 0.0, packets = 0.0;
+            for (const auto& [dt, dc] : steps)
+                if (std::abs(dt / dc - median) <= 0.05 * median) {
+                    ticks += dt;
+                    packets += dc;
+                }
+            stf_rate = kTicksPerSecond * packets / ticks;
+        }
+    }
+
+    const std::optional<double> file_rate = header_rate ? header_rate : stf_rate;
+    const std::string rate_where = header_rate ? path + ":" + std::to_string(header_rate_line) : path;
+    const char* rate_origin = header_rate ? "its '// Update Rate' line" : "its SampleTimeFine column";
+    if (file_rate) {
+        if (!std::isfinite(*file_rate) || *file_rate <= 0.0 || *file_rate > kMaxRateHz)
+            throw Error(rate_where, fmt::format("sample rate {} from {} is outside (0, {:g}] Hz", *file_rate,
+                                                rate_origin, kMaxRateHz));
+        if (options.rate_hz > 0.0 && std::abs(options.rate_hz - *file_rate) > 0.01 * *file_rate)
+            throw Error(rate_where, fmt::format("the file states {} (from {}) but --rate gives {}; drop --rate "
+                                                "or check that this is the right file",
+                                                format_rate(*file_rate), rate_origin, format_rate(options.rate_hz)));
+        rec.rate_hz = *file_rate;
+    } else if (options.rate_hz > 0.0) {
+        rec.rate_hz = options.rate_hz;
+    } else {
+        throw Error(path, "sample rate unknown: the file has no '// Update Rate' line and no SampleTimeFine; "
+                          "give it with --rate HZ");
+    }
+
+    rec.device_id = !header_device_id.empty() ? header_device_id : file_name_device_id(path);
+    return rec;
+}
+
+void write_xsens_text(const std::string& path, const ImuRecording& rec) {
+    const std::size_t n = rec.counter.size();
+    if (rec.acc_m_s2.size() != n || rec.gyr_rad_s.size() != n)
+        throw Error(path, fmt::format("cannot write: recording has {} counters but {} acc and {} gyr samples", n,
+                                      rec.acc_m_s2.size(), rec.gyr_rad_s.size()));
+    if (!std::isfinite(rec.rate_hz) || rec.rate_hz <= 0.0 || rec.rate_hz > kMaxRateHz)
+        throw Error(path, fmt::format("cannot write: sample rate {} Hz is outside (0, {:g}] Hz", rec.rate_hz,
+                                      kMaxRateHz));
+    // "100.0Hz" as MT Manager writes it; other rates with all the digits they need to read back.
+    const double r10 = rec.rate_hz * 10.0;
+    const std::string rate_text =
+        r10 == std::round(r10) ? fmt::format("{:.1f}", rec.rate_hz) : fmt::format("{}", rec.rate_hz);
+
+    detail::write_atomically(path, [&](std::ostream& out) {
+        fmt::memory_buffer buf;
+        auto it = std::back_inserter(buf);
+        fmt::format_to(it, "// Start Time: Unknown\n// Update Rate: {}Hz\n// Filter Profile: human (46.1)\n"
+                           "// Firmware Version: 4.4.0\n",
+                       rate_text);
+        fmt::format_to(it, "PacketCounter\tSampleTimeFine\tAcc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\tGyr_Z\n");
+        auto put = [&](double v) {
+            if (std::isfinite(v))
+                fmt::format_to(it, "\t{:.9g}", v);
+            else
+                fmt::format_to(it, "\tNaN");
+        };
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::int64_t c = rec.counter[i];
+            const std::int64_t raw = ((c % 65536) + 65536) % 65536;
+            const auto ticks = static_cast<std::uint32_t>(
+                static_cast<std::uint64_t>(std::llround(static_cast<double>(c) * kTicksPerSecond / rec.rate_hz)));
+            fmt::format_to(it, "{:05d}\t{}", raw, ticks);
+            for (int k = 0; k < 3; ++k) put(rec.acc_m_s2[i][k]);
+            for (int k = 0; k < 3; ++k) put(rec.gyr_rad_s[i][k]);
+            buf.push_back('\n');
+            if (buf.size() > (1u << 16)) {
+                out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+                buf.clear();
+            }
+        }
+        out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+    });
+}
+
+}  // namespace kneeimu

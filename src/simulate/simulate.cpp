@@ -1,1 +1,580 @@
-// stub: to be written
+// Simulator: a two-segment hinge leg (left leg: thigh, shank) with two IMUs, and its ground truth.
+//
+// Model (see simulate.hpp): world z up, gravity (0,0,-9.81). Segment frames x forward, y left
+// (lateral, the hinge axis), z up along the segment. Knee centre p_knee = p_hip + R_thigh*(0,0,-L_t),
+// R_shank = R_thigh * Rot(y, theta). Each motion is a smooth analytic function of time giving
+// (p_hip, R_thigh, theta); angular rates come from central differences of the rotations
+// (log(R(t-h)^T R(t+h)) / 2h, h = 1e-5 s) and accelerations from a fourth-order central
+// difference of the sensor positions (h = 1e-3 s), both far more accurate than any test needs.
+#include "kneeimu/simulate.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <string>
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/read.hpp"
+#include "util/atomic_write.hpp"
+
+namespace kneeimu {
+namespace {
+
+using Eigen::AngleAxisd;
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kDeg = kPi / 180.0;
+constexpr double kGravity = 9.81;        // [m/s^2]
+constexpr double kThighLength = 0.45;    // hip to knee [m]
+constexpr double kShankLength = 0.43;    // knee to ankle [m]
+constexpr double kAnkleHeight = 0.08;    // ankle above the floor [m]
+constexpr double kStandingHipHeight = kAnkleHeight + kShankLength + kThighLength;  // [m]
+constexpr double kStill_s = 2.0;         // still period at the start of every motion [s]
+
+// ---------------------------------------------------------------------------------------------
+// Random numbers: std::mt19937_64's output sequence is fixed by the standard, the standard
+// distributions are not, so uniform and normal deviates are made here (same on every platform).
+
+std::uint64_t splitmix64(std::uint64_t x) {
+    x += 0x9E3779B97F4A7C15ull;
+    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+    return x ^ (x >> 31);
+}
+
+class Rng {
+public:
+    Rng(std::uint64_t seed, std::uint64_t stream) : gen_(splitmix64(seed ^ splitmix64(stream))) {}
+    /// Uniform in (0, 1), never 0 or 1.
+    double uniform() { return (static_cast<double>(gen_() >> 11) + 0.5) * 0x1p-53; }
+    double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+    /// Standard normal (Box-Muller).
+    double normal() {
+        const double u1 = uniform(), u2 = uniform();
+        return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+    }
+    Vector3d normal3(double sd) { const double a = normal(), b = normal(), c = normal(); return sd * Vector3d(a, b, c); }
+    Vector3d unit3() {
+        Vector3d v;
+        do { const double a = normal(), b = normal(), c = normal(); v = Vector3d(a, b, c); } while (v.norm() < 1e-6);
+        return v.normalized();
+    }
+    Quaterniond rotation() {  // uniform on SO(3)
+        Eigen::Vector4d v;
+        do {
+            const double a = normal(), b = normal(), c = normal(), d = normal();
+            v = Eigen::Vector4d(a, b, c, d);
+        } while (v.norm() < 1e-6);
+        v.normalize();
+        return Quaterniond(v[0], v[1], v[2], v[3]);
+    }
+
+private:
+    std::mt19937_64 gen_;
+};
+
+// Streams of noise_seed (the mounting uses mounting_seed on its own).
+constexpr std::uint64_t kStreamMotion = 1, kStreamThighNoise = 2, kStreamShankNoise = 3,
+                        kStreamThighLoss = 4, kStreamShankLoss = 5;
+
+// ---------------------------------------------------------------------------------------------
+// Smooth building blocks.
+
+/// Septic smoothstep: 0 for u <= 0, 1 for u >= 1, C3 in between.
+double step(double u) {
+    if (u <= 0.0) return 0.0;
+    if (u >= 1.0) return 1.0;
+    const double u2 = u * u;
+    return u2 * u2 * (35.0 + u * (-84.0 + u * (70.0 - 20.0 * u)));
+}
+
+/// Integral of step from 0 to u.
+double step_integral(double u) {
+    if (u <= 0.0) return 0.0;
+    if (u >= 1.0) return 0.5 + (u - 1.0);
+    const double u5 = u * u * u * u * u;
+    return u5 * (7.0 + u * (-14.0 + u * (10.0 - 2.5 * u)));
+}
+
+struct Sinusoid {
+    double amp, freq_hz, phase;
+    double operator()(double t) const { return amp * std::sin(2.0 * kPi * freq_hz * t + phase); }
+};
+
+/// A sum of n sinusoids with amplitudes summing to `total` (so |sum| <= total), frequencies in
+/// [f_lo, f_hi] Hz (random reals: incommensurate) and random phases.
+std::vector<Sinusoid> random_sum(Rng& rng, int n, double total, double f_lo, double f_hi) {
+    std::vector<double> w(n);
+    double sum = 0.0;
+    for (auto& x : w) sum += (x = rng.uniform(0.5, 1.0));
+    std::vector<Sinusoid> out;
+    for (int i = 0; i < n; ++i)
+        out.push_back({total * w[i] / sum, rng.uniform(f_lo, f_hi), rng.uniform(0.0, 2.0 * kPi)});
+    return out;
+}
+
+double eval(const std::vector<Sinusoid>& s, double t) {
+    double v = 0.0;
+    for (const auto& x : s) v += x(t);
+    return v;
+}
+
+/// A periodic function of the phase (period 1) as a Fourier series.
+struct Fourier {
+    double a0 = 0.0;
+    std::vector<double> a, b;  // cos, sin of harmonic n+1
+    double operator()(double phase) const {
+        double v = a0;
+        const double w = 2.0 * kPi * phase;
+        for (std::size_t n = 0; n < a.size(); ++n) {
+            const double x = w * static_cast<double>(n + 1);
+            v += a[n] * std::cos(x) + b[n] * std::sin(x);
+        }
+        return v;
+    }
+};
+
+/// A smooth periodic curve through the knots (phase in [0,1), value): the periodic cubic spline
+/// through them, truncated to `harmonics` Fourier harmonics (C-infinity, close to the spline).
+Fourier periodic_curve(const std::vector<std::pair<double, double>>& knots, int harmonics) {
+    const int n = static_cast<int>(knots.size());
+    auto x = [&](int i) {  // knot phase, extended periodically
+        const int q = (i % n + n) % n;
+        return knots[q].first + static_cast<double>((i - q) / n);
+    };
+    auto y = [&](int i) { return knots[(i % n + n) % n].second; };
+    // Second derivatives m_i of the periodic cubic spline.
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+    Eigen::VectorXd rhs(n);
+    for (int i = 0; i < n; ++i) {
+        const double h0 = x(i) - x(i - 1), h1 = x(i + 1) - x(i);
+        A(i, (i - 1 + n) % n) += h0;
+        A(i, i) += 2.0 * (h0 + h1);
+        A(i, (i + 1) % n) += h1;
+        rhs[i] = 6.0 * ((y(i + 1) - y(i)) / h1 - (y(i) - y(i - 1)) / h0);
+    }
+    const Eigen::VectorXd m = A.partialPivLu().solve(rhs);
+    auto spline = [&](double p) {
+        p -= std::floor(p);
+        int i = n - 1;
+        for (int k = 0; k < n; ++k)
+            if (p < x(k)) { i = k - 1; break; }
+        // p in [x(i), x(i+1)) with i possibly -1 (before the first knot)
+        const double x0 = x(i), x1 = x(i + 1), h = x1 - x0;
+        const double m0 = m[(i % n + n) % n], m1 = m[((i + 1) % n + n) % n];
+        const double A0 = (x1 - p) / h, B0 = (p - x0) / h;
+        return A0 * y(i) + B0 * y(i + 1) +
+               ((A0 * A0 * A0 - A0) * m0 + (B0 * B0 * B0 - B0) * m1) * h * h / 6.0;
+    };
+    constexpr int kSamples = 1024;
+    Fourier f;
+    f.a.assign(harmonics, 0.0);
+    f.b.assign(harmonics, 0.0);
+    for (int s = 0; s < kSamples; ++s) {
+        const double p = static_cast<double>(s) / kSamples;
+        const double v = spline(p);
+        f.a0 += v / kSamples;
+        for (int h = 0; h < harmonics; ++h) {
+            const double w = 2.0 * kPi * (h + 1) * p;
+            f.a[h] += 2.0 * v * std::cos(w) / kSamples;
+            f.b[h] += 2.0 * v * std::sin(w) / kSamples;
+        }
+    }
+    return f;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Poses.
+
+struct Pose {
+    Vector3d hip;     // world [m]
+    Matrix3d thigh;   // world from thigh
+    double theta;     // knee flexion [rad]
+};
+
+Matrix3d rot_y(double a) {
+    const double c = std::cos(a), s = std::sin(a);
+    Matrix3d R;
+    R << c, 0, s, 0, 1, 0, -s, 0, c;
+    return R;
+}
+
+/// Thigh orientation from hip flexion (knee forward), abduction and internal rotation (yaw) [rad].
+Matrix3d thigh_rotation(double flexion, double abduction, double rotation) {
+    return (AngleAxisd(rotation, Vector3d::UnitZ()) * AngleAxisd(abduction, Vector3d::UnitX()) *
+            AngleAxisd(-flexion, Vector3d::UnitY()))
+        .toRotationMatrix();
+}
+
+/// Hip position for a foot planted with the ankle at `ankle`.
+Vector3d hip_over_ankle(const Vector3d& ankle, const Matrix3d& thigh, double theta) {
+    const Matrix3d shank = thigh * rot_y(theta);
+    return ankle + kShankLength * shank.col(2) + kThighLength * thigh.col(2);
+}
+
+class Motion {
+public:
+    virtual ~Motion() = default;
+    virtual Pose at(double t) const = 0;
+};
+
+class CalibrationMotion final : public Motion {
+public:
+    explicit CalibrationMotion(Rng& rng) {
+        flex_ = random_sum(rng, 3, 35.0 * kDeg, 0.3, 1.2);
+        abd_ = random_sum(rng, 2, 15.0 * kDeg, 0.3, 1.5);
+        rot_ = random_sum(rng, 2, 20.0 * kDeg, 0.3, 1.5);
+        knee_ = random_sum(rng, 3, 1.0, 0.3, 1.5);
+        for (auto& s : knee_) s.phase = 0.5 * kPi;  // cosines: knee starts straight, at theta = 0
+        for (int i = 0; i < 3; ++i) hip_[i] = random_sum(rng, 2, i == 2 ? 0.02 : 0.04, 0.3, 1.0);
+    }
+    Pose at(double t) const override {
+        const Vector3d hip0(0.0, 0.0, kStandingHipHeight);
+        if (t <= kStill_s) return {hip0, Matrix3d::Identity(), 0.0};
+        const double tau = t - kStill_s, env = step(tau / 1.0);
+        const double theta = env * 40.0 * kDeg * (1.0 - eval(knee_, tau));
+        const Matrix3d R = thigh_rotation(env * eval(flex_, tau), env * eval(abd_, tau), env * eval(rot_, tau));
+        const Vector3d hip = hip0 + env * Vector3d(eval(hip_[0], tau), eval(hip_[1], tau), eval(hip_[2], tau));
+        return {hip, R, theta};
+    }
+
+private:
+    std::vector<Sinusoid> flex_, abd_, rot_, knee_;
+    std::array<std::vector<Sinusoid>, 3> hip_;
+};
+
+class WalkingMotion final : public Motion {
+public:
+    WalkingMotion(Rng& rng, double stride_s, double start_flexion_rad)
+        : stride_(stride_s), start_(start_flexion_rad) {
+        // Normal gait knee flexion [deg] over the cycle (initial contact at 0).
+        knee_ = periodic_curve({{0.00, 4.0}, {0.07, 12.0}, {0.15, 18.0}, {0.27, 11.0}, {0.40, 4.5},
+                                {0.50, 10.0}, {0.60, 38.0}, {0.66, 55.0}, {0.72, 62.5}, {0.80, 53.0},
+                                {0.90, 22.0}, {0.96, 6.0}},
+                               10);
+        // Slight stride-to-stride independent decoration: pelvis yaw/roll amplitudes and phases.
+        yaw_amp_ = rng.uniform(3.0, 5.0) * kDeg;
+        roll_amp_ = rng.uniform(2.0, 4.0) * kDeg;
+        yaw_phase_ = rng.uniform(-0.3, 0.3);
+        roll_phase_ = rng.uniform(-0.3, 0.3);
+    }
+    Pose at(double t) const override {
+        const double ramp_s = 2.0 * stride_;
+        const double u = (t - kStill_s) / ramp_s, s = step(u);
+        const double ph = (t - kStill_s) / stride_;
+        const double w = 2.0 * kPi * ph;
+        const double knee_gait = knee_(ph) * kDeg;
+        const double flex_gait = (7.5 + 17.5 * std::cos(w) + 2.0 * std::sin(2.0 * w)) * kDeg;
+        const double abd_gait = roll_amp_ * std::sin(w + roll_phase_);
+        const double rot_gait = yaw_amp_ * std::cos(w + yaw_phase_);
+        const double z_still = kAnkleHeight + (kShankLength + kThighLength) * std::cos(0.5 * start_);
+        const double z_gait = 0.94 - 0.025 * std::cos(2.0 * w - 4.0 * kPi * 0.05);
+        const double y_gait = 0.02 * std::sin(w);
+        const double theta = (1.0 - s) * start_ + s * knee_gait;
+        const double flex = (1.0 - s) * 0.5 * start_ + s * flex_gait;
+        const Vector3d hip(1.2 * ramp_s * step_integral(u), s * y_gait, (1.0 - s) * z_still + s * z_gait);
+        return {hip, thigh_rotation(flex, s * abd_gait, s * rot_gait), theta};
+    }
+    std::vector<double> heel_strikes(double duration_s) const {
+        std::vector<double> out;
+        for (int k = 2;; ++k) {
+            const double t = kStill_s + k * stride_;
+            if (t > duration_s + 1e-9) break;
+            out.push_back(t);
+        }
+        return out;
+    }
+
+private:
+    double stride_, start_;
+    Fourier knee_;
+    double yaw_amp_, roll_amp_, yaw_phase_, roll_phase_;
+};
+
+class SitToStandMotion final : public Motion {
+public:
+    static constexpr double kPhase_s = 1.5, kCycle_s = 4 * kPhase_s;
+    Pose at(double t) const override {
+        // q: 0 seated, 1 standing.
+        double q = 0.0;
+        if (t > kStill_s) {
+            const double tau = std::fmod(t - kStill_s, kCycle_s);
+            if (tau < kPhase_s) q = step(tau / kPhase_s);
+            else if (tau < 2 * kPhase_s) q = 1.0;
+            else if (tau < 3 * kPhase_s) q = 1.0 - step((tau - 2 * kPhase_s) / kPhase_s);
+        }
+        const double theta = (1.0 - q) * 90.0 * kDeg;
+        const double shank_forward = 12.0 * kDeg * 4.0 * q * (1.0 - q);  // knee moves ahead of the ankle
+        const Matrix3d R = thigh_rotation(theta - shank_forward, 0.0, 0.0);
+        return {hip_over_ankle(Vector3d(0.0, 0.0, kAnkleHeight), R, theta), R, theta};
+    }
+    static std::vector<double> stand_ups(double duration_s) {
+        std::vector<double> out;
+        for (double t = kStill_s; t < duration_s; t += kCycle_s) out.push_back(t);
+        return out;
+    }
+};
+
+class StaticHoldMotion final : public Motion {
+public:
+    StaticHoldMotion(Rng& rng, double hold_rad) : hold_(hold_rad) {
+        for (auto& s : sway_) s = random_sum(rng, 2, 0.5 * kDeg, 0.05, 0.3);
+    }
+    Pose at(double t) const override {
+        const double q = step((t - kStill_s) / 2.0);
+        const double theta = q * hold_;
+        const double tau = t - kStill_s;
+        const Matrix3d R = thigh_rotation(0.5 * theta + q * eval(sway_[0], tau), q * eval(sway_[1], tau),
+                                          q * eval(sway_[2], tau));
+        return {hip_over_ankle(Vector3d(0.0, 0.0, kAnkleHeight), R, theta), R, theta};
+    }
+
+private:
+    double hold_;
+    std::array<std::vector<Sinusoid>, 3> sway_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Mounting.
+
+struct Mounting {
+    Matrix3d M1, M2;  // segment from sensor
+    Vector3d r1, r2;  // knee centre to sensor, segment frame [m]
+};
+
+Mounting draw_mounting(SimMounting kind, std::uint64_t seed) {
+    Rng rng(seed, 0);
+    Mounting m;
+    // Positions first, the same for every kind of mounting.
+    m.r1 = Vector3d(rng.uniform(-0.02, 0.02), rng.uniform(0.05, 0.08), rng.uniform(0.15, 0.25));
+    m.r2 = Vector3d(rng.uniform(-0.02, 0.02), rng.uniform(0.05, 0.08), -rng.uniform(0.10, 0.20));
+    const AngleAxisd mis1(rng.uniform(1.0, 4.0) * kDeg, rng.unit3());
+    const AngleAxisd mis2(rng.uniform(1.0, 4.0) * kDeg, rng.unit3());
+    const Quaterniond rand1 = rng.rotation(), rand2 = rng.rotation();
+    // Sensor x = segment z (up), sensor y = segment x (forward), sensor z = segment y (lateral).
+    Matrix3d nominal;
+    nominal.col(0) = Vector3d::UnitZ();
+    nominal.col(1) = Vector3d::UnitX();
+    nominal.col(2) = Vector3d::UnitY();
+    switch (kind) {
+    case SimMounting::Upright:
+        m.M1 = nominal * mis1.toRotationMatrix();
+        m.M2 = nominal * mis2.toRotationMatrix();
+        break;
+    case SimMounting::UpsideDown:
+        m.M1 = nominal * mis1.toRotationMatrix();
+        m.M2 = nominal * AngleAxisd(kPi, Vector3d::UnitZ()).toRotationMatrix() * mis2.toRotationMatrix();
+        break;
+    case SimMounting::Random:
+        m.M1 = rand1.toRotationMatrix();
+        m.M2 = rand2.toRotationMatrix();
+        break;
+    }
+    return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+void check_config(const SimConfig& c) {
+    auto bad = [](const std::string& what) { throw Error("simulate", what); };
+    if (!(c.rate_hz > 0.0) || !std::isfinite(c.rate_hz)) bad(fmt::format("rate_hz must be > 0 (got {})", c.rate_hz));
+    if (!(c.duration_s > 0.0) || !std::isfinite(c.duration_s))
+        bad(fmt::format("duration_s must be > 0 (got {})", c.duration_s));
+    if (!(c.packet_loss >= 0.0 && c.packet_loss < 1.0))
+        bad(fmt::format("packet_loss must be in [0, 1) (got {})", c.packet_loss));
+    for (double v : {c.gyr_noise_rad_s, c.gyr_bias_rad_s, c.gyr_bias_walk_rad_s2, c.acc_noise_m_s2})
+        if (!(v >= 0.0) || !std::isfinite(v)) bad("noise levels must be finite and >= 0");
+    if (!(c.stride_time_s > 0.2 && c.stride_time_s < 10.0))
+        bad(fmt::format("stride_time_s must be in (0.2, 10) s (got {})", c.stride_time_s));
+    if (!(std::abs(c.start_flexion_deg) <= 120.0)) bad("start_flexion_deg must be within +-120 deg");
+    if (!(std::abs(c.hold_flexion_deg) <= 150.0)) bad("hold_flexion_deg must be within +-150 deg");
+    if (c.duration_s * c.rate_hz > 1e8) bad("too many samples (duration_s * rate_hz > 1e8)");
+    if (std::llround(c.duration_s * c.rate_hz) < 2) bad("fewer than 2 samples");
+}
+
+const char* mounting_name(SimMounting m) {
+    switch (m) {
+    case SimMounting::Upright: return "upright";
+    case SimMounting::UpsideDown: return "upside_down";
+    case SimMounting::Random: return "random";
+    }
+    return "?";
+}
+
+const char* motion_name(SimMotion m) {
+    switch (m) {
+    case SimMotion::Calibration: return "calibration";
+    case SimMotion::Walking: return "walking";
+    case SimMotion::SitToStand: return "sit_to_stand";
+    case SimMotion::StaticHold: return "static_hold";
+    }
+    return "?";
+}
+
+/// Body-frame angular velocity at the midpoint from two orientations 2h apart.
+Vector3d body_rate(const Matrix3d& before, const Matrix3d& after, double two_h) {
+    const AngleAxisd aa(Quaterniond(before.transpose() * after));
+    return aa.angle() / two_h * aa.axis();
+}
+
+}  // namespace
+
+SimResult simulate(const SimConfig& config) {
+    check_config(config);
+    const std::size_t n = static_cast<std::size_t>(std::llround(config.duration_s * config.rate_hz));
+    const double dt = 1.0 / config.rate_hz;
+
+    Rng motion_rng(config.noise_seed, kStreamMotion);
+    std::unique_ptr<Motion> motion;
+    SimResult sim;
+    SimTruth& truth = sim.truth;
+    truth.config = config;
+    switch (config.motion) {
+    case SimMotion::Calibration: motion = std::make_unique<CalibrationMotion>(motion_rng); break;
+    case SimMotion::Walking: {
+        auto w = std::make_unique<WalkingMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kDeg);
+        truth.heel_strike_s = w->heel_strikes(static_cast<double>(n - 1) * dt);
+        motion = std::move(w);
+        break;
+    }
+    case SimMotion::SitToStand:
+        motion = std::make_unique<SitToStandMotion>();
+        truth.stand_up_s = SitToStandMotion::stand_ups(static_cast<double>(n - 1) * dt);
+        break;
+    case SimMotion::StaticHold:
+        motion = std::make_unique<StaticHoldMotion>(motion_rng, config.hold_flexion_deg * kDeg);
+        break;
+    }
+
+    const Mounting mnt = draw_mounting(config.mounting, config.mounting_seed);
+    truth.thigh_from_sensor = mnt.M1;
+    truth.shank_from_sensor = mnt.M2;
+    truth.j_thigh = -(mnt.M1.transpose() * Vector3d::UnitY());
+    truth.j_shank = -(mnt.M2.transpose() * Vector3d::UnitY());
+    truth.o_thigh_m = mnt.M1.transpose() * mnt.r1;
+    truth.o_shank_m = mnt.M2.transpose() * mnt.r2;
+
+    truth.time_s.resize(n);
+    truth.knee_flexion_rad.resize(n);
+    truth.thigh_orientation.resize(n);
+    truth.shank_orientation.resize(n);
+    std::vector<Vector3d> gyr1(n), gyr2(n), acc1(n), acc2(n);
+
+    const Vector3d knee_offset(0.0, 0.0, -kThighLength);
+    const Vector3d thigh_sensor = knee_offset + mnt.r1;
+    auto positions = [&](const Pose& p) {
+        const Matrix3d shank = p.thigh * rot_y(p.theta);
+        return std::pair<Vector3d, Vector3d>{p.hip + p.thigh * thigh_sensor,
+                                             p.hip + p.thigh * knee_offset + shank * mnt.r2};
+    };
+    constexpr double hr = 1e-5;  // rotation step [s]
+    constexpr double hp = 1e-3;  // position step [s]
+    const Vector3d up_g(0.0, 0.0, kGravity);  // -g_world
+    for (std::size_t k = 0; k < n; ++k) {
+        const double t = static_cast<double>(k) * dt;
+        truth.time_s[k] = t;
+        const Pose p0 = motion->at(t);
+        truth.knee_flexion_rad[k] = p0.theta;
+        const Pose pm = motion->at(t - hr), pp = motion->at(t + hr);
+        const Vector3d w_thigh = body_rate(pm.thigh, pp.thigh, 2.0 * hr);
+        const Vector3d w_shank = body_rate(pm.thigh * rot_y(pm.theta), pp.thigh * rot_y(pp.theta), 2.0 * hr);
+        const auto [x0a, x0b] = positions(p0);
+        const auto [x1a, x1b] = positions(motion->at(t + hp));
+        const auto [xm1a, xm1b] = positions(motion->at(t - hp));
+        const auto [x2a, x2b] = positions(motion->at(t + 2 * hp));
+        const auto [xm2a, xm2b] = positions(motion->at(t - 2 * hp));
+        const double c = 1.0 / (12.0 * hp * hp);
+        const Vector3d a_thigh = c * (-x2a + 16.0 * x1a - 30.0 * x0a + 16.0 * xm1a - xm2a);
+        const Vector3d a_shank = c * (-x2b + 16.0 * x1b - 30.0 * x0b + 16.0 * xm1b - xm2b);
+        const Matrix3d S1 = p0.thigh * mnt.M1, S2 = p0.thigh * rot_y(p0.theta) * mnt.M2;
+        truth.thigh_orientation[k] = Quaterniond(S1).normalized();
+        truth.shank_orientation[k] = Quaterniond(S2).normalized();
+        gyr1[k] = mnt.M1.transpose() * w_thigh;
+        gyr2[k] = mnt.M2.transpose() * w_shank;
+        acc1[k] = S1.transpose() * (a_thigh + up_g);
+        acc2[k] = S2.transpose() * (a_shank + up_g);
+    }
+
+    // Sensor errors and packet loss, each from its own stream of noise_seed: the noise of a sample
+    // does not depend on which packets are lost, nor on the other sensor's settings.
+    auto make = [&](ImuRecording& rec, const std::vector<Vector3d>& gyr, const std::vector<Vector3d>& acc,
+                    std::uint64_t noise_stream, std::uint64_t loss_stream, const char* source, const char* id) {
+        Rng noise(config.noise_seed, noise_stream), loss(config.noise_seed, loss_stream);
+        rec.source = source;
+        rec.device_id = id;
+        rec.rate_hz = config.rate_hz;
+        rec.counter.reserve(n);
+        rec.acc_m_s2.reserve(n);
+        rec.gyr_rad_s.reserve(n);
+        rec.line.reserve(n);
+        Vector3d bias = noise.normal3(config.gyr_bias_rad_s);
+        const double walk_sd = config.gyr_bias_walk_rad_s2 * std::sqrt(dt);
+        for (std::size_t k = 0; k < n; ++k) {
+            const Vector3d g = gyr[k] + bias + noise.normal3(config.gyr_noise_rad_s);
+            const Vector3d a = acc[k] + noise.normal3(config.acc_noise_m_s2);
+            bias += noise.normal3(walk_sd);
+            const bool lost = loss.uniform() < config.packet_loss;
+            if (lost && k != 0 && k + 1 != n) continue;
+            rec.counter.push_back(static_cast<std::int64_t>(config.first_counter) + static_cast<std::int64_t>(k));
+            rec.gyr_rad_s.push_back(g);
+            rec.acc_m_s2.push_back(a);
+            rec.line.push_back(rec.counter.size());
+        }
+    };
+    make(sim.thigh, gyr1, acc1, kStreamThighNoise, kStreamThighLoss, "simulated thigh", "00B4SIM1");
+    make(sim.shank, gyr2, acc2, kStreamShankNoise, kStreamShankLoss, "simulated shank", "00B4SIM2");
+    return sim;
+}
+
+void write_simulation(const SimResult& sim, const std::string& prefix) {
+    const SimTruth& t = sim.truth;
+    write_xsens_text(prefix + "_thigh.txt", sim.thigh);
+    write_xsens_text(prefix + "_shank.txt", sim.shank);
+    detail::write_atomically(prefix + "_truth.csv", [&](std::ostream& out) {
+        std::string buf = "time_s,knee_flexion_deg\n";
+        for (std::size_t k = 0; k < t.time_s.size(); ++k)
+            buf += fmt::format("{},{:.6f}\n", t.time_s[k], t.knee_flexion_rad[k] * 180.0 / kPi);
+        out << buf;
+    });
+    auto vec = [](const Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
+    auto mat = [&](const Matrix3d& m) {
+        return nlohmann::json::array({vec(m.row(0).transpose()), vec(m.row(1).transpose()), vec(m.row(2).transpose())});
+    };
+    const SimConfig& c = t.config;
+    nlohmann::json j;
+    j["j_thigh"] = vec(t.j_thigh);
+    j["j_shank"] = vec(t.j_shank);
+    j["o_thigh_m"] = vec(t.o_thigh_m);
+    j["o_shank_m"] = vec(t.o_shank_m);
+    j["thigh_from_sensor"] = mat(t.thigh_from_sensor);
+    j["shank_from_sensor"] = mat(t.shank_from_sensor);
+    j["rate_hz"] = c.rate_hz;
+    j["duration_s"] = c.duration_s;
+    j["samples"] = t.time_s.size();
+    j["motion"] = motion_name(c.motion);
+    j["mounting"] = mounting_name(c.mounting);
+    j["mounting_seed"] = c.mounting_seed;
+    j["noise_seed"] = c.noise_seed;
+    j["heel_strike_s"] = t.heel_strike_s;
+    j["stand_up_s"] = t.stand_up_s;
+    j["start_flexion_deg"] = c.start_flexion_deg;
+    j["hold_flexion_deg"] = c.hold_flexion_deg;
+    j["stride_time_s"] = c.stride_time_s;
+    j["packet_loss"] = c.packet_loss;
+    j["conventions"] =
+        "left leg; segment frames x forward, y lateral (hinge), z up the segment; flexion rate = "
+        "gyr_thigh . j_thigh - gyr_shank . j_shank; o = knee centre to sensor in the sensor frame";
+    detail::write_atomically(prefix + "_truth.json", [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+}
+
+}  // namespace kneeimu

@@ -1,0 +1,103 @@
+// Calibration stage: the knee hinge axis and joint centre in each sensor's own frame, from a few
+// seconds of arbitrary leg motion (Seel et al. 2012/2014; thesis 4.5), and the zero of the angle.
+#pragma once
+
+#include <optional>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kneeimu/align.hpp"
+
+namespace kneeimu {
+
+struct CalibrationOptions {
+    /// Most samples used by each least-squares fit; longer recordings are subsampled evenly
+    /// (Seel 2012: every 3rd-10th sample suffices) [samples].
+    std::size_t max_fit_samples = 3000;
+    /// Start directions per axis of the gyroscope fit, spread over the sphere; all pairs are
+    /// tried and the lowest cost wins, so the result does not depend on a start value [-].
+    int axis_start_directions = 3;
+    /// Least motion needed: samples where a segment turns faster than still_gyr_rad_s [s].
+    double min_motion_s = 3.0;
+    /// Still, straight-leg period that defines 0 deg [s from the first aligned sample]. When
+    /// unset, the first still period of at least `min_still_s` within `zero_search_s` is used.
+    std::optional<std::pair<double, double>> zero_s;
+    double min_still_s = 1.0;          ///< shortest still period accepted as the zero [s]
+    double zero_search_s = 20.0;       ///< the still period must start within this time [s]
+    double still_gyr_rad_s = 0.15;     ///< "still": |gyr| of both sensors below this [rad/s]
+    double still_acc_dev_m_s2 = 0.6;   ///< "still": | |acc| - 9.81 | below this [m/s^2]
+};
+
+/// How well a calibration is determined, for the user and for the report.
+struct CalibrationQuality {
+    double axis_rms_rad_s = 0.0;         ///< RMS residual of the gyroscope constraint [rad/s]
+    double motion_rms_rad_s = 0.0;       ///< RMS angular rate of the motion used [rad/s]
+    double position_rms_m_s2 = 0.0;      ///< RMS residual of the accelerometer constraint [m/s^2]
+    double j_thigh_sd_deg = 0.0;         ///< 1-sigma uncertainty of the thigh axis direction [deg]
+    double j_shank_sd_deg = 0.0;         ///< 1-sigma uncertainty of the shank axis direction [deg]
+    double o_thigh_sd_m = 0.0;           ///< 1-sigma uncertainty of the thigh position (max axis) [m]
+    double o_shank_sd_m = 0.0;           ///< 1-sigma uncertainty of the shank position (max axis) [m]
+    double sign_agreement = 0.0;         ///< correlation of a~1.j1 and a~2.j2 after the sign choice [-1..1]
+    std::size_t samples_total = 0;       ///< aligned samples in the recording
+    std::size_t samples_used = 0;        ///< samples that entered the fits
+    double zero_start_s = 0.0, zero_end_s = 0.0;  ///< the period that defined 0 deg [s]
+};
+
+struct Calibration {
+    Eigen::Vector3d j_thigh = Eigen::Vector3d::UnitZ();  ///< unit hinge axis, thigh sensor frame
+    Eigen::Vector3d j_shank = Eigen::Vector3d::UnitZ();  ///< unit hinge axis, shank sensor frame
+    Eigen::Vector3d o_thigh_m = Eigen::Vector3d::Zero();  ///< joint centre to thigh sensor [m]
+    Eigen::Vector3d o_shank_m = Eigen::Vector3d::Zero();  ///< joint centre to shank sensor [m]
+    /// Raw accelerometer angle in the zero pose; subtracted so that the straight leg reads 0 [rad].
+    double zero_offset_rad = 0.0;
+    double rate_hz = 0.0;              ///< rate of the calibration recording [Hz]
+    std::vector<std::string> sources;  ///< files the calibration came from
+    CalibrationQuality quality;
+};
+
+/// Result of the gyroscope-constraint fit (thesis Eq. 4.2), signs not yet decided.
+struct AxisFit {
+    Eigen::Vector3d j1, j2;
+    double rms_rad_s = 0.0;  ///< RMS of e_i = |g1 x j1| - |g2 x j2| [rad/s]
+    double j1_sd_deg = 0.0, j2_sd_deg = 0.0;
+};
+
+/// Fits unit axes j1, j2 to  |g1(t) x j1| = |g2(t) x j2|  on the unit sphere (Ceres), from
+/// `starts` start points; the result is one of the four sign-equivalent minima.
+AxisFit fit_joint_axes(std::span<const Eigen::Vector3d> gyr1_rad_s,
+                       std::span<const Eigen::Vector3d> gyr2_rad_s, int start_directions = 3);
+
+/// Full calibration from an aligned recording of leg motion: axes, signs, positions, zero.
+/// Throws kneeimu::Error when the recording is too short or has no zero period.
+Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& options = {},
+                      std::vector<std::string> sources = {});
+
+/// The joint plane of each sensor (thesis Eq. 4.10): x_i = j_i x c_i, y_i = j_i x x_i, with c_i
+/// the sensor axis least aligned with j_i (so it is never parallel, whatever the mounting).
+struct JointPlanes {
+    Eigen::Vector3d x1, y1, x2, y2;
+    static JointPlanes from(const Eigen::Vector3d& j1, const Eigen::Vector3d& j2);
+};
+
+/// Accelerometer angle of one sample before zeroing (thesis 4.6.2, signed, atan2) [rad, in
+/// (-pi, pi]], or NaN where it is undefined: a shifted acceleration whose part in the joint plane
+/// is below `min_plane_fraction` of its length (axis near vertical) or below 1 m/s^2.
+/// dgyr is the angular acceleration [rad/s^2].
+double raw_acc_angle_rad(const Calibration& c, const JointPlanes& planes,
+                         const Eigen::Vector3d& acc1, const Eigen::Vector3d& gyr1,
+                         const Eigen::Vector3d& dgyr1, const Eigen::Vector3d& acc2,
+                         const Eigen::Vector3d& gyr2, const Eigen::Vector3d& dgyr2,
+                         double min_plane_fraction);
+
+/// Angle wrapped to (-pi, pi] [rad].
+double wrap_pi(double a_rad);
+
+/// calibration.json: read and write (atomic). Errors name the file and the missing field.
+void save_calibration(const std::string& path, const Calibration& c);
+Calibration load_calibration(const std::string& path);
+
+}  // namespace kneeimu

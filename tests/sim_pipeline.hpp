@@ -1,0 +1,42 @@
+// Test helper: simulated recordings run through align -> calibrate (-> angle) in memory.
+#pragma once
+
+#include <cmath>
+#include <numbers>
+
+#include "kneeimu/align.hpp"
+#include "kneeimu/calibration.hpp"
+#include "kneeimu/simulate.hpp"
+
+namespace kneeimu::test {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+inline SimConfig sim_config(SimMotion motion, double duration_s, SimMounting mounting, std::uint64_t mounting_seed,
+                            std::uint64_t noise_seed) {
+    SimConfig c;
+    c.motion = motion;
+    c.duration_s = duration_s;
+    c.mounting = mounting;
+    c.mounting_seed = mounting_seed;
+    c.noise_seed = noise_seed;
+    return c;
+}
+
+inline AlignedSegment aligned(const SimResult& sim) {
+    auto segs = align(sim.thigh, sim.shank);
+    EXPECT_EQ(segs.size(), 1u);
+    return segs.front();
+}
+
+/// Angle between two axes, sign included [deg].
+inline double axis_error_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDeg;
+}
+
+/// Part of a position perpendicular to the axis: the only observable part.
+inline Eigen::Vector3d perpendicular(const Eigen::Vector3d& o, const Eigen::Vector3d& j) {
+    return o - o.dot(j) * j;
+}
+
+}  // namespace kneeimu::test
