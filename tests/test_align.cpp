@@ -1,8 +1,10 @@
 // Tests of the align stage on synthetic recordings with known signals, and on shared data.
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 

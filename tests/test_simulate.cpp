@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "kneeimu/error.hpp"
+#include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
 
 namespace {
@@ -207,7 +208,9 @@ TEST(Simulate, AxesAndPositionsArePlausible) {
         EXPECT_NEAR(ud.o_shank_m.x(), -tr.o_shank_m.x(), 1e-12);
         EXPECT_NEAR(ud.o_shank_m.y(), -tr.o_shank_m.y(), 1e-12);
         EXPECT_NEAR(ud.o_shank_m.z(), tr.o_shank_m.z(), 1e-12);
-        EXPECT_LT((ud.j_shank - tr.j_shank).norm(), 1e-12);
+        EXPECT_NEAR(ud.j_shank.x(), -tr.j_shank.x(), 1e-12);
+        EXPECT_NEAR(ud.j_shank.y(), -tr.j_shank.y(), 1e-12);
+        EXPECT_NEAR(ud.j_shank.z(), tr.j_shank.z(), 1e-12);
     }
 }
 
@@ -341,6 +344,22 @@ TEST(Simulate, PacketLossRemovesRowsAndLeavesCounterGaps) {
     EXPECT_FALSE(sim.thigh.device_id.empty());
     EXPECT_NE(sim.thigh.device_id, sim.shank.device_id);
     EXPECT_EQ(sim.thigh.rate_hz, 100.0);
+}
+
+TEST(Simulate, FirstAndLastSamplesAreNeverLost) {
+    SimConfig c = noise_free(SimMotion::StaticHold, SimMounting::Upright, 5.0, 100.0);
+    c.packet_loss = 0.9;
+    c.first_counter = 100;
+    for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+        c.noise_seed = seed;
+        const SimResult sim = simulate(c);
+        for (const auto* r : {&sim.thigh, &sim.shank}) {
+            ASSERT_GE(r->size(), 2u);
+            EXPECT_LT(r->size(), 120u) << "about 10 % of 500 kept";
+            EXPECT_EQ(r->counter.front(), 100);
+            EXPECT_EQ(r->counter.back(), 599);
+        }
+    }
 }
 
 TEST(Simulate, CountersAreStoredUnwrapped) {
@@ -509,6 +528,19 @@ TEST(Simulate, WriteSimulationWritesFourFiles) {
         EXPECT_EQ(j["mounting_seed"].get<std::uint64_t>(), 1u);
         EXPECT_EQ(j["noise_seed"].get<std::uint64_t>(), 1u);
         EXPECT_EQ(j["heel_strike_s"].get<std::vector<double>>(), sim.truth.heel_strike_s);
+    }
+    // The Xsens files read back as the recordings (counters cross 65535: wrapped in the file).
+    for (int s = 0; s < 2; ++s) {
+        const auto& rec = s == 0 ? sim.thigh : sim.shank;
+        const auto back = kneeimu::read_xsens_text(prefix + (s == 0 ? "_thigh.txt" : "_shank.txt"));
+        ASSERT_EQ(back.size(), rec.size());
+        EXPECT_EQ(back.rate_hz, 100.0);
+        EXPECT_GT(rec.counter.back(), 65535);
+        for (std::size_t i = 0; i < rec.size(); ++i) {
+            ASSERT_EQ(back.counter[i] - back.counter[0], rec.counter[i] - rec.counter[0]);
+            ASSERT_LT((back.acc_m_s2[i] - rec.acc_m_s2[i]).norm(), 1e-6);
+            ASSERT_LT((back.gyr_rad_s[i] - rec.gyr_rad_s[i]).norm(), 1e-6);
+        }
     }
     // No temporary files left behind.
     for (const auto& e : fs::directory_iterator(dir))

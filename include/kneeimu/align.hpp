@@ -41,6 +41,19 @@ struct AlignedSegment {
 /// Aligns by packet counter (wrap-aware), keeps the samples both sensors cover, and repairs lost
 /// packets and non-finite values by linear interpolation with a flag. Throws kneeimu::Error for
 /// mismatched rates, no overlap, or a gap longer than options.max_gap_s (unless options.split).
+///
+/// - Rates must agree within 0.5%; the segments get their mean.
+/// - The shank's counters are shifted by the multiple of 65536 that brings its first counter
+///   closest to the thigh's (two files unwrapped from first values on either side of a
+///   65535 -> 0 wrap); first_counter is on the thigh's counter scale.
+/// - A "hole" of one sensor is a missing counter (kFlagLostPacket) or a row with any non-finite
+///   acc/gyr component (kFlagBadValue). Each component is interpolated linearly between the
+///   nearest finite values of that component of that sensor; finite components of a bad row are
+///   kept. Holes at the ends are trimmed: every segment starts and ends on a sample where both
+///   sensors are fully finite.
+/// - A run of more than max_gap_s * rate consecutive holes of one sensor is an error naming the
+///   file, line and counters; with options.split the grid is cut there instead and every part of
+///   at least 2 samples is returned. An empty result is an error, never returned.
 std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
                                   const AlignOptions& options = {});
 

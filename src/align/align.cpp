@@ -245,7 +245,7 @@ std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording&
                                               lo, hi, shank.source));
 
     // Runs too long to bridge, inside [first, last] (runs at the ends were trimmed away).
-    const double max_gap_samples = options.max_gap_s * rate;
+    const double max_gap_samples = options.max_gap_s * rate;  // (tolerance: 0.29 * 100 = 28.999...)
     struct Cut {
         const SensorGrid* g;
         const Hole* h;
@@ -253,7 +253,7 @@ std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording&
     std::vector<Cut> cuts;
     for (const SensorGrid* g : {&gt, &gs})
         for (const Hole& h : g->holes)
-            if (h.last >= first && h.first <= last && static_cast<double>(h.length()) > max_gap_samples)
+            if (h.last >= first && h.first <= last && static_cast<double>(h.length()) > max_gap_samples + 1e-9)
                 cuts.push_back({g, &h});
     std::sort(cuts.begin(), cuts.end(), [](const Cut& a, const Cut& b) { return a.h->first < b.h->first; });
 

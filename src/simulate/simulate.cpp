@@ -373,7 +373,8 @@ Mounting draw_mounting(SimMounting kind, std::uint64_t seed) {
         break;
     case SimMounting::UpsideDown:
         m.M1 = nominal * mis1.toRotationMatrix();
-        m.M2 = nominal * AngleAxisd(kPi, Vector3d::UnitZ()).toRotationMatrix() * mis2.toRotationMatrix();
+        // The Upright shank sensor (same misalignment) turned 180 deg about its own z.
+        m.M2 = nominal * mis2.toRotationMatrix() * AngleAxisd(kPi, Vector3d::UnitZ()).toRotationMatrix();
         break;
     case SimMounting::Random:
         m.M1 = rand1.toRotationMatrix();
