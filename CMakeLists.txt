@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(kneeimu VERSION 0.1.0 LANGUAGES CXX)
+project(kneeimu VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -34,23 +34,36 @@ function(kneeimu_stage name)
   target_compile_options(kneeimu_${name} PRIVATE -Wall -Wextra)
 endfunction()
 
-kneeimu_stage(util SOURCES src/util/atomic_write.cpp)
-kneeimu_stage(read SOURCES src/read/xsens_text.cpp
-  DEPS kneeimu_util PRIVATE_DEPS FastFloat::fast_float)
-kneeimu_stage(align SOURCES src/align/align.cpp DEPS kneeimu_read)
-kneeimu_stage(simulate SOURCES src/simulate/simulate.cpp
+# Each stage's sources are the .cpp files in its folder.
+foreach(stage util read align simulate calibrate angle gait report stream)
+  file(GLOB KNEEIMU_${stage}_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${stage}/*.cpp)
+endforeach()
+find_package(HDF5 REQUIRED COMPONENTS C)
+
+kneeimu_stage(util SOURCES ${KNEEIMU_util_SOURCES})
+kneeimu_stage(read SOURCES ${KNEEIMU_read_SOURCES}
+  DEPS kneeimu_util PRIVATE_DEPS FastFloat::fast_float nlohmann_json::nlohmann_json ${HDF5_C_LIBRARIES})
+target_include_directories(kneeimu_read PRIVATE ${HDF5_C_INCLUDE_DIRS})
+kneeimu_stage(align SOURCES ${KNEEIMU_align_SOURCES} DEPS kneeimu_read)
+kneeimu_stage(simulate SOURCES ${KNEEIMU_simulate_SOURCES}
   DEPS kneeimu_read PRIVATE_DEPS nlohmann_json::nlohmann_json)
-kneeimu_stage(calibrate SOURCES src/calibrate/calibrate.cpp src/calibrate/calibration_io.cpp
+kneeimu_stage(calibrate SOURCES ${KNEEIMU_calibrate_SOURCES}
   DEPS kneeimu_align PRIVATE_DEPS Ceres::ceres nlohmann_json::nlohmann_json)
-kneeimu_stage(angle SOURCES src/angle/knee_angle.cpp DEPS kneeimu_calibrate)
-kneeimu_stage(report SOURCES src/report/angles_csv.cpp DEPS kneeimu_angle)
+kneeimu_stage(angle SOURCES ${KNEEIMU_angle_SOURCES} DEPS kneeimu_calibrate)
+kneeimu_stage(gait SOURCES ${KNEEIMU_gait_SOURCES} DEPS kneeimu_angle
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+kneeimu_stage(report SOURCES ${KNEEIMU_report_SOURCES} DEPS kneeimu_gait
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+# Live processing: reads samples as they arrive and drives the angle and gait stages.
+kneeimu_stage(stream SOURCES ${KNEEIMU_stream_SOURCES} DEPS kneeimu_gait kneeimu_read)
 
 # The whole toolkit as one target.
 add_library(kneeimu INTERFACE)
 add_library(kneeimu::kneeimu ALIAS kneeimu)
-target_link_libraries(kneeimu INTERFACE kneeimu_report kneeimu_simulate)
+target_link_libraries(kneeimu INTERFACE kneeimu_report kneeimu_simulate kneeimu_stream)
 
-add_executable(kneeimu_cli apps/kneeimu.cpp)
+file(GLOB KNEEIMU_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
+add_executable(kneeimu_cli ${KNEEIMU_APP_SOURCES})
 set_target_properties(kneeimu_cli PROPERTIES OUTPUT_NAME kneeimu)
 target_link_libraries(kneeimu_cli PRIVATE kneeimu::kneeimu CLI11::CLI11 fmt::fmt)
 target_compile_options(kneeimu_cli PRIVATE -Wall -Wextra)

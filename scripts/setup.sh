@@ -6,7 +6,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build}"
 
 packages=(cmake g++ make libceres-dev libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev
-          libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev)
+          libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libhdf5-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

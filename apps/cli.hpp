@@ -1,0 +1,53 @@
+// Internal to the command line: shared input handling and one registration function per
+// subcommand (each in its own cmd_*.cpp).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "kneeimu/align.hpp"
+#include "kneeimu/angle.hpp"
+#include "kneeimu/calibration.hpp"
+#include "kneeimu/report.hpp"
+
+namespace kneeimu::cli {
+
+/// The input options every command that reads a thigh+shank pair shares.
+struct InputOptions {
+    std::string thigh, shank;
+    double rate_hz = 0.0;
+    double max_gap_s = AlignOptions{}.max_gap_s;
+    bool split = false;
+};
+void add_input_options(CLI::App* cmd, InputOptions& in);
+
+/// Reads both files and aligns them (read -> align).
+std::vector<AlignedSegment> read_pair(const InputOptions& in);
+
+/// Throws kneeimu::Error when `out` names one of `inputs`: an output never overwrites an input.
+void check_output(const std::string& out, const std::vector<std::string>& inputs);
+
+const AlignedSegment& longest(const std::vector<AlignedSegment>& segs);
+std::size_t count_flag(const AlignedSegment& s, std::uint8_t f);
+
+// calibrate
+void print_calibration(const Calibration& c);
+Calibration run_calibrate(const InputOptions& in, const std::string& zero, const std::string& out);
+
+// angle
+struct AngleRun {
+    std::vector<AlignedSegment> segments;
+    std::vector<AngleTrack> tracks;
+};
+AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const KneeAngleParams& params,
+                   const std::string& out);
+
+// Registration: each adds its subcommand with a callback that does the work.
+void register_simulate(CLI::App& app);
+void register_calibrate(CLI::App& app);
+void register_angle(CLI::App& app);
+void register_demo(CLI::App& app);
+
+}  // namespace kneeimu::cli

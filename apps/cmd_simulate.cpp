@@ -1,0 +1,66 @@
+// kneeimu simulate: the project's own ground truth, as files.
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "cli.hpp"
+#include "kneeimu/error.hpp"
+#include "kneeimu/simulate.hpp"
+
+namespace kneeimu::cli {
+namespace {
+
+SimMotion parse_motion(const std::string& s) {
+    if (s == "calibration") return SimMotion::Calibration;
+    if (s == "walking") return SimMotion::Walking;
+    if (s == "sit-to-stand") return SimMotion::SitToStand;
+    if (s == "static-hold") return SimMotion::StaticHold;
+    throw Error("--motion", "unknown motion '" + s + "'");
+}
+
+SimMounting parse_mounting(const std::string& s) {
+    if (s == "upright") return SimMounting::Upright;
+    if (s == "upside-down") return SimMounting::UpsideDown;
+    if (s == "random") return SimMounting::Random;
+    throw Error("--mounting", "unknown mounting '" + s + "'");
+}
+
+}  // namespace
+
+void register_simulate(CLI::App& app) {
+    // simulate
+    auto* sim = app.add_subcommand("simulate", "Write a simulated thigh+shank recording and its truth");
+    static SimConfig sc;
+    static std::string motion = "walking", mounting = "upright", prefix;
+    sim->add_option("--motion", motion, "calibration | walking | sit-to-stand | static-hold")->capture_default_str();
+    sim->add_option("--duration", sc.duration_s, "Length [s]")->capture_default_str()->check(CLI::PositiveNumber);
+    sim->add_option("--rate", sc.rate_hz, "Sample rate [Hz]")->capture_default_str()->check(CLI::Range(1.0, 2000.0));
+    sim->add_option("--mounting", mounting, "upright | upside-down | random")->capture_default_str();
+    sim->add_option("--mounting-seed", sc.mounting_seed, "Seed of the mounting (same seed = same mounting)")
+        ->capture_default_str();
+    sim->add_option("--noise-seed", sc.noise_seed, "Seed of noise, bias and packet loss")->capture_default_str();
+    sim->add_option("--packet-loss", sc.packet_loss, "Probability of a lost packet [0..1]")
+        ->capture_default_str()->check(CLI::Range(0.0, 0.5));
+    sim->add_option("--gyr-noise", sc.gyr_noise_rad_s, "Gyroscope noise [rad/s]")->capture_default_str();
+    sim->add_option("--gyr-bias", sc.gyr_bias_rad_s, "Gyroscope bias std [rad/s]")->capture_default_str();
+    sim->add_option("--acc-noise", sc.acc_noise_m_s2, "Accelerometer noise [m/s^2]")->capture_default_str();
+    sim->add_option("--start-flexion", sc.start_flexion_deg, "Walking: flexion while standing at the start [deg]")
+        ->capture_default_str();
+    sim->add_option("--hold-flexion", sc.hold_flexion_deg, "Static hold: flexion held [deg]")->capture_default_str();
+    sim->add_option("-o,--output", prefix, "Output prefix: PREFIX_thigh.txt, PREFIX_shank.txt, PREFIX_truth.*")
+        ->required();
+
+    sim->callback([] {
+        sc.motion = parse_motion(motion);
+        sc.mounting = parse_mounting(mounting);
+        write_simulation(simulate(sc), prefix);
+        fmt::print("wrote {0}_thigh.txt, {0}_shank.txt, {0}_truth.csv, {0}_truth.json\n", prefix);
+    });
+}
+
+}  // namespace kneeimu::cli

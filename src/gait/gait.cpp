@@ -1,0 +1,1 @@
+// The gait stage: see include/kneeimu/gait.hpp (to be written).

@@ -1,0 +1,1 @@
+// Live processing: see include/kneeimu/stream.hpp (to be written).
