@@ -161,3 +161,70 @@ TEST(CalibrationFile, RoundTripAndClearErrors) {
 }
 
 }  // namespace
+
+namespace {
+
+// Each way a calibration motion can fail to determine the knee is refused, with a reason in
+// words, and kept (marked poor) with force. The thesis returned wrong angles silently here.
+struct RefusalCase {
+    const char* name;
+    double thigh_scale, knee_scale, duration_s;
+    const char* reason;  // a phrase the message must contain
+};
+class CalibrationRefusal : public ::testing::TestWithParam<RefusalCase> {};
+
+TEST_P(CalibrationRefusal, IsRefusedWithAReasonAndKeptWithForce) {
+    const auto& p = GetParam();
+    SimConfig c = sim_config(SimMotion::Calibration, p.duration_s, SimMounting::Random, 3, 3);
+    c.thigh_motion_scale = p.thigh_scale;
+    c.knee_motion_scale = p.knee_scale;
+    const auto seg = aligned(simulate(c));
+    try {
+        calibrate(seg, {}, {"cal_thigh.txt", "cal_shank.txt"});
+        FAIL() << p.name << ": expected a refusal";
+    } catch (const Error& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find(p.reason), std::string::npos) << what;
+        EXPECT_NE(what.find("cal_thigh.txt"), std::string::npos) << what;
+        EXPECT_NE(what.find("--force"), std::string::npos) << what;
+    }
+    CalibrationOptions o;
+    o.force = true;
+    const Calibration cal = calibrate(seg, o);
+    EXPECT_EQ(cal.quality.verdict, "poor");
+    ASSERT_FALSE(cal.quality.problems.empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, CalibrationRefusal,
+    ::testing::Values(RefusalCase{"still_thigh", 0.0, 1.0, 20.0, "the thigh barely moved"},
+                      RefusalCase{"constant_knee_angle", 1.0, 0.0, 20.0, "the knee hardly bent"},
+                      RefusalCase{"too_short", 1.0, 1.0, 4.0, "s of leg motion"}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+TEST(CalibrationRefusal, GoodCalibrationsAreNotRefused) {
+    // Every simulated mounting and several noise draws: none refused, all "good".
+    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+        const auto m = seed % 3 == 0 ? SimMounting::Upright : seed % 3 == 1 ? SimMounting::Random : SimMounting::UpsideDown;
+        const Calibration cal = calibrate(aligned(simulate(sim_config(SimMotion::Calibration, 15.0, m, seed, seed + 50))));
+        EXPECT_EQ(cal.quality.verdict, "good") << seed;
+        EXPECT_TRUE(cal.quality.problems.empty()) << seed;
+        EXPECT_EQ(cal.quality.axis_method, "hinge") << "a perfect hinge needs no anatomical fallback";
+    }
+}
+
+TEST(Calibrate, GyroscopeBiasIsMeasuredInTheZeroPeriod) {
+    SimConfig c = sim_config(SimMotion::Calibration, 15.0, SimMounting::Random, 2, 2);
+    c.gyr_bias_rad_s = 0.02;
+    c.gyr_bias_walk_rad_s2 = 0.0;
+    const SimResult sim = simulate(c);
+    const Calibration cal = calibrate(aligned(sim));
+    // The still period's mean rate is the bias (noise 0.005 rad/s over ~200 samples).
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 150; ++k) mean += sim.thigh.gyr_rad_s[k] / 150.0;
+    EXPECT_GT(cal.quality.thigh_gyr_bias_rad_s.norm(), 0.005);
+    EXPECT_LT((cal.quality.thigh_gyr_bias_rad_s - mean).norm(), 0.003);
+    EXPECT_LT(axis_error_deg(cal.j_thigh, sim.truth.j_thigh), 0.5);
+}
+
+}  // namespace

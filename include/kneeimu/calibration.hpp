@@ -14,6 +14,20 @@
 
 namespace kneeimu {
 
+/// How the joint axes are identified.
+enum class AxisMethod {
+    /// Seel's gyroscope constraint alone where it agrees with anatomy (both axes within
+    /// max_level_tilt_deg of horizontal in the standing zero pose), else Level.
+    Auto,
+    /// Seel's gyroscope constraint |g1 x j1| = |g2 x j2| (thesis Eq. 4.2), axes free on the sphere.
+    Hinge,
+    /// The knee axis is horizontal when standing straight: each axis is sought in the plane
+    /// perpendicular to gravity of the zero pose, as the direction about which that segment
+    /// turns most (principal axis of its angular rate in that plane). For gait, where flexion
+    /// dominates but the knee is no perfect hinge and the plain fit drifts tens of degrees.
+    Level,
+};
+
 struct CalibrationOptions {
     /// Most samples used by each least-squares fit; longer recordings are subsampled evenly
     /// (Seel 2012: every 3rd-10th sample suffices) [samples].
@@ -30,6 +44,16 @@ struct CalibrationOptions {
     double zero_search_s = 20.0;       ///< the still period must start within this time [s]
     double still_gyr_rad_s = 0.15;     ///< "still": |gyr| of both sensors below this [rad/s]
     double still_acc_dev_m_s2 = 0.6;   ///< "still": | |acc| - 9.81 | below this [m/s^2]
+    AxisMethod axis_method = AxisMethod::Auto;
+    /// Auto: largest tilt of a Hinge axis from the zero pose's horizontal plane still accepted [deg].
+    double max_level_tilt_deg = 15.0;
+    /// Refusal thresholds: a calibration beyond any of them is refused (kneeimu::Error) with the
+    /// reason, unless `force`, which returns it marked "poor" with the reasons listed.
+    double min_segment_motion_rad_s = 0.3;  ///< RMS angular rate each segment must reach [rad/s]
+    double min_relative_motion_rad_s = 0.3; ///< RMS rate of the knee's own rotation [rad/s]
+    double max_axis_sd_deg = 3.0;           ///< largest 1-sigma axis uncertainty [deg]
+    double max_position_sd_m = 0.03;        ///< largest 1-sigma position uncertainty [m]
+    bool force = false;                     ///< keep a poor calibration instead of refusing it
 };
 
 /// How well a calibration is determined, for the user and for the report.
@@ -42,6 +66,17 @@ struct CalibrationQuality {
     double o_thigh_sd_m = 0.0;           ///< 1-sigma uncertainty of the thigh position (max axis) [m]
     double o_shank_sd_m = 0.0;           ///< 1-sigma uncertainty of the shank position (max axis) [m]
     double sign_agreement = 0.0;         ///< correlation of a~1.j1 and a~2.j2 after the sign choice [-1..1]
+    double thigh_motion_rms_rad_s = 0.0; ///< RMS angular rate of the thigh in the samples used [rad/s]
+    double shank_motion_rms_rad_s = 0.0; ///< RMS angular rate of the shank in the samples used [rad/s]
+    /// RMS of the rotation of shank relative to thigh (|g1 - R g2|, R the best constant rotation):
+    /// near 0 when the leg moved as one rigid piece, i.e. the knee did not bend [rad/s].
+    double relative_motion_rms_rad_s = 0.0;
+    std::string axis_method;             ///< "hinge" or "level": how the axes were found
+    double hinge_tilt_deg = 0.0;         ///< largest tilt of the plain hinge-fit axes from horizontal [deg]
+    Eigen::Vector3d thigh_gyr_bias_rad_s = Eigen::Vector3d::Zero();  ///< removed, from the zero period
+    Eigen::Vector3d shank_gyr_bias_rad_s = Eigen::Vector3d::Zero();  ///< removed, from the zero period
+    std::string verdict = "good";        ///< "good", or "poor" (only with force)
+    std::vector<std::string> problems;   ///< why it is poor, in words for the user
     std::size_t samples_total = 0;       ///< aligned samples in the recording
     std::size_t samples_used = 0;        ///< samples that entered the fits
     double zero_start_s = 0.0, zero_end_s = 0.0;  ///< the period that defined 0 deg [s]
@@ -65,6 +100,11 @@ struct AxisFit {
     double rms_rad_s = 0.0;  ///< RMS of e_i = |g1 x j1| - |g2 x j2| [rad/s]
     double j1_sd_deg = 0.0, j2_sd_deg = 0.0;
 };
+
+/// Axes as the principal rotation direction of each segment in the plane perpendicular to
+/// up1 / up2 (gravity in each sensor in the zero pose), from the samples given. Signs not decided.
+AxisFit fit_level_axes(std::span<const Eigen::Vector3d> gyr1_rad_s, std::span<const Eigen::Vector3d> gyr2_rad_s,
+                       const Eigen::Vector3d& up1, const Eigen::Vector3d& up2);
 
 /// Fits unit axes j1, j2 to  |g1(t) x j1| = |g2(t) x j2|  on the unit sphere (Ceres), from
 /// `starts` start points; the result is one of the four sign-equivalent minima.

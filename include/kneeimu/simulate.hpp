@@ -50,6 +50,11 @@ struct SimConfig {
     double start_flexion_deg = 0.0;         ///< Walking: knee flexion while standing at the start [deg]
     double hold_flexion_deg = 55.0;         ///< StaticHold: knee flexion held [deg]
     double stride_time_s = 1.1;             ///< Walking: duration of one gait cycle [s]
+    /// Calibration: scale of the thigh's rotation and the hip's travel (0 = the thigh stays still
+    /// while the shank swings) [-].
+    double thigh_motion_scale = 1.0;
+    /// Calibration: scale of the knee's bending (0 = the leg moves as one rigid piece) [-].
+    double knee_motion_scale = 1.0;
     std::uint16_t first_counter = 65000;    ///< PacketCounter of the first sample (tests wrap-around)
 };
 

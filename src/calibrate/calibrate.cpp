@@ -244,6 +244,97 @@ AxisFit fit_joint_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g
     return fit;
 }
 
+AxisFit fit_level_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g2, const Vector3d& up1,
+                       const Vector3d& up2) {
+    // Principal direction of the angular rate projected into the plane perpendicular to `up`,
+    // with its standard error from the eigenvalue gap (Anderson 1963): var = l1 l2 / (n (l1-l2)^2).
+    auto principal = [](std::span<const Vector3d> g, const Vector3d& up, double& sd_deg) {
+        const Eigen::Matrix<double, 3, 2> B = tangent_basis(up.normalized());
+        Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+        for (const auto& x : g) {
+            const Eigen::Vector2d p = B.transpose() * x;
+            C += p * p.transpose();
+        }
+        const auto n = static_cast<double>(g.size());
+        C /= std::max(1.0, n);
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
+        const double l1 = es.eigenvalues()(1), l2 = es.eigenvalues()(0);
+        sd_deg = l1 > l2 ? std::sqrt(l1 * l2 / (n * (l1 - l2) * (l1 - l2))) * kRadToDeg
+                         : std::numeric_limits<double>::infinity();
+        return Vector3d((B * es.eigenvectors().col(1)).normalized());
+    };
+    AxisFit fit;
+    fit.j1 = principal(g1, up1, fit.j1_sd_deg);
+    fit.j2 = principal(g2, up2, fit.j2_sd_deg);
+    double se = 0;
+    for (std::size_t i = 0; i < g1.size(); ++i) {
+        const double e = g1[i].cross(fit.j1).norm() - g2[i].cross(fit.j2).norm();
+        se += e * e;
+    }
+    fit.rms_rad_s = std::sqrt(se / std::max<std::size_t>(1, g1.size()));
+    return fit;
+}
+
+namespace {
+
+// The still, straight-leg period [z0, z1) that defines 0 deg: given, or the first still run.
+std::pair<std::size_t, std::size_t> find_zero(const AlignedSegment& seg, const CalibrationOptions& opt,
+                                              const std::string& where) {
+    const std::size_t n = seg.size();
+    const double rate = seg.rate_hz;
+    if (opt.zero_s) {
+        const auto [t0, t1] = *opt.zero_s;
+        const double first = seg.time_s(0), last = seg.time_s(n - 1);
+        if (!(t1 > t0) || t0 < first - 1e-9 || t1 > last + 1e-9) {
+            throw Error(where, fmt::format("--zero {}:{} is not a time range inside the recording "
+                                           "({:.2f} s to {:.2f} s)", t0, t1, first, last));
+        }
+        const auto z0 = static_cast<std::size_t>(std::ceil((t0 - seg.t0_s) * rate - 1e-9));
+        const auto z1 = std::min(n, static_cast<std::size_t>(std::floor((t1 - seg.t0_s) * rate + 1e-9)) + 1);
+        if (z1 <= z0) throw Error(where, "the --zero period holds no samples");
+        return {z0, z1};
+    }
+    auto still = [&](std::size_t k) {
+        return seg.thigh_gyr_rad_s[k].norm() < opt.still_gyr_rad_s &&
+               seg.shank_gyr_rad_s[k].norm() < opt.still_gyr_rad_s &&
+               std::abs(seg.thigh_acc_m_s2[k].norm() - kGravity_m_s2) < opt.still_acc_dev_m_s2 &&
+               std::abs(seg.shank_acc_m_s2[k].norm() - kGravity_m_s2) < opt.still_acc_dev_m_s2;
+    };
+    const auto need = static_cast<std::size_t>(std::ceil(opt.min_still_s * rate));
+    const auto search_end = std::min(n, static_cast<std::size_t>(opt.zero_search_s * rate));
+    for (std::size_t k = 0; k < search_end; ++k) {
+        if (!still(k)) continue;
+        std::size_t e = k;
+        while (e < n && still(e)) ++e;
+        if (e - k >= need) return {k, e};
+        k = e;
+    }
+    throw Error(where, fmt::format(
+        "no still, straight-leg period of {:.1f} s in the first {:.0f} s: start the recording "
+        "standing still with the leg straight for 2 s, or name the straight-leg period with "
+        "--zero START:END (seconds)", opt.min_still_s, opt.zero_search_s));
+}
+
+// Best rotation R with g1 ~ R g2 (Kabsch); returns the RMS of what it leaves: the knee's own
+// rotation. A rigid leg (constant knee angle) leaves only noise.
+double relative_motion_rms(std::span<const Vector3d> g1, std::span<const Vector3d> g2) {
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (std::size_t i = 0; i < g1.size(); ++i) H += g1[i] * g2[i].transpose();
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+    D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+    const Eigen::Matrix3d R = svd.matrixU() * D * svd.matrixV().transpose();
+    double se = 0;
+    for (std::size_t i = 0; i < g1.size(); ++i) se += (g1[i] - R * g2[i]).squaredNorm();
+    return std::sqrt(se / std::max<std::size_t>(1, g1.size()));
+}
+
+double tilt_deg(const Vector3d& j, const Vector3d& up) {
+    return std::asin(std::min(1.0, std::abs(j.normalized().dot(up.normalized())))) * kRadToDeg;
+}
+
+}  // namespace
+
 Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
                       std::vector<std::string> sources) {
     const std::string where = sources.empty() ? std::string("calibration") : sources.front();
@@ -253,24 +344,44 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
         throw Error(where, fmt::format("calibration recording has only {} samples", n));
     }
 
-    const auto dg1 = detail::derivative_5point(seg.thigh_gyr_rad_s, rate);
-    const auto dg2 = detail::derivative_5point(seg.shank_gyr_rad_s, rate);
+    // The zero pose first: it also gives the gyroscope biases and the direction of gravity in
+    // each sensor while the leg stands straight.
+    const auto [z0, z1] = find_zero(seg, opt, where);
+    Vector3d bias1 = Vector3d::Zero(), bias2 = Vector3d::Zero(), up1 = Vector3d::Zero(), up2 = Vector3d::Zero();
+    for (std::size_t k = z0; k < z1; ++k) {
+        bias1 += seg.thigh_gyr_rad_s[k];
+        bias2 += seg.shank_gyr_rad_s[k];
+        up1 += seg.thigh_acc_m_s2[k];
+        up2 += seg.shank_acc_m_s2[k];
+    }
+    bias1 /= static_cast<double>(z1 - z0);
+    bias2 /= static_cast<double>(z1 - z0);
+    up1.normalize();
+    up2.normalize();
+    // A hand-given zero period need not be still; only a still one measures the bias.
+    if (bias1.norm() > opt.still_gyr_rad_s || bias2.norm() > opt.still_gyr_rad_s) {
+        bias1.setZero();
+        bias2.setZero();
+    }
+    std::vector<Vector3d> gyr1(n), gyr2(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        gyr1[k] = seg.thigh_gyr_rad_s[k] - bias1;
+        gyr2[k] = seg.shank_gyr_rad_s[k] - bias2;
+    }
+    const auto dg1 = detail::derivative_5point(gyr1, rate);
+    const auto dg2 = detail::derivative_5point(gyr2, rate);
 
     // Samples that carry information about the axes: at least one segment turning. Still
     // periods only add noise and bias to the fits.
     std::vector<std::size_t> moving;
     for (std::size_t k = 2; k + 2 < n; ++k) {
-        if (seg.thigh_gyr_rad_s[k].norm() > opt.still_gyr_rad_s ||
-            seg.shank_gyr_rad_s[k].norm() > opt.still_gyr_rad_s) {
-            moving.push_back(k);
-        }
+        if (gyr1[k].norm() > opt.still_gyr_rad_s || gyr2[k].norm() > opt.still_gyr_rad_s) moving.push_back(k);
     }
     const double motion_s = static_cast<double>(moving.size()) / rate;
-    if (motion_s < opt.min_motion_s) {
+    if (moving.size() < 50) {
         throw Error(where, fmt::format(
-            "only {:.1f} s of leg motion in {:.1f} s of recording; calibration needs at least "
-            "{:.1f} s: repeat it, moving the whole leg (thigh and shank) and bending the knee",
-            motion_s, static_cast<double>(n) / rate, opt.min_motion_s));
+            "only {:.1f} s of leg motion in {:.1f} s of recording: repeat the calibration, moving the "
+            "whole leg (thigh and shank) and bending the knee", motion_s, static_cast<double>(n) / rate));
     }
     std::vector<std::size_t> used;
     const std::size_t step = std::max<std::size_t>(1, (moving.size() + opt.max_fit_samples - 1) / opt.max_fit_samples);
@@ -278,31 +389,47 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
 
     std::vector<Vector3d> g1, g2, a1, a2;
     std::vector<Eigen::Matrix3d> G1, G2;
-    double motion_sq = 0;
+    double sq1 = 0, sq2 = 0;
     for (std::size_t k : used) {
-        g1.push_back(seg.thigh_gyr_rad_s[k]);
-        g2.push_back(seg.shank_gyr_rad_s[k]);
+        g1.push_back(gyr1[k]);
+        g2.push_back(gyr2[k]);
         a1.push_back(seg.thigh_acc_m_s2[k]);
         a2.push_back(seg.shank_acc_m_s2[k]);
         G1.push_back(gamma_matrix(g1.back(), dg1[k]));
         G2.push_back(gamma_matrix(g2.back(), dg2[k]));
-        motion_sq += 0.5 * (g1.back().squaredNorm() + g2.back().squaredNorm());
+        sq1 += g1.back().squaredNorm();
+        sq2 += g2.back().squaredNorm();
     }
     const int m = static_cast<int>(used.size());
 
     Calibration cal;
     cal.rate_hz = rate;
     cal.sources = std::move(sources);
-    cal.quality.samples_total = n;
-    cal.quality.samples_used = used.size();
-    cal.quality.motion_rms_rad_s = std::sqrt(motion_sq / m);
+    auto& q = cal.quality;
+    q.samples_total = n;
+    q.samples_used = used.size();
+    q.thigh_motion_rms_rad_s = std::sqrt(sq1 / m);
+    q.shank_motion_rms_rad_s = std::sqrt(sq2 / m);
+    q.motion_rms_rad_s = std::sqrt(0.5 * (sq1 + sq2) / m);
+    q.relative_motion_rms_rad_s = relative_motion_rms(g1, g2);
+    q.thigh_gyr_bias_rad_s = bias1;
+    q.shank_gyr_bias_rad_s = bias2;
+    q.zero_start_s = seg.time_s(z0);
+    q.zero_end_s = seg.time_s(z1 - 1);
 
-    // 1. Axes from the gyroscope constraint.
-    const AxisFit axes = fit_joint_axes(g1, g2, opt.axis_start_directions);
+    // 1. Axes. The gyroscope constraint first; where its axes contradict anatomy (a knee axis
+    // far from horizontal while standing straight), the motion did not pin them down and the
+    // level principal axes are used instead.
+    const AxisFit hinge = fit_joint_axes(g1, g2, opt.axis_start_directions);
+    q.hinge_tilt_deg = std::max(tilt_deg(hinge.j1, up1), tilt_deg(hinge.j2, up2));
+    const bool level = opt.axis_method == AxisMethod::Level ||
+                       (opt.axis_method == AxisMethod::Auto && q.hinge_tilt_deg > opt.max_level_tilt_deg);
+    const AxisFit axes = level ? fit_level_axes(g1, g2, up1, up2) : hinge;
+    q.axis_method = level ? "level" : "hinge";
     Vector3d j1 = axes.j1, j2 = axes.j2;
-    cal.quality.axis_rms_rad_s = axes.rms_rad_s;
-    cal.quality.j_thigh_sd_deg = axes.j1_sd_deg;
-    cal.quality.j_shank_sd_deg = axes.j2_sd_deg;
+    q.axis_rms_rad_s = axes.rms_rad_s;
+    q.j_thigh_sd_deg = axes.j1_sd_deg;
+    q.j_shank_sd_deg = axes.j2_sd_deg;
 
     // 2. Positions from the accelerometer constraint (independent of the axis signs).
     Vector3d o1 = Vector3d::Zero(), o2 = Vector3d::Zero();
@@ -313,7 +440,7 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
         problem.AddResidualBlock(cost, nullptr, o1.data(), o2.data());
         ceres::Solver::Summary summary;
         ceres::Solve(solver_options(), &problem, &summary);
-        cal.quality.position_rms_m_s2 = std::sqrt(2.0 * summary.final_cost / m);
+        q.position_rms_m_s2 = std::sqrt(2.0 * summary.final_cost / m);
     }
 
     // 3. Relative sign: the shifted accelerations are one physical vector, so their components
@@ -333,7 +460,7 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
             j2 = -j2;
             s12 = -s12;
         }
-        cal.quality.sign_agreement = s12 / std::sqrt(std::max(1e-300, s11 * s22));
+        q.sign_agreement = s12 / std::sqrt(std::max(1e-300, s11 * s22));
     }
 
     // 4. Shift both positions along the axis to the point nearest the sensors (Eq. 4.6): only the
@@ -357,8 +484,8 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
         Eigen::MatrixXd null(6, 1);
         null << j1, j2;
         const Eigen::MatrixXd cov = covariance(J, cost / std::max(1, m - 5), null);
-        cal.quality.o_thigh_sd_m = max_sd(cov.block(0, 0, 3, 3));
-        cal.quality.o_shank_sd_m = max_sd(cov.block(3, 3, 3, 3));
+        q.o_thigh_sd_m = max_sd(cov.block(0, 0, 3, 3));
+        q.o_shank_sd_m = max_sd(cov.block(3, 3, 3, 3));
     }
 
     cal.j_thigh = j1;
@@ -366,63 +493,17 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
     cal.o_thigh_m = o1;
     cal.o_shank_m = o2;
 
-    // 5. Zero: a still, straight-leg period, found or given.
-    std::size_t z0 = 0, z1 = 0;
-    if (opt.zero_s) {
-        const auto [t0, t1] = *opt.zero_s;
-        const double first = seg.time_s(0), last = seg.time_s(n - 1);
-        if (!(t1 > t0) || t0 < first - 1e-9 || t1 > last + 1e-9) {
-            throw Error(where, fmt::format("--zero {}:{} is not a time range inside the recording "
-                                           "({:.2f} s to {:.2f} s)", t0, t1, first, last));
-        }
-        z0 = static_cast<std::size_t>(std::ceil((t0 - seg.t0_s) * rate));
-        z1 = std::min(n, static_cast<std::size_t>(std::floor((t1 - seg.t0_s) * rate)) + 1);
-    } else {
-        auto still = [&](std::size_t k) {
-            return seg.thigh_gyr_rad_s[k].norm() < opt.still_gyr_rad_s &&
-                   seg.shank_gyr_rad_s[k].norm() < opt.still_gyr_rad_s &&
-                   std::abs(seg.thigh_acc_m_s2[k].norm() - kGravity_m_s2) < opt.still_acc_dev_m_s2 &&
-                   std::abs(seg.shank_acc_m_s2[k].norm() - kGravity_m_s2) < opt.still_acc_dev_m_s2;
-        };
-        const auto need = static_cast<std::size_t>(std::ceil(opt.min_still_s * rate));
-        const auto search_end = std::min(n, static_cast<std::size_t>(opt.zero_search_s * rate));
-        for (std::size_t k = 0; k < search_end; ++k) {
-            if (!still(k)) continue;
-            std::size_t e = k;
-            while (e < n && still(e)) ++e;
-            if (e - k >= need) {
-                z0 = k;
-                z1 = e;
-                break;
-            }
-            k = e;
-        }
-        if (z1 == 0) {
-            throw Error(where, fmt::format(
-                "no still, straight-leg period of {:.1f} s in the first {:.0f} s: start the "
-                "calibration standing still with the leg straight for 2 s, or name the straight-leg "
-                "period with --zero START:END (seconds)", opt.min_still_s, opt.zero_search_s));
-        }
-    }
-    if (z1 <= z0) throw Error(where, "the zero period holds no samples");
-    cal.quality.zero_start_s = seg.time_s(z0);
-    cal.quality.zero_end_s = seg.time_s(z1 - 1);
-
-    // Raw accelerometer angles, for the zero and the global sign. Still samples have no
-    // rotation terms, so the zero needs no derivative.
+    // 5. Zero, from the raw accelerometer angles of the zero period (still: no rotation terms).
     auto raw_angles = [&](const Calibration& c, std::size_t from, std::size_t to) {
         const JointPlanes planes = JointPlanes::from(c.j_thigh, c.j_shank);
         std::vector<double> out;
         for (std::size_t k = from; k < to; ++k) {
-            out.push_back(raw_acc_angle_rad(c, planes, seg.thigh_acc_m_s2[k], seg.thigh_gyr_rad_s[k], dg1[k],
-                                            seg.shank_acc_m_s2[k], seg.shank_gyr_rad_s[k], dg2[k], 0.2));
+            out.push_back(raw_acc_angle_rad(c, planes, seg.thigh_acc_m_s2[k], gyr1[k], dg1[k],
+                                            seg.shank_acc_m_s2[k], gyr2[k], dg2[k], 0.2));
         }
         return out;
     };
-    auto zero_of = [&](const Calibration& c) {
-        const double z = circular_mean(raw_angles(c, z0, z1));
-        return z;
-    };
+    auto zero_of = [&](const Calibration& c) { return circular_mean(raw_angles(c, z0, z1)); };
     cal.zero_offset_rad = zero_of(cal);
     if (!std::isfinite(cal.zero_offset_rad)) {
         throw Error(where, "the accelerometer angle is undefined throughout the zero period "
@@ -440,6 +521,46 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
             cal.j_thigh = -cal.j_thigh;
             cal.j_shank = -cal.j_shank;
             cal.zero_offset_rad = zero_of(cal);
+        }
+    }
+
+    // 7. Verdict: refuse what the motion could not determine, in words a clinician can act on.
+    if (motion_s < opt.min_motion_s) {
+        q.problems.push_back(fmt::format("only {:.1f} s of leg motion (at least {:.1f} s needed): repeat the "
+                                         "calibration, moving the whole leg for longer",
+                                         motion_s, opt.min_motion_s));
+    }
+    if (q.thigh_motion_rms_rad_s < opt.min_segment_motion_rad_s) {
+        q.problems.push_back("the thigh barely moved: repeat the calibration moving the whole leg, not only the "
+                             "lower leg");
+    }
+    if (q.shank_motion_rms_rad_s < opt.min_segment_motion_rad_s) {
+        q.problems.push_back("the shank barely moved: repeat the calibration moving the lower leg too");
+    }
+    if (q.relative_motion_rms_rad_s < opt.min_relative_motion_rad_s) {
+        q.problems.push_back("the knee hardly bent (the leg moved as one piece): repeat the calibration, "
+                             "bending and straightening the knee while moving the leg");
+    }
+    const double axis_sd = std::max(q.j_thigh_sd_deg, q.j_shank_sd_deg);
+    if (!(axis_sd <= opt.max_axis_sd_deg)) {
+        q.problems.push_back(fmt::format("the knee axis is poorly determined (uncertainty {}): repeat the "
+                                         "calibration with more varied leg motion",
+                                         std::isfinite(axis_sd) ? fmt::format("{:.1f} deg", axis_sd)
+                                                                : std::string("unbounded")));
+    }
+    const double pos_sd = std::max(q.o_thigh_sd_m, q.o_shank_sd_m);
+    if (!(pos_sd <= opt.max_position_sd_m)) {
+        q.problems.push_back(fmt::format("the joint centre is poorly determined (uncertainty {}): repeat the "
+                                         "calibration with faster, more varied leg motion",
+                                         std::isfinite(pos_sd) ? fmt::format("{:.1f} cm", 100 * pos_sd)
+                                                               : std::string("unbounded")));
+    }
+    if (!q.problems.empty()) {
+        q.verdict = "poor";
+        if (!opt.force) {
+            std::string all;
+            for (const auto& p : q.problems) all += (all.empty() ? "" : "; ") + p;
+            throw Error(where, "calibration refused: " + all + " (--force keeps it, marked poor)");
         }
     }
     return cal;

@@ -68,6 +68,15 @@ void save_calibration(const std::string& path, const Calibration& c) {
         {"o_thigh_sd_m", num(q.o_thigh_sd_m)},
         {"o_shank_sd_m", num(q.o_shank_sd_m)},
         {"sign_agreement", num(q.sign_agreement)},
+        {"thigh_motion_rms_rad_s", num(q.thigh_motion_rms_rad_s)},
+        {"shank_motion_rms_rad_s", num(q.shank_motion_rms_rad_s)},
+        {"relative_motion_rms_rad_s", num(q.relative_motion_rms_rad_s)},
+        {"axis_method", q.axis_method},
+        {"hinge_tilt_deg", num(q.hinge_tilt_deg)},
+        {"thigh_gyr_bias_rad_s", vec(q.thigh_gyr_bias_rad_s)},
+        {"shank_gyr_bias_rad_s", vec(q.shank_gyr_bias_rad_s)},
+        {"verdict", q.verdict},
+        {"problems", q.problems},
         {"samples_total", q.samples_total},
         {"samples_used", q.samples_used},
         {"zero_start_s", q.zero_start_s},
@@ -111,6 +120,19 @@ Calibration load_calibration(const std::string& path) {
         o.o_thigh_sd_m = opt_num(q, "o_thigh_sd_m");
         o.o_shank_sd_m = opt_num(q, "o_shank_sd_m");
         o.sign_agreement = opt_num(q, "sign_agreement");
+        o.thigh_motion_rms_rad_s = opt_num(q, "thigh_motion_rms_rad_s");
+        o.shank_motion_rms_rad_s = opt_num(q, "shank_motion_rms_rad_s");
+        o.relative_motion_rms_rad_s = opt_num(q, "relative_motion_rms_rad_s");
+        o.axis_method = q.value("axis_method", std::string());
+        o.hinge_tilt_deg = opt_num(q, "hinge_tilt_deg");
+        if (q.contains("thigh_gyr_bias_rad_s")) o.thigh_gyr_bias_rad_s = get_vec(q, "thigh_gyr_bias_rad_s", path);
+        if (q.contains("shank_gyr_bias_rad_s")) o.shank_gyr_bias_rad_s = get_vec(q, "shank_gyr_bias_rad_s", path);
+        o.verdict = q.value("verdict", std::string("good"));
+        if (q.contains("problems") && q["problems"].is_array()) {
+            for (const auto& p : q["problems"]) {
+                if (p.is_string()) o.problems.push_back(p.get<std::string>());
+            }
+        }
         o.samples_total = q.value("samples_total", std::size_t{0});
         o.samples_used = q.value("samples_used", std::size_t{0});
         o.zero_start_s = q.value("zero_start_s", 0.0);

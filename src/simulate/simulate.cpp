@@ -230,7 +230,8 @@ public:
 
 class CalibrationMotion final : public Motion {
 public:
-    explicit CalibrationMotion(Rng& rng) {
+    CalibrationMotion(Rng& rng, double thigh_scale, double knee_scale)
+        : thigh_scale_(thigh_scale), knee_scale_(knee_scale) {
         flex_ = random_sum(rng, 3, 35.0 * kDeg, 0.3, 1.2);
         abd_ = random_sum(rng, 2, 15.0 * kDeg, 0.3, 1.5);
         rot_ = random_sum(rng, 2, 20.0 * kDeg, 0.3, 1.5);
@@ -241,14 +242,15 @@ public:
     Pose at(double t) const override {
         const Vector3d hip0(0.0, 0.0, kStandingHipHeight);
         if (t <= kStill_s) return {hip0, Matrix3d::Identity(), 0.0};
-        const double tau = t - kStill_s, env = step(tau / 1.0);
-        const double theta = env * 40.0 * kDeg * (1.0 - eval(knee_, tau));
-        const Matrix3d R = thigh_rotation(env * eval(flex_, tau), env * eval(abd_, tau), env * eval(rot_, tau));
-        const Vector3d hip = hip0 + env * Vector3d(eval(hip_[0], tau), eval(hip_[1], tau), eval(hip_[2], tau));
+        const double tau = t - kStill_s, env = step(tau / 1.0), te = env * thigh_scale_;
+        const double theta = knee_scale_ * env * 40.0 * kDeg * (1.0 - eval(knee_, tau));
+        const Matrix3d R = thigh_rotation(te * eval(flex_, tau), te * eval(abd_, tau), te * eval(rot_, tau));
+        const Vector3d hip = hip0 + te * Vector3d(eval(hip_[0], tau), eval(hip_[1], tau), eval(hip_[2], tau));
         return {hip, R, theta};
     }
 
 private:
+    double thigh_scale_, knee_scale_;
     std::vector<Sinusoid> flex_, abd_, rot_, knee_;
     std::array<std::vector<Sinusoid>, 3> hip_;
 };
@@ -441,7 +443,9 @@ SimResult simulate(const SimConfig& config) {
     SimTruth& truth = sim.truth;
     truth.config = config;
     switch (config.motion) {
-    case SimMotion::Calibration: motion = std::make_unique<CalibrationMotion>(motion_rng); break;
+    case SimMotion::Calibration:
+        motion = std::make_unique<CalibrationMotion>(motion_rng, config.thigh_motion_scale, config.knee_motion_scale);
+        break;
     case SimMotion::Walking: {
         auto w = std::make_unique<WalkingMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kDeg);
         truth.heel_strike_s = w->heel_strikes(static_cast<double>(n - 1) * dt);
