@@ -34,7 +34,7 @@ std::size_t count_flag(const AlignedSegment& s, std::uint8_t f);
 
 // calibrate
 void print_calibration(const Calibration& c);
-Calibration run_calibrate(const InputOptions& in, const std::string& zero, const std::string& out);
+Calibration run_calibrate(const InputOptions& in, const CalibrationOptions& options, const std::string& out);
 
 // angle
 struct AngleRun {

@@ -31,8 +31,18 @@ void print_calibration(const Calibration& c) {
                100 * c.o_shank_m.z(), fmt_sd_cm(q.o_shank_sd_m));
     fmt::print("  residual    gyroscope {:.3f} rad/s of {:.3f} rad/s motion, accelerometer {:.3f} m/s^2\n",
                q.axis_rms_rad_s, q.motion_rms_rad_s, q.position_rms_m_s2);
-    fmt::print("  used        {} of {} samples; zero from {:.2f} s to {:.2f} s\n", q.samples_used, q.samples_total,
+    fmt::print("  motion      thigh {:.2f} rad/s, shank {:.2f} rad/s, knee's own rotation {:.2f} rad/s (RMS)\n",
+               q.thigh_motion_rms_rad_s, q.shank_motion_rms_rad_s, q.relative_motion_rms_rad_s);
+    fmt::print("  used        {} of {} samples ({:.0f} %); zero from {:.2f} s to {:.2f} s\n", q.samples_used,
+               q.samples_total, 100.0 * static_cast<double>(q.samples_used) / static_cast<double>(q.samples_total),
                q.zero_start_s, q.zero_end_s);
+    fmt::print("  axes by     {} ({})\n", q.axis_method,
+               q.axis_method == "level"
+                   ? fmt::format("the plain hinge fit tilted {:.0f} deg from horizontal in standing: not anatomical",
+                                 q.hinge_tilt_deg)
+                   : std::string("Seel's gyroscope constraint"));
+    fmt::print("  verdict     {}\n", q.verdict);
+    for (const auto& p : q.problems) fmt::print("    - {}\n", p);
 }
 
 namespace {
@@ -55,12 +65,10 @@ std::optional<std::pair<double, double>> parse_zero(const std::string& s) {
 
 }  // namespace
 
-Calibration run_calibrate(const InputOptions& in, const std::string& zero, const std::string& out) {
+Calibration run_calibrate(const InputOptions& in, const CalibrationOptions& options, const std::string& out) {
     check_output(out, {in.thigh, in.shank});
     const auto segs = read_pair(in);
-    CalibrationOptions co;
-    co.zero_s = parse_zero(zero);
-    const Calibration cal = calibrate(longest(segs), co, {in.thigh, in.shank});
+    const Calibration cal = calibrate(longest(segs), options, {in.thigh, in.shank});
     save_calibration(out, cal);
     fmt::print("calibration written to {}\n", out);
     print_calibration(cal);
@@ -70,11 +78,24 @@ Calibration run_calibrate(const InputOptions& in, const std::string& zero, const
 void register_calibrate(CLI::App& app) {
     auto* cmd = app.add_subcommand("calibrate", "Joint axes, positions and zero from a recording of leg motion");
     static InputOptions in;
-    static std::string zero, out;
+    static std::string zero, out, method = "auto";
+    static CalibrationOptions options;
     add_input_options(cmd, in);
     cmd->add_option("--zero", zero, "Straight-leg period START:END [s] (default: found at the start)");
+    cmd->add_option("--method", method,
+                    "Axis identification: auto | hinge (Seel's gyroscope constraint) | level (principal axes "
+                    "in the horizontal plane of the standing pose, for gait)")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"auto", "hinge", "level"}));
+    cmd->add_flag("--force", options.force, "Write a calibration that fails the quality checks, marked poor");
     cmd->add_option("-o,--output", out, "calibration.json to write")->required();
-    cmd->callback([] { run_calibrate(in, zero, out); });
+    cmd->callback([] {
+        options.zero_s = parse_zero(zero);
+        options.axis_method = method == "hinge" ? AxisMethod::Hinge
+                              : method == "level" ? AxisMethod::Level
+                                                  : AxisMethod::Auto;
+        run_calibrate(in, options, out);
+    });
 }
 
 }  // namespace kneeimu::cli

@@ -65,7 +65,7 @@ void run_demo(const std::string& dir) {
     cin.thigh = cal_prefix + "_thigh.txt";
     cin.shank = cal_prefix + "_shank.txt";
     fmt::print("2. kneeimu calibrate --thigh {} --shank {} -o {}/calibration.json\n", cin.thigh, cin.shank, dir);
-    const Calibration cal = run_calibrate(cin, "", dir + "/calibration.json");
+    const Calibration cal = run_calibrate(cin, {}, dir + "/calibration.json");
     const double e1 = std::acos(std::min(1.0, std::abs(cal.j_thigh.dot(trial.truth.j_thigh)))) * kDeg;
     const double e2 = std::acos(std::min(1.0, std::abs(cal.j_shank.dot(trial.truth.j_shank)))) * kDeg;
     fmt::print("   axis error against the simulated truth: thigh {:.2f} deg, shank {:.2f} deg\n", e1, e2);
