@@ -101,8 +101,7 @@ bool real_walk(Scenario& s) {
     return true;
 }
 
-Metrics score(const Scenario& s, double tau) {
-    KneeAngleParams p;
+Metrics score(const Scenario& s, double tau, KneeAngleParams p = {}) {
     p.fusion_time_constant_s = tau;
     const auto a = estimate_angles(s.trial, s.cal, p);
     std::vector<double> e, r;
@@ -168,6 +167,40 @@ int main() {
     fmt::print("\nLowest summed simulated RMSE at tau = {} s (default: {} s).\n", best_tau,
                KneeAngleParams{}.fusion_time_constant_s);
     if (!have_real) fmt::print("../shared absent: real-data row skipped.\n");
+
+    // Fusion variants, each against the default: what helps stays, what does not is left off.
+    // (Measured and removed: an accelerometer weight falling with | |a~1| - |a~2| |, the
+    // disagreement of the two joint-centre accelerations: it raised the real RMSE at every
+    // scale from 0.5 to 4 m/s^2 and left the simulated one unchanged.)
+    struct Variant {
+        std::string name;
+        KneeAngleParams p;
+    };
+    std::vector<Variant> variants;
+    variants.push_back({"default", {}});
+    {
+        KneeAngleParams p;
+        p.estimate_bias = !p.estimate_bias;
+        variants.push_back({p.estimate_bias ? "with still-period bias estimate" : "without still-period bias estimate", p});
+    }
+    fmt::print("\nFusion variants at tau = {} s: mean simulated RMSE [deg] | real RMSE, offset-removed, r\n\n",
+               KneeAngleParams{}.fusion_time_constant_s);
+    fmt::print("| variant | simulated (mean) | real |\n|---|---|---|\n");
+    for (const auto& v : variants) {
+        double sum = 0;
+        int count = 0;
+        std::string real_txt = "-";
+        for (const auto& s : sc) {
+            const Metrics m = score(s, KneeAngleParams{}.fusion_time_constant_s, v.p);
+            if (s.name.rfind("real", 0) == 0) {
+                real_txt = fmt::format("{:.2f}, {:.2f}, {:.3f}", m.rmse, m.rmse_offset_removed, m.r);
+            } else {
+                sum += m.rmse;
+                ++count;
+            }
+        }
+        fmt::print("| {} | {:.3f} | {} |\n", v.name, sum / count, real_txt);
+    }
     for (const auto& s : sc) {
         if (s.name.rfind("real", 0) == 0) {
             fmt::print("real calibration: axis sd thigh {:.2f} deg, shank {:.2f} deg, {} of {} samples used\n",

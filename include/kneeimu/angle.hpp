@@ -26,6 +26,13 @@ struct KneeAngleParams {
     /// flag kFlagAccUndefined) where the shifted acceleration's part in the joint plane is below
     /// this fraction of its length, i.e. within ~asin(0.2) = 11.5 deg of the axis [-].
     double min_plane_fraction = 0.2;
+    /// Estimate the gyroscope bias of the flexion rate while both segments are still (the knee
+    /// angle cannot change then) and remove it from the fused angle [-].
+    bool estimate_bias = true;
+    double still_gyr_rad_s = 0.05;      ///< "still": |gyr| of both sensors below this [rad/s]
+    double still_acc_dev_m_s2 = 0.5;    ///< "still": | |acc| - 9.81 | of both below this [m/s^2]
+    double still_min_s = 0.5;           ///< still this long before the bias is learned [s]
+    double bias_time_constant_s = 4.0;  ///< averaging time of the bias estimate [s]
 };
 
 /// One output sample.
@@ -43,6 +50,9 @@ struct KneeAngleState {
     double gyr_rad = 0.0;
     std::uint64_t samples = 0;       ///< samples seen since reset
     std::uint64_t acc_samples = 0;   ///< samples with a defined accelerometer angle
+    std::uint64_t still_samples = 0; ///< consecutive still samples up to now
+    std::uint64_t bias_samples = 0;  ///< samples that entered the bias estimate
+    double flex_bias_rad_s = 0.0;    ///< estimated bias of the flexion rate g1.j1 - g2.j2 [rad/s]
     std::array<Eigen::Vector3d, 2> prev_gyr1{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};  ///< last two thigh gyr [rad/s]
     std::array<Eigen::Vector3d, 2> prev_gyr2{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};  ///< last two shank gyr [rad/s]
     Eigen::Vector3d last_rate_rad_s = Eigen::Vector3d::Zero();  ///< (g1.j1, g2.j2, flexion rate)
@@ -68,7 +78,7 @@ private:
     Calibration cal_;
     JointPlanes planes_;
     KneeAngleParams params_;
-    double rate_hz_, dt_s_, gain_;
+    double rate_hz_, dt_s_, gain_, bias_gain_;
     KneeAngleState state_;
 };
 

@@ -24,6 +24,7 @@ KneeAngleEstimator::KneeAngleEstimator(const Calibration& calibration, double ra
         throw Error("", fmt::format("fusion time constant must be >= 0 s, got {}", params.fusion_time_constant_s));
     }
     gain_ = dt_s_ / (params.fusion_time_constant_s + dt_s_);
+    bias_gain_ = dt_s_ / (params.bias_time_constant_s + dt_s_);
     reset();
 }
 
@@ -56,9 +57,24 @@ KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Ei
     // Gyroscope increment (Eq. 4.8, trapezoidal).
     const double rate1 = gyr1.dot(cal_.j_thigh), rate2 = gyr2.dot(cal_.j_shank);
     const double flex_rate = rate1 - rate2;
+
+    // While both segments are still the knee angle cannot change: what the gyroscopes report
+    // about the axis is bias. Averaged (1/k, then exponential) and removed from the fused angle.
+    if (params_.estimate_bias) {
+        const double g0 = 9.81;
+        const bool still = gyr1.norm() < params_.still_gyr_rad_s && gyr2.norm() < params_.still_gyr_rad_s &&
+                           std::abs(acc1.norm() - g0) < params_.still_acc_dev_m_s2 &&
+                           std::abs(acc2.norm() - g0) < params_.still_acc_dev_m_s2;
+        s.still_samples = still ? s.still_samples + 1 : 0;
+        if (static_cast<double>(s.still_samples) >= params_.still_min_s * rate_hz_) {
+            const double k = static_cast<double>(++s.bias_samples);
+            const double g = std::max(bias_gain_, 1.0 / k);
+            s.flex_bias_rad_s += g * (flex_rate - s.flex_bias_rad_s);
+        }
+    }
     if (s.samples > 0) {
         const double step = 0.5 * (flex_rate + s.last_rate_rad_s.z()) * dt_s_;
-        s.fused_rad += step;
+        s.fused_rad += step - s.flex_bias_rad_s * dt_s_;
         s.gyr_rad += step;
     }
 
