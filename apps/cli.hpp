@@ -20,6 +20,12 @@ struct InputOptions {
     double rate_hz = 0.0;
     double max_gap_s = AlignOptions{}.max_gap_s;
     bool split = false;
+    // Issue 7: one recording of several sensors, or a mapping file, instead of --thigh/--shank.
+    std::string recording;         ///< --recording PREFIX (Xsens PREFIX-000_<ID>.txt) or a multi-device file
+    std::string thigh_id, shank_id;  ///< --thigh-id/--shank-id: device id (or APDM label)
+    std::string mapping;           ///< --mapping FILE: thigh=ID, shank=ID [, recording=PREFIX]
+    // Reader options for every format (see kneeimu::ReadOptions).
+    std::string columns, gyr_unit, acc_unit, time_unit;
 };
 void add_input_options(CLI::App* cmd, InputOptions& in);
 
@@ -49,5 +55,6 @@ void register_simulate(CLI::App& app);
 void register_calibrate(CLI::App& app);
 void register_angle(CLI::App& app);
 void register_demo(CLI::App& app);
+void register_info(CLI::App& app);
 
 }  // namespace kneeimu::cli

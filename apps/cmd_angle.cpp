@@ -1,6 +1,7 @@
 // kneeimu angle: the knee flexion angle of a trial, with a calibration.
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -10,8 +11,13 @@
 
 #include "cli.hpp"
 #include "kneeimu/error.hpp"
+#include "kneeimu/mot.hpp"
 
 namespace kneeimu::cli {
+
+namespace {
+KneeSide g_mot_side = KneeSide::right;  // --side: the .mot column (knee_angle_r / knee_angle_l)
+}  // namespace
 
 AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const KneeAngleParams& params,
                    const std::string& out) {
@@ -24,7 +30,10 @@ AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const Kn
                    run.segments.front().rate_hz, cal.rate_hz);
     }
     for (const auto& seg : run.segments) run.tracks.push_back({&seg, estimate_angles(seg, cal, params)});
-    write_angles_csv(out, run.tracks);
+    if (out.size() >= 4 && out.compare(out.size() - 4, 4, ".mot") == 0)
+        write_angles_mot(out, run.tracks, g_mot_side);  // OpenSim, flexion negative
+    else
+        write_angles_csv(out, run.tracks);
     std::size_t n = 0, lost = 0, bad = 0, acc_undef = 0;
     for (const auto& t : run.tracks) {
         n += t.angles.size();
@@ -47,7 +56,10 @@ void register_angle(CLI::App& app) {
     cmd->add_option("--calibration", cal_path, "calibration.json from 'kneeimu calibrate'")->required();
     cmd->add_option("--time-constant", params.fusion_time_constant_s, "Fusion time constant [s]")
         ->capture_default_str()->check(CLI::NonNegativeNumber);
-    cmd->add_option("-o,--output", out, "angles.csv to write")->required();
+    cmd->add_option("-o,--output", out, "angles.csv to write (angles.mot: OpenSim motion file)")->required();
+    cmd->add_option("--side", g_mot_side, "Knee side for .mot output: right (knee_angle_r, default) or left")
+        ->transform(CLI::CheckedTransformer(std::map<std::string, KneeSide>{{"left", KneeSide::left},
+                                                                            {"right", KneeSide::right}}));
     cmd->callback([] { run_angle(in, cal_path, params, out); });
 }
 

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
     register_calibrate(app);
     register_angle(app);
     register_demo(app);
+    register_info(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -2,9 +2,11 @@ find_package(benchmark REQUIRED)
 
 # Speed: per-sample cost of the live estimator and of the calibration.
 add_executable(bench_speed bench_speed.cpp)
-target_link_libraries(bench_speed PRIVATE kneeimu::kneeimu benchmark::benchmark fmt::fmt)
+target_link_libraries(bench_speed PRIVATE kneeimu::angle kneeimu::simulate benchmark::benchmark fmt::fmt)
 
 # Accuracy: error against truth (simulated hinge) for every mounting and fusion time constant.
 add_executable(bench_accuracy bench_accuracy.cpp)
-target_link_libraries(bench_accuracy PRIVATE kneeimu::kneeimu fmt::fmt)
+target_link_libraries(bench_accuracy PRIVATE kneeimu::angle kneeimu::simulate fmt::fmt)
 target_compile_definitions(bench_accuracy PRIVATE KNEEIMU_SHARED_DIR="${KNEEIMU_SHARED_DIR}")
+
+# Live path: update() latency (median, p99), the in-process line path, `kneeimu stream` throughput.

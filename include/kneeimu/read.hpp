@@ -1,7 +1,10 @@
 // Reading stage: sensor files in, ImuRecording out.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "kneeimu/recording.hpp"
 
@@ -36,5 +39,90 @@ ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& op
 /// id is not written into the file (MT Manager 4.x headers have no DeviceId line): name the file
 /// `..._XXXXXXXX.txt` to keep it.
 void write_xsens_text(const std::string& path, const ImuRecording& rec);
+
+
+// ---- Every supported format (issue 7) -------------------------------------------------------
+
+/// The file formats kneeimu reads. Detected from the file's content (see detect_format).
+enum class ImuFormat {
+    xsens_text,       ///< Xsens MT Manager text export (`//` header lines, PacketCounter, Acc_X, Gyr_X)
+    xsens_mtb,        ///< Xsens MT Manager binary log: a stream of Xbus messages (0xFA 0xFF ...)
+    movella_dot_csv,  ///< Movella (Xsens) DOT CSV: PacketCounter,SampleTimeFine[us],...,Acc_X..,Gyr_X[deg/s]..
+    apdm_csv,         ///< APDM Opal CSV (`Format=7` multi-sensor, or the older `Test Name:`/`Sample Rate:` one)
+    apdm_h5,          ///< APDM Opal HDF5 (.h5): /Sensors/<ID>/{Accelerometer,Gyroscope,Time}
+    generic_csv,      ///< any delimited text with a header line; needs ReadOptions::columns
+};
+
+/// Short name used in messages and `kneeimu info`: "xsens-text", "xsens-mtb", "movella-dot-csv",
+/// "apdm-csv", "apdm-h5", "generic-csv".
+const char* format_name(ImuFormat f);
+
+/// Options of read_imu (all optional).
+struct ReadOptions {
+    /// Sample rate for files that do not state it [Hz]; if the file states one and this differs
+    /// by more than 1%, that is an error (as for read_xsens_text).
+    double rate_hz = 0.0;
+    /// Device to take from a multi-device file (Xsens .mtb, APDM): its id (e.g. "00B421AF",
+    /// "5718") or, for APDM, its label ("Right Ankle", "Upper"); case-insensitive. Empty: the
+    /// file must hold exactly one device (else the error lists the devices found).
+    std::string device;
+    /// Generic CSV: column mapping "time=t,acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=gz"
+    /// (optional key counter=...). Keys are kneeimu's, values the file's header names. Giving it
+    /// reads the file as generic CSV.
+    std::string columns;
+    /// Unit of the gyroscope columns: "rad/s" or "deg/s". Generic CSV: default rad/s. Other
+    /// formats: the file's unit is known; giving a different one is an error (wrong file/unit).
+    std::string gyr_unit;
+    /// Unit of the accelerometer columns: "m/s^2" or "g". Same rules as gyr_unit.
+    std::string acc_unit;
+    /// Unit of the generic CSV time column: "s" (default), "ms" or "us".
+    std::string time_unit;
+};
+
+/// The format of `path` from its first bytes and lines (not its name, except to tell an Xsens
+/// text export without `//` header from a DOT CSV: `.txt` is Xsens). Throws kneeimu::Error
+/// saying what was found when the content is none of the formats.
+ImuFormat detect_format(const std::string& path);
+
+/// Reads one IMU from any supported file (format detected from content). Throws kneeimu::Error
+/// for a malformed file, a missing channel, a unit mismatch, or a device that must be chosen.
+ImuRecording read_imu(const std::string& path, const ReadOptions& options = {});
+
+/// Reads `path` as `format`; if its content is another format, the error names both
+/// ("expected apdm-csv, found xsens-mtb").
+ImuRecording read_imu_as(const std::string& path, ImuFormat format, const ReadOptions& options = {});
+
+/// Every device in `path` (one for single-sensor formats).
+std::vector<ImuRecording> read_imu_all(const std::string& path, const ReadOptions& options = {});
+
+/// Reads an Xsens .mtb (MTData2 with Acceleration 0x4020 and RateOfTurn 0x8020, any precision).
+/// An Awinda .mtb holding only AwindaSnapshot packets is an error telling the user to export
+/// text from MT Manager (use probe_imu to see what it holds).
+std::vector<ImuRecording> read_xsens_mtb(const std::string& path, const ReadOptions& options = {});
+
+/// What one device of a file holds (for `kneeimu info`).
+struct DeviceSummary {
+    std::string device_id;
+    std::string label;                  ///< APDM label ("Right Upper Leg"); may be empty
+    double rate_hz = 0.0;
+    std::string rate_origin;            ///< where the rate came from ("Configuration message", ...)
+    std::vector<std::string> channels;  ///< e.g. "Acc_X,Acc_Y,Acc_Z [m/s^2]"
+    std::size_t samples = 0;
+    double duration_s = 0.0;            ///< (last counter - first counter) / rate
+    std::int64_t first_counter = 0, last_counter = 0;
+    std::size_t lost_packets = 0;       ///< counter gaps
+    std::size_t bad_values = 0;         ///< NaN/Inf acc/gyr components
+    bool readable = true;               ///< false: no SI acc/gyr (Awinda snapshots only)
+    std::string note;
+};
+struct FileSummary {
+    std::string path;
+    ImuFormat format = ImuFormat::xsens_text;
+    std::vector<DeviceSummary> devices;
+    std::vector<std::string> notes;
+};
+
+/// Summary of every device in `path`; works for an Awinda snapshot-only .mtb too.
+FileSummary probe_imu(const std::string& path, const ReadOptions& options = {});
 
 }  // namespace kneeimu

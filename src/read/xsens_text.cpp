@@ -21,86 +21,23 @@
 #include <fmt/format.h>
 
 #include "kneeimu/error.hpp"
+#include "read/text_util.hpp"
 #include "util/atomic_write.hpp"
 
 namespace kneeimu {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using detail::detect_delimiter;
+using detail::iequals;
+using detail::is_missing_value;
+using detail::kNaN;
+using detail::parse_double;
+using detail::read_whole_file;
+using detail::split;
+using detail::trim;
+
 constexpr double kTicksPerSecond = 10000.0;  // SampleTimeFine unit: 100 us
 constexpr double kMaxRateHz = 10000.0;
-
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
-    while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-    return s;
-}
-
-bool iequals(std::string_view a, std::string_view b) {
-    if (a.size() != b.size()) return false;
-    for (std::size_t i = 0; i < a.size(); ++i) {
-        char x = a[i], y = b[i];
-        if (x >= 'A' && x <= 'Z') x = static_cast<char>(x - 'A' + 'a');
-        if (y >= 'A' && y <= 'Z') y = static_cast<char>(y - 'A' + 'a');
-        if (x != y) return false;
-    }
-    return true;
-}
-
-/// Blank and the spellings of NaN/Inf that exports use: all stored as NaN.
-bool is_missing_value(std::string_view f) {
-    if (f.empty()) return true;
-    if (f.front() == '+' || f.front() == '-') f.remove_prefix(1);
-    return iequals(f, "nan") || iequals(f, "inf") || iequals(f, "infinity") || iequals(f, "1.#IND") ||
-           iequals(f, "1.#INF") || iequals(f, "1.#QNAN");
-}
-
-/// Parses a whole (trimmed) field as a double. `decimal_comma` accepts "9,81" (semicolon- or
-/// tab-delimited exports made with a comma decimal separator). Returns nullopt if unparsable.
-std::optional<double> parse_double(std::string_view f, bool decimal_comma) {
-    if (!f.empty() && f.front() == '+') f.remove_prefix(1);  // fast_float 3.x rejects a leading '+'
-    if (f.empty()) return std::nullopt;
-    double v = 0.0;
-    const char* end = f.data() + f.size();
-    fast_float::from_chars_result r;
-    if (decimal_comma && f.find(',') != std::string_view::npos) {
-        const fast_float::parse_options opt{fast_float::chars_format::general, ','};
-        r = fast_float::from_chars_advanced(f.data(), end, v, opt);
-    } else {
-        r = fast_float::from_chars(f.data(), end, v);
-    }
-    if (r.ec != std::errc() || r.ptr != end) return std::nullopt;
-    return v;
-}
-
-/// Splits on the single delimiter character; consecutive delimiters give empty fields.
-void split(std::string_view line, char delim, std::vector<std::string_view>& out) {
-    out.clear();
-    std::size_t start = 0;
-    while (true) {
-        const std::size_t pos = line.find(delim, start);
-        if (pos == std::string_view::npos) {
-            out.push_back(line.substr(start));
-            return;
-        }
-        out.push_back(line.substr(start, pos - start));
-        start = pos + 1;
-    }
-}
-
-char detect_delimiter(std::string_view header) {
-    const std::array<char, 3> candidates{'\t', ';', ','};
-    char best = ' ';
-    std::size_t best_count = 0;
-    for (char c : candidates) {
-        const auto n = static_cast<std::size_t>(std::count(header.begin(), header.end(), c));
-        if (n > best_count) {
-            best = c;
-            best_count = n;
-        }
-    }
-    return best;  // single space when none of the others occurs
-}
 
 std::string file_name_device_id(const std::string& path) {
     const std::string name = std::filesystem::path(path).filename().string();
@@ -114,18 +51,6 @@ std::string file_name_device_id(const std::string& path) {
     for (char c : id)
         if (!std::isxdigit(static_cast<unsigned char>(c))) return {};
     return id;
-}
-
-std::string read_whole_file(const std::string& path) {
-    namespace fs = std::filesystem;
-    std::error_code ec;
-    if (!fs::exists(path, ec)) throw Error(path, "no such file");
-    if (fs::is_directory(path, ec)) throw Error(path, "is a directory, not an Xsens text export");
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(path, "cannot open for reading");
-    std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (in.bad()) throw Error(path, "read error");
-    return data;
 }
 
 struct Column {

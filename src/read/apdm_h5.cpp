@@ -1,0 +1,143 @@
+// Reading stage: APDM Opal HDF5 (.h5) files, through the HDF5 C API.
+// Layout: /Sensors/<ID>/Accelerometer (N x 3, m/s^2), /Sensors/<ID>/Gyroscope (N x 3, rad/s),
+// /Sensors/<ID>/Time (N, microseconds), /Sensors/<ID>/Configuration with attribute "Label 0".
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <hdf5.h>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/read.hpp"
+#include "read/readers.hpp"
+
+namespace kneeimu::detail {
+namespace {
+
+/// Closes an HDF5 handle on scope exit.
+struct H5Handle {
+    hid_t id = -1;
+    herr_t (*close)(hid_t) = nullptr;
+    H5Handle(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
+    ~H5Handle() {
+        if (id >= 0 && close) close(id);
+    }
+    H5Handle(const H5Handle&) = delete;
+    H5Handle& operator=(const H5Handle&) = delete;
+};
+
+/// Reads a dataset as doubles; returns dims.
+std::vector<double> read_doubles(hid_t group, const char* name, std::vector<hsize_t>& dims, const std::string& where) {
+    if (H5Lexists(group, name, H5P_DEFAULT) <= 0) throw Error(where, fmt::format("no dataset {}", name));
+    H5Handle ds(H5Dopen2(group, name, H5P_DEFAULT), H5Dclose);
+    if (ds.id < 0) throw Error(where, fmt::format("cannot open dataset {}", name));
+    H5Handle sp(H5Dget_space(ds.id), H5Sclose);
+    const int rank = H5Sget_simple_extent_ndims(sp.id);
+    if (rank < 1 || rank > 2) throw Error(where, fmt::format("dataset {} has rank {}, expected 1 or 2", name, rank));
+    dims.assign(static_cast<std::size_t>(rank), 0);
+    H5Sget_simple_extent_dims(sp.id, dims.data(), nullptr);
+    std::size_t n = 1;
+    for (auto d : dims) n *= static_cast<std::size_t>(d);
+    std::vector<double> v(n);
+    if (n > 0 && H5Dread(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+        throw Error(where, fmt::format("cannot read dataset {} as numbers", name));
+    return v;
+}
+
+std::string read_label(hid_t sensor) {
+    if (H5Lexists(sensor, "Configuration", H5P_DEFAULT) <= 0) return {};
+    H5Handle obj(H5Oopen(sensor, "Configuration", H5P_DEFAULT), H5Oclose);
+    if (obj.id < 0 || H5Aexists(obj.id, "Label 0") <= 0) return {};
+    H5Handle at(H5Aopen(obj.id, "Label 0", H5P_DEFAULT), H5Aclose);
+    H5Handle ty(H5Aget_type(at.id), H5Tclose);
+    if (H5Tget_class(ty.id) != H5T_STRING) return {};
+    if (H5Tis_variable_str(ty.id) > 0) {
+        char* s = nullptr;
+        H5Handle mt(H5Tcopy(H5T_C_S1), H5Tclose);
+        H5Tset_size(mt.id, H5T_VARIABLE);
+        if (H5Aread(at.id, mt.id, &s) < 0 || !s) return {};
+        std::string r(s);
+        H5free_memory(s);
+        return r;
+    }
+    const std::size_t sz = H5Tget_size(ty.id);
+    std::string r(sz, '\0');
+    if (H5Aread(at.id, ty.id, r.data()) < 0) return {};
+    r.resize(std::strlen(r.c_str()));
+    while (!r.empty() && r.back() == ' ') r.pop_back();
+    return r;
+}
+
+}  // namespace
+
+MultiRead read_apdm_h5_devices(const std::string& path, const ReadOptions& o) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported as kneeimu::Error
+    if (H5Fis_hdf5(path.c_str()) <= 0) throw Error(path, "not an HDF5 file");
+    H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (file.id < 0) throw Error(path, "cannot open as HDF5");
+    if (H5Lexists(file.id, "Sensors", H5P_DEFAULT) <= 0)
+        throw Error(path, "HDF5 file without a /Sensors group: not an APDM Opal .h5");
+    H5Handle sensors(H5Gopen2(file.id, "Sensors", H5P_DEFAULT), H5Gclose);
+    H5G_info_t info;
+    H5Gget_info(sensors.id, &info);
+    MultiRead out;
+    for (hsize_t i = 0; i < info.nlinks; ++i) {
+        char name[256] = {0};
+        H5Lget_name_by_idx(sensors.id, ".", H5_INDEX_NAME, H5_ITER_INC, i, name, sizeof name, H5P_DEFAULT);
+        const std::string where = fmt::format("{}:/Sensors/{}", path, name);
+        H5Handle s(H5Gopen2(sensors.id, name, H5P_DEFAULT), H5Gclose);
+        if (s.id < 0) continue;
+        std::vector<hsize_t> da, dg, dt;
+        if (H5Lexists(s.id, "Accelerometer", H5P_DEFAULT) <= 0 || H5Lexists(s.id, "Gyroscope", H5P_DEFAULT) <= 0)
+            throw Error(where, fmt::format("no {} dataset: kneeimu needs Accelerometer and Gyroscope",
+                                           H5Lexists(s.id, "Accelerometer", H5P_DEFAULT) <= 0 ? "Accelerometer"
+                                                                                               : "Gyroscope"));
+        const auto acc = read_doubles(s.id, "Accelerometer", da, where);
+        const auto gyr = read_doubles(s.id, "Gyroscope", dg, where);
+        const auto t = read_doubles(s.id, "Time", dt, where);
+        if (da.size() != 2 || da[1] != 3 || dg.size() != 2 || dg[1] != 3)
+            throw Error(where, "Accelerometer and Gyroscope must be N x 3");
+        if (da[0] != dg[0] || t.size() != da[0])
+            throw Error(where, fmt::format("Accelerometer ({}), Gyroscope ({}) and Time ({}) lengths differ", da[0],
+                                           dg[0], t.size()));
+        DeviceRead dr;
+        ImuRecording& r = dr.rec;
+        r.source = path;
+        r.device_id = name;
+        dr.label = read_label(s.id);
+        std::vector<double> ts(t.size());
+        for (std::size_t k = 0; k < t.size(); ++k) ts[k] = (t[k] - t.front()) * 1e-6;  // offset first: epoch us
+        for (std::size_t k = 0; k < t.size(); ++k) {
+            Eigen::Vector3d a(acc[3 * k], acc[3 * k + 1], acc[3 * k + 2]);
+            Eigen::Vector3d g(gyr[3 * k], gyr[3 * k + 1], gyr[3 * k + 2]);
+            for (int c = 0; c < 3; ++c) {
+                if (!std::isfinite(a[c])) a[c] = std::nan("");
+                if (!std::isfinite(g[c])) g[c] = std::nan("");
+            }
+            r.acc_m_s2.push_back(a);
+            r.gyr_rad_s.push_back(g);
+            r.line.push_back(k + 1);  // sample index
+        }
+        if (r.acc_m_s2.empty()) throw Error(where, "no samples");
+        std::vector<double> d;
+        for (std::size_t k = 1; k < ts.size(); ++k)
+            if (ts[k] > ts[k - 1]) d.push_back(ts[k] - ts[k - 1]);
+        double file_rate = 0.0;
+        if (!d.empty()) {
+            std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
+            file_rate = 1.0 / d[d.size() / 2];
+        }
+        r.rate_hz = resolve_rate(where, file_rate, "its Time dataset", o.rate_hz);
+        counters_from_time(r, ts);
+        dr.rate_origin = file_rate > 0 ? "Time dataset" : "--rate";
+        dr.channels = {"Accelerometer [m/s^2]", "Gyroscope [rad/s]"};
+        out.devices.push_back(std::move(dr));
+    }
+    if (out.devices.empty()) throw Error(path, "/Sensors holds no sensor group");
+    return out;
+}
+
+}  // namespace kneeimu::detail

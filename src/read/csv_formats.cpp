@@ -1,0 +1,417 @@
+// Reading stage: Movella DOT CSV, APDM Opal CSV (both layouts) and generic CSV with a mapping.
+#include <algorithm>
+#include <cmath>
+#include <array>
+#include <cstdint>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/read.hpp"
+#include "read/readers.hpp"
+#include "read/text_util.hpp"
+
+namespace kneeimu::detail {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kG = 9.80665;
+
+std::string lower(std::string_view s) {
+    std::string r(s);
+    for (auto& c : r) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return r;
+}
+
+/// A field as a number (NaN for blank/NaN/Inf); throws naming the line and column otherwise.
+double number(std::string_view f, const std::string& where, std::string_view col, bool decimal_comma = false) {
+    f = trim(f);
+    if (is_missing_value(f)) return kNaN;
+    const auto v = parse_double(f, decimal_comma);
+    if (!v) throw Error(where, fmt::format("column {}: cannot read '{}' as a number", col, f));
+    return std::isfinite(*v) ? *v : kNaN;
+}
+
+std::ptrdiff_t find_col(const std::vector<std::string_view>& h, std::string_view name) {
+    for (std::size_t i = 0; i < h.size(); ++i)
+        if (iequals(trim(h[i]), name)) return static_cast<std::ptrdiff_t>(i);
+    return -1;
+}
+
+double gyr_factor(const std::string& unit, const std::string& where) {
+    const std::string u = lower(trim(unit));
+    if (u.empty() || u == "rad/s") return 1.0;
+    if (u == "deg/s" || u == "dps" || u == "°/s") return kDeg;
+    throw Error(where, fmt::format("unknown gyroscope unit '{}': use rad/s or deg/s", unit));
+}
+double acc_factor(const std::string& unit, const std::string& where) {
+    const std::string u = lower(trim(unit));
+    if (u.empty() || u == "m/s^2" || u == "m/s2" || u == "m/s²") return 1.0;
+    if (u == "g") return kG;
+    throw Error(where, fmt::format("unknown accelerometer unit '{}': use m/s^2 or g", unit));
+}
+
+}  // namespace
+
+// ---- Movella DOT --------------------------------------------------------------------------
+MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
+    const std::string data = read_whole_file(path, "a Movella DOT CSV");
+    const auto lines = split_lines(data);
+    DeviceRead dr;
+    ImuRecording& rec = dr.rec;
+    rec.source = path;
+    dr.gyr_unit = "deg/s";
+    std::size_t hl = lines.size();
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        const auto l = trim(lines[i]);
+        if (l.empty()) continue;
+        if (lower(l).find("packetcounter") != std::string::npos) {
+            hl = i;
+            break;
+        }
+        // metadata before the header: "Key: value" or "Key,value"
+        const auto sep = l.find_first_of(":,");
+        if (sep != std::string_view::npos) {
+            const std::string key = lower(trim(l.substr(0, sep)));
+            std::string_view val = trim(l.substr(sep + 1));
+            if (!val.empty() && val.front() == ',') val = trim(val.substr(1));
+            if (key.find("tag") != std::string::npos || key.find("device") != std::string::npos ||
+                key.find("mac") != std::string::npos || key.find("address") != std::string::npos)
+                if (rec.device_id.empty()) rec.device_id = std::string(val);
+        }
+    }
+    if (hl == lines.size())
+        throw Error(path, "no header line with PacketCounter: not a Movella DOT CSV export");
+    std::vector<std::string_view> h, f;
+    split(lines[hl], ',', h);
+    const std::string hwhere = fmt::format("{}:{}", path, hl + 1);
+    const auto pc = find_col(h, "PacketCounter"), stf = find_col(h, "SampleTimeFine");
+    std::array<std::ptrdiff_t, 3> acc{find_col(h, "Acc_X"), find_col(h, "Acc_Y"), find_col(h, "Acc_Z")};
+    std::array<std::ptrdiff_t, 3> gyr{find_col(h, "Gyr_X"), find_col(h, "Gyr_Y"), find_col(h, "Gyr_Z")};
+    for (int k = 0; k < 3; ++k) {
+        if (acc[k] < 0 || gyr[k] < 0)
+            throw Error(hwhere, fmt::format("no column {}: kneeimu needs Acc_X..Z and Gyr_X..Z; record the DOT in a "
+                                            "payload mode that includes acceleration and angular velocity (e.g. "
+                                            "Custom Mode 4/5) and export them",
+                                            acc[k] < 0 ? "Acc_" + std::string(1, char('X' + k))
+                                                       : "Gyr_" + std::string(1, char('X' + k))));
+    }
+    const double gf = kDeg;  // DOT gyroscope: deg/s
+    std::vector<double> stf_v;
+    std::int64_t c = 0;
+    std::optional<std::uint32_t> prev;
+    for (std::size_t i = hl + 1; i < lines.size(); ++i) {
+        if (trim(lines[i]).empty()) continue;
+        const std::string where = fmt::format("{}:{}", path, i + 1);
+        split(lines[i], ',', f);
+        std::size_t need = 0;
+        for (auto x : {pc, stf, acc[0], acc[1], acc[2], gyr[0], gyr[1], gyr[2]})
+            if (x >= 0) need = std::max(need, std::size_t(x) + 1);
+        if (f.size() < need)
+            throw Error(where, fmt::format("row has {} fields, the header (line {}) needs {}", f.size(), hl + 1, need));
+        if (pc >= 0) {
+            const double v = number(f[pc], where, "PacketCounter");
+            if (!(v >= 0 && v <= 4294967295.0 && v == std::floor(v)))
+                throw Error(where, fmt::format("column PacketCounter: '{}' is not a packet counter", trim(f[pc])));
+            const auto raw = static_cast<std::uint32_t>(v);
+            if (prev) {
+                const std::uint32_t d = raw - *prev;  // uint32 wrap
+                if (d == 0) throw Error(where, fmt::format("PacketCounter {} repeats the previous row", raw));
+                c += d;
+            } else {
+                c = raw;
+            }
+            prev = raw;
+        } else {
+            c = static_cast<std::int64_t>(rec.size());
+        }
+        if (stf >= 0) stf_v.push_back(number(f[stf], where, "SampleTimeFine"));
+        Eigen::Vector3d a, g;
+        for (int k = 0; k < 3; ++k) {
+            a[k] = number(f[acc[k]], where, h[acc[k]]);
+            g[k] = number(f[gyr[k]], where, h[gyr[k]]) * gf;
+        }
+        rec.counter.push_back(c);
+        rec.acc_m_s2.push_back(a);
+        rec.gyr_rad_s.push_back(g);
+        rec.line.push_back(i + 1);
+    }
+    if (rec.counter.empty()) throw Error(path, fmt::format("no data rows after the header (line {})", hl + 1));
+    double file_rate = 0.0;
+    if (!stf_v.empty()) {
+        std::vector<double> per;
+        for (std::size_t i = 1; i < stf_v.size(); ++i)
+            if (std::isfinite(stf_v[i]) && std::isfinite(stf_v[i - 1]) && rec.counter[i] > rec.counter[i - 1]) {
+                const auto dt = static_cast<std::uint32_t>(static_cast<std::uint32_t>(stf_v[i]) -
+                                                           static_cast<std::uint32_t>(stf_v[i - 1]));
+                per.push_back(double(dt) / double(rec.counter[i] - rec.counter[i - 1]));
+            }
+        if (!per.empty()) {
+            auto mid = per.begin() + static_cast<std::ptrdiff_t>(per.size() / 2);
+            std::nth_element(per.begin(), mid, per.end());
+            if (*mid > 0) file_rate = 1e6 / *mid;  // DOT SampleTimeFine: microseconds
+        }
+    }
+    rec.rate_hz = resolve_rate(path, file_rate, "its SampleTimeFine column (microseconds)", o.rate_hz);
+    dr.rate_origin = file_rate > 0 ? "SampleTimeFine (us)" : "--rate";
+    dr.channels = {"Acc_X,Acc_Y,Acc_Z [m/s^2]", "Gyr_X,Gyr_Y,Gyr_Z [deg/s]"};
+    MultiRead out;
+    out.devices.push_back(std::move(dr));
+    return out;
+}
+
+// ---- APDM CSV -----------------------------------------------------------------------------
+MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o) {
+    const std::string data = read_whole_file(path, "an APDM CSV export");
+    const auto lines = split_lines(data);
+    std::vector<std::string_view> f;
+    MultiRead out;
+    struct Sensor {
+        std::string id, label;
+        std::array<std::ptrdiff_t, 3> acc{-1, -1, -1}, gyr{-1, -1, -1};
+        double af = 1.0, gf = 1.0;
+        std::string au = "m/s^2", gu = "rad/s";
+    };
+    std::vector<Sensor> sensors;
+    std::size_t first_data = 0;
+    double time_scale = 1.0;  // to seconds
+    double stated_rate = 0.0;
+    if (lines.empty()) throw Error(path, "empty file");
+    if (istarts_with(trim(lines[0]), "Format=")) {
+        // Format=7: line 1 ids/labels, line 2 groups, line 3 axes, then data; time in microseconds.
+        if (lines.size() < 4) throw Error(path, "APDM Format=7 CSV with fewer than 4 lines");
+        std::vector<std::string_view> ids, groups;
+        split(lines[0], ',', ids);
+        split(lines[1], ',', groups);
+        if (groups.empty() || !iequals(trim(groups[0]), "Time"))
+            throw Error(path + ":2", "APDM Format=7 CSV: expected the group header to start with 'Time'");
+        std::size_t acc_seen = 0;
+        for (std::size_t i = 1; i < groups.size(); ++i) {
+            if (iequals(trim(groups[i]), "Accelerometer")) {
+                Sensor s;
+                s.id = i < ids.size() ? std::string(trim(ids[i])) : fmt::format("sensor{}", acc_seen + 1);
+                s.label = i + 3 < ids.size() ? std::string(trim(ids[i + 3])) : "";
+                s.acc = {std::ptrdiff_t(i), std::ptrdiff_t(i + 1), std::ptrdiff_t(i + 2)};
+                sensors.push_back(s);
+                ++acc_seen;
+            } else if (iequals(trim(groups[i]), "Gyroscope") && !sensors.empty()) {
+                sensors.back().gyr = {std::ptrdiff_t(i), std::ptrdiff_t(i + 1), std::ptrdiff_t(i + 2)};
+            }
+        }
+        first_data = 3;
+        time_scale = 1e-6;
+    } else {
+        // Older layout: "Test Name:", "Sample Rate:,128,Hz", a column line "Time,Seg/Acceleration/X,...",
+        // a units row.
+        std::size_t hl = lines.size();
+        for (std::size_t i = 0; i < lines.size() && i < 50; ++i) {
+            split(lines[i], ',', f);
+            if (!f.empty() && istarts_with(trim(f[0]), "Sample Rate") && f.size() > 1) {
+                if (auto r = parse_double(trim(f[1]), false)) stated_rate = *r;
+            }
+            if (!f.empty() && iequals(trim(f[0]), "Time") && lines[i].find("/Acceleration/") != std::string::npos) {
+                hl = i;
+                break;
+            }
+        }
+        if (hl == lines.size())
+            throw Error(path, "no column line 'Time,<sensor>/Acceleration/X,...': not an APDM CSV export");
+        std::vector<std::string_view> h, units;
+        split(lines[hl], ',', h);
+        if (hl + 1 < lines.size()) split(lines[hl + 1], ',', units);
+        const bool has_units = !units.empty() && iequals(trim(units[0]), "s");
+        std::map<std::string, std::size_t> by_name;
+        for (std::size_t i = 1; i < h.size(); ++i) {
+            const std::string name(trim(h[i]));
+            const auto s1 = name.find('/');
+            if (s1 == std::string::npos) continue;
+            const std::string seg = name.substr(0, s1), rest = name.substr(s1 + 1);
+            int axis = -1;
+            if (rest.size() > 2 && rest[rest.size() - 2] == '/') axis = rest.back() - 'X';
+            if (axis < 0 || axis > 2) continue;
+            const std::string q = rest.substr(0, rest.size() - 2);
+            const bool is_acc = iequals(q, "Acceleration"), is_gyr = iequals(q, "Angular Velocity");
+            if (!is_acc && !is_gyr) continue;
+            if (!by_name.count(seg)) {
+                by_name[seg] = sensors.size();
+                Sensor s;
+                s.id = seg;
+                s.label = seg;
+                sensors.push_back(s);
+            }
+            Sensor& s = sensors[by_name[seg]];
+            const std::string u = has_units && i < units.size() ? std::string(trim(units[i])) : "";
+            const std::string where = fmt::format("{}:{}", path, hl + 2);
+            (is_acc ? s.acc : s.gyr)[axis] = std::ptrdiff_t(i);
+            if (is_acc && !u.empty()) {
+                s.af = acc_factor(u, where);
+                s.au = u;
+            }
+            if (is_gyr && !u.empty()) {
+                s.gf = gyr_factor(u, where);
+                s.gu = u;
+            }
+        }
+        first_data = hl + (has_units ? 2 : 1);
+    }
+    if (sensors.empty()) throw Error(path, "APDM CSV without accelerometer columns");
+    for (const auto& s : sensors)
+        for (int k = 0; k < 3; ++k)
+            if (s.acc[k] < 0 || s.gyr[k] < 0)
+                throw Error(path, fmt::format("sensor {}: no {} {} column: kneeimu needs accelerometer and gyroscope",
+                                              s.id, s.acc[k] < 0 ? "accelerometer" : "gyroscope", char('X' + k)));
+    // Data
+    std::vector<double> t;
+    std::vector<ImuRecording> recs(sensors.size());
+    for (std::size_t i = first_data; i < lines.size(); ++i) {
+        if (trim(lines[i]).empty()) continue;
+        const std::string where = fmt::format("{}:{}", path, i + 1);
+        split(lines[i], ',', f);
+        const double ti = number(f[0], where, "Time");
+        if (std::isnan(ti)) throw Error(where, "blank or NaN time");
+        t.push_back(ti);
+        for (std::size_t s = 0; s < sensors.size(); ++s) {
+            const Sensor& S = sensors[s];
+            Eigen::Vector3d a, g;
+            for (int k = 0; k < 3; ++k) {
+                if (std::size_t(std::max(S.acc[k], S.gyr[k])) >= f.size())
+                    throw Error(where, fmt::format("row has {} fields: sensor {} columns are missing", f.size(), S.id));
+                a[k] = number(f[S.acc[k]], where, "acc") * S.af;
+                g[k] = number(f[S.gyr[k]], where, "gyro") * S.gf;
+            }
+            recs[s].acc_m_s2.push_back(a);
+            recs[s].gyr_rad_s.push_back(g);
+            recs[s].line.push_back(i + 1);
+        }
+    }
+    if (t.empty()) throw Error(path, "no data rows");
+    const double t_first = t.front();
+    for (auto& x : t) x = (x - t_first) * time_scale;  // offset first: epoch microseconds
+    const auto step = median_step(t);
+    double file_rate = stated_rate > 0 ? stated_rate : (step ? 1.0 / *step : 0.0);
+    const char* origin = stated_rate > 0 ? "its 'Sample Rate:' line" : "its Time column";
+    const double rate = resolve_rate(path, file_rate, origin, o.rate_hz);
+    for (std::size_t s = 0; s < sensors.size(); ++s) {
+        DeviceRead dr;
+        dr.rec = std::move(recs[s]);
+        dr.rec.source = path;
+        dr.rec.device_id = sensors[s].id;
+        dr.rec.rate_hz = rate;
+        counters_from_time(dr.rec, t);
+        dr.label = sensors[s].label;
+        dr.acc_unit = sensors[s].au;
+        dr.gyr_unit = sensors[s].gu;
+        dr.rate_origin = file_rate > 0 ? origin : "--rate";
+        dr.channels = {fmt::format("Accelerometer X,Y,Z [{}]", sensors[s].au),
+                       fmt::format("Gyroscope X,Y,Z [{}]", sensors[s].gu)};
+        out.devices.push_back(std::move(dr));
+    }
+    return out;
+}
+
+// ---- Generic CSV --------------------------------------------------------------------------
+MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o) {
+    if (o.columns.empty())
+        throw Error(path, "generic CSV (no known header): give the column mapping, e.g. --columns "
+                          "time=t,acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=gz, and --gyr-unit");
+    std::map<std::string, std::string> map;
+    {
+        std::vector<std::string_view> kv;
+        split(o.columns, ',', kv);
+        for (auto p : kv) {
+            const auto eq = p.find('=');
+            if (eq == std::string_view::npos)
+                throw Error("--columns", fmt::format("'{}' is not key=column", p));
+            const std::string key = lower(trim(p.substr(0, eq)));
+            static const std::vector<std::string> keys{"time",  "counter", "acc_x", "acc_y",
+                                                       "acc_z", "gyr_x",   "gyr_y", "gyr_z"};
+            if (std::find(keys.begin(), keys.end(), key) == keys.end())
+                throw Error("--columns", fmt::format("unknown key '{}': use time, counter, acc_x, acc_y, acc_z, "
+                                                     "gyr_x, gyr_y, gyr_z",
+                                                     key));
+            map[key] = std::string(trim(p.substr(eq + 1)));
+        }
+        for (const char* k : {"acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"})
+            if (!map.count(k)) throw Error("--columns", fmt::format("no mapping for {}", k));
+    }
+    const double gf = gyr_factor(o.gyr_unit, "--gyr-unit");
+    const double af = acc_factor(o.acc_unit, "--acc-unit");
+    double ts = 1.0;
+    {
+        const std::string tu = lower(trim(o.time_unit));
+        if (tu == "ms") ts = 1e-3;
+        else if (tu == "us") ts = 1e-6;
+        else if (!tu.empty() && tu != "s") throw Error("--time-unit", fmt::format("unknown unit '{}': s, ms or us", tu));
+    }
+    const std::string data = read_whole_file(path, "a CSV file");
+    const auto lines = split_lines(data);
+    std::size_t hl = 0;
+    while (hl < lines.size() && (trim(lines[hl]).empty() || lines[hl].substr(0, 1) == "#")) ++hl;
+    if (hl == lines.size()) throw Error(path, "no header line");
+    const char delim = detect_delimiter(lines[hl]);
+    std::vector<std::string_view> h, f;
+    split(lines[hl], delim, h);
+    std::map<std::string, std::ptrdiff_t> col;
+    for (const auto& [k, name] : map) {
+        const auto c = find_col(h, name);
+        if (c < 0) {
+            std::string have;
+            for (auto x : h) have += (have.empty() ? "" : ", ") + std::string(trim(x));
+            throw Error(fmt::format("{}:{}", path, hl + 1),
+                        fmt::format("no column '{}' (for {}); the header has: {}", name, k, have));
+        }
+        col[k] = c;
+    }
+    DeviceRead dr;
+    ImuRecording& rec = dr.rec;
+    rec.source = path;
+    std::vector<double> t;
+    for (std::size_t i = hl + 1; i < lines.size(); ++i) {
+        if (trim(lines[i]).empty() || lines[i].substr(0, 1) == "#") continue;
+        const std::string where = fmt::format("{}:{}", path, i + 1);
+        split(lines[i], delim, f);
+        for (const auto& [k, c] : col)
+            if (std::size_t(c) >= f.size())
+                throw Error(where, fmt::format("row has {} fields: column '{}' ({}) is missing", f.size(), map[k], k));
+        auto v = [&](const char* k) { return number(f[col[k]], where, map[k], delim != ','); };
+        if (col.count("time")) t.push_back(v("time") * ts);
+        if (col.count("counter")) {
+            const double c = v("counter");
+            if (!std::isfinite(c) || c != std::floor(c))
+                throw Error(where, fmt::format("counter '{}' is not an integer", trim(f[col["counter"]])));
+            if (!rec.counter.empty() && c <= double(rec.counter.back()))
+                throw Error(where, "counter does not increase");
+            rec.counter.push_back(static_cast<std::int64_t>(c));
+        }
+        rec.acc_m_s2.emplace_back(v("acc_x") * af, v("acc_y") * af, v("acc_z") * af);
+        rec.gyr_rad_s.emplace_back(v("gyr_x") * gf, v("gyr_y") * gf, v("gyr_z") * gf);
+        rec.line.push_back(i + 1);
+    }
+    if (rec.acc_m_s2.empty()) throw Error(path, "no data rows");
+    double file_rate = 0.0;
+    if (!t.empty())
+        if (const auto s = median_step(t)) file_rate = 1.0 / *s;
+    rec.rate_hz = resolve_rate(path, file_rate, "its time column", o.rate_hz);
+    if (!col.count("counter")) {
+        if (!t.empty()) {
+            counters_from_time(rec, t);
+        } else {
+            for (std::size_t i = 0; i < rec.acc_m_s2.size(); ++i) rec.counter.push_back(std::int64_t(i));
+        }
+    }
+    dr.acc_unit = o.acc_unit.empty() ? "m/s^2" : o.acc_unit;
+    dr.gyr_unit = o.gyr_unit.empty() ? "rad/s" : o.gyr_unit;
+    dr.rate_origin = file_rate > 0 ? "time column" : "--rate";
+    dr.channels = {fmt::format("{},{},{} [{}]", map["acc_x"], map["acc_y"], map["acc_z"], dr.acc_unit),
+                   fmt::format("{},{},{} [{}]", map["gyr_x"], map["gyr_y"], map["gyr_z"], dr.gyr_unit)};
+    MultiRead out;
+    out.devices.push_back(std::move(dr));
+    return out;
+}
+
+}  // namespace kneeimu::detail

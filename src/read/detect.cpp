@@ -1,0 +1,289 @@
+// Reading stage: format detection from content, and read_imu / probe_imu over every reader.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/read.hpp"
+#include "read/readers.hpp"
+#include "read/text_util.hpp"
+
+namespace kneeimu {
+
+const char* format_name(ImuFormat f) {
+    switch (f) {
+        case ImuFormat::xsens_text: return "xsens-text";
+        case ImuFormat::xsens_mtb: return "xsens-mtb";
+        case ImuFormat::movella_dot_csv: return "movella-dot-csv";
+        case ImuFormat::apdm_csv: return "apdm-csv";
+        case ImuFormat::apdm_h5: return "apdm-h5";
+        case ImuFormat::generic_csv: return "generic-csv";
+    }
+    return "unknown";
+}
+
+namespace detail {
+
+double resolve_rate(const std::string& path, double file_rate, const char* origin, double option_rate) {
+    constexpr double kMax = 10000.0;
+    if (!(option_rate >= 0.0) || !std::isfinite(option_rate) || option_rate > kMax)
+        throw Error(path, fmt::format("invalid --rate {}: give a sample rate in (0, {:g}] Hz", option_rate, kMax));
+    if (file_rate > 0.0) {
+        if (!std::isfinite(file_rate) || file_rate > kMax)
+            throw Error(path, fmt::format("sample rate {} Hz from {} is outside (0, {:g}] Hz", file_rate, origin, kMax));
+        if (option_rate > 0.0 && std::abs(option_rate - file_rate) > 0.01 * file_rate)
+            throw Error(path, fmt::format("the file states {:g} Hz (from {}) but --rate gives {:g} Hz; drop --rate "
+                                          "or check that this is the right file",
+                                          file_rate, origin, option_rate));
+        return file_rate;
+    }
+    if (option_rate > 0.0) return option_rate;
+    throw Error(path, "sample rate unknown: the file does not state it; give it with --rate HZ");
+}
+
+void counters_from_time(ImuRecording& rec, const std::vector<double>& t) {
+    rec.counter.clear();
+    if (t.empty()) return;
+    const double t0 = t.front();
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        if (!std::isfinite(t[i]))
+            throw Error(fmt::format("{}:{}", rec.source, i < rec.line.size() ? rec.line[i] : i + 1), "time is NaN");
+        const auto c = static_cast<std::int64_t>(std::llround((t[i] - t0) * rec.rate_hz));
+        if (!rec.counter.empty() && c <= rec.counter.back())
+            throw Error(fmt::format("{}:{}", rec.source, i < rec.line.size() ? rec.line[i] : i + 1),
+                        fmt::format("time {:.6f} s does not advance by a sample period (1/{:g} Hz) after the "
+                                    "previous row",
+                                    t[i], rec.rate_hz));
+        rec.counter.push_back(c);
+    }
+}
+
+namespace {
+
+std::string lower(std::string s) {
+    for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+std::string norm_unit(std::string u) {
+    u = lower(std::string(trim(u)));
+    if (u == "m/s2" || u == "m/s²") return "m/s^2";
+    if (u == "dps" || u == "°/s") return "deg/s";
+    return u;
+}
+
+std::string head_bytes(const std::string& path, std::size_t n) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    if (!fs::exists(path, ec)) throw Error(path, "no such file");
+    if (fs::is_directory(path, ec)) throw Error(path, "is a directory, not a sensor file");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(path, "cannot open for reading");
+    std::string s(n, '\0');
+    in.read(s.data(), static_cast<std::streamsize>(n));
+    s.resize(static_cast<std::size_t>(in.gcount()));
+    return s;
+}
+
+std::string hex_head(const std::string& s) {
+    std::string r;
+    for (std::size_t i = 0; i < std::min<std::size_t>(8, s.size()); ++i)
+        r += fmt::format("{}{:02X}", i ? " " : "", static_cast<unsigned char>(s[i]));
+    return r;
+}
+
+bool looks_like_xbus(const std::string& s) {
+    const auto* b = reinterpret_cast<const unsigned char*>(s.data());
+    if (s.size() < 5 || b[0] != 0xFA) return false;
+    std::size_t len = b[3], head = 4;
+    if (len == 0xFF) {
+        if (s.size() < 7) return false;
+        len = (std::size_t(b[4]) << 8) | b[5];
+        head = 6;
+    }
+    if (head + len >= s.size()) return true;  // first message longer than the probe: trust the preamble
+    unsigned sum = 0;
+    for (std::size_t k = 1; k <= head + len; ++k) sum += b[k];
+    return (sum & 0xFF) == 0;
+}
+
+DeviceRead from_xsens_text(const std::string& path, const ReadOptions& o) {
+    XsensReadOptions xo;
+    xo.rate_hz = o.rate_hz;
+    DeviceRead d;
+    d.rec = read_xsens_text(path, xo);
+    d.rate_origin = "file";
+    d.channels = {"Acc_X,Acc_Y,Acc_Z [m/s^2]", "Gyr_X,Gyr_Y,Gyr_Z [rad/s]"};
+    return d;
+}
+
+MultiRead read_devices(const std::string& path, ImuFormat f, const ReadOptions& o) {
+    switch (f) {
+        case ImuFormat::xsens_text: {
+            MultiRead m;
+            m.devices.push_back(from_xsens_text(path, o));
+            return m;
+        }
+        case ImuFormat::xsens_mtb: return read_mtb_devices(path, o);
+        case ImuFormat::movella_dot_csv: return read_dot_csv_devices(path, o);
+        case ImuFormat::apdm_csv: return read_apdm_csv_devices(path, o);
+        case ImuFormat::apdm_h5: return read_apdm_h5_devices(path, o);
+        case ImuFormat::generic_csv: return read_generic_csv_devices(path, o);
+    }
+    throw Error(path, "unknown format");
+}
+
+/// Format to read `path` as: --columns means generic CSV (for any text file).
+ImuFormat effective_format(const std::string& path, const ReadOptions& o) {
+    const ImuFormat f = detect_format(path);
+    if (!o.columns.empty()) {
+        if (f == ImuFormat::xsens_mtb || f == ImuFormat::apdm_h5)
+            throw Error(path, fmt::format("--columns is for generic CSV, but this file is {} (binary)", format_name(f)));
+        return ImuFormat::generic_csv;
+    }
+    return f;
+}
+
+void check_units(const std::string& path, ImuFormat f, const MultiRead& m, const ReadOptions& o) {
+    if (f == ImuFormat::generic_csv) return;
+    for (const auto& d : m.devices) {
+        if (!o.gyr_unit.empty() && norm_unit(o.gyr_unit) != norm_unit(d.gyr_unit))
+            throw Error(path, fmt::format("--gyr-unit {} given, but this {} file's gyroscope is in {} (kneeimu "
+                                          "converts it): drop --gyr-unit or check the file",
+                                          o.gyr_unit, format_name(f), d.gyr_unit));
+        if (!o.acc_unit.empty() && norm_unit(o.acc_unit) != norm_unit(d.acc_unit))
+            throw Error(path, fmt::format("--acc-unit {} given, but this {} file's accelerometer is in {}: drop "
+                                          "--acc-unit or check the file",
+                                          o.acc_unit, format_name(f), d.acc_unit));
+    }
+}
+
+std::string list_devices(const MultiRead& m) {
+    std::string s;
+    for (const auto& d : m.devices) {
+        s += (s.empty() ? "" : ", ") + d.rec.device_id;
+        if (!d.label.empty() && d.label != d.rec.device_id) s += " (" + d.label + ")";
+    }
+    return s;
+}
+
+ImuRecording pick(const std::string& path, ImuFormat f, MultiRead m, const ReadOptions& o) {
+    check_units(path, f, m, o);
+    if (o.device.empty()) {
+        if (m.devices.size() == 1) return std::move(m.devices.front().rec);
+        throw Error(path, fmt::format("the file holds {} devices: {}; choose one (device id or label)",
+                                      m.devices.size(), list_devices(m)));
+    }
+    const std::string want = lower(o.device);
+    for (auto& d : m.devices)
+        if (lower(d.rec.device_id) == want || (!d.label.empty() && lower(d.label) == want)) return std::move(d.rec);
+    throw Error(path, fmt::format("no device '{}' in the file; it holds: {}", o.device, list_devices(m)));
+}
+
+}  // namespace
+}  // namespace detail
+
+ImuFormat detect_format(const std::string& path) {
+    using namespace detail;
+    const std::string head = head_bytes(path, 70000);
+    if (head.empty()) throw Error(path, "empty file");
+    if (head.size() >= 8 && head.compare(0, 8, "\x89HDF\r\n\x1a\n", 8) == 0) return ImuFormat::apdm_h5;
+    if (static_cast<unsigned char>(head[0]) == 0xFA) {
+        if (looks_like_xbus(head)) return ImuFormat::xsens_mtb;
+        throw Error(path, fmt::format("starts with 0xFA like an Xsens .mtb but its first Xbus message has a wrong "
+                                      "checksum (first bytes {}): corrupted .mtb?",
+                                      hex_head(head)));
+    }
+    const std::size_t text_part = std::min<std::size_t>(head.size(), 4096);
+    if (std::find(head.begin(), head.begin() + static_cast<std::ptrdiff_t>(text_part), '\0') !=
+        head.begin() + static_cast<std::ptrdiff_t>(text_part))
+        throw Error(path, fmt::format("binary file that is none of the known formats (first bytes {}); kneeimu "
+                                      "reads Xsens .txt/.mtb, Movella DOT CSV, APDM CSV/.h5 and generic CSV",
+                                      hex_head(head)));
+    const auto lines = split_lines(std::string_view(head).substr(0, std::min<std::size_t>(head.size(), 16384)));
+    std::size_t first = 0;
+    while (first < lines.size() && trim(lines[first]).empty()) ++first;
+    if (first == lines.size()) throw Error(path, "only blank lines");
+    const auto l0 = trim(lines[first]);
+    if (l0.substr(0, 2) == "//") return ImuFormat::xsens_text;
+    if (istarts_with(l0, "Format=")) return ImuFormat::apdm_csv;
+    for (std::size_t i = first; i < lines.size() && i < first + 40; ++i) {
+        const auto l = lines[i];
+        if (istarts_with(trim(l), "Time,") && l.find("/Acceleration/") != std::string_view::npos)
+            return ImuFormat::apdm_csv;
+        if (l.find("PacketCounter") != std::string_view::npos &&
+            (l.find("Acc_") != std::string_view::npos || l.find("Gyr_") != std::string_view::npos ||
+             l.find("SampleTimeFine") != std::string_view::npos || l.find("Euler_") != std::string_view::npos ||
+             l.find("Quat_") != std::string_view::npos)) {
+            const auto ext = lower(std::filesystem::path(path).extension().string());
+            // MT Manager writes .txt (with `//` lines); the DOT app writes comma-separated .csv.
+            if (detect_delimiter(l) == ',' && ext != ".txt") return ImuFormat::movella_dot_csv;
+            return ImuFormat::xsens_text;
+        }
+    }
+    return ImuFormat::generic_csv;
+}
+
+ImuRecording read_imu(const std::string& path, const ReadOptions& options) {
+    const ImuFormat f = detail::effective_format(path, options);
+    return detail::pick(path, f, detail::read_devices(path, f, options), options);
+}
+
+ImuRecording read_imu_as(const std::string& path, ImuFormat format, const ReadOptions& options) {
+    const ImuFormat found = detect_format(path);
+    const bool text_as_generic = format == ImuFormat::generic_csv && found != ImuFormat::xsens_mtb &&
+                                 found != ImuFormat::apdm_h5;
+    if (found != format && !text_as_generic)
+        throw Error(path, fmt::format("expected {}, found {} (from the file's content)", format_name(format),
+                                      format_name(found)));
+    return detail::pick(path, format, detail::read_devices(path, format, options), options);
+}
+
+std::vector<ImuRecording> read_imu_all(const std::string& path, const ReadOptions& options) {
+    const ImuFormat f = detail::effective_format(path, options);
+    auto m = detail::read_devices(path, f, options);
+    detail::check_units(path, f, m, options);
+    std::vector<ImuRecording> out;
+    for (auto& d : m.devices) out.push_back(std::move(d.rec));
+    return out;
+}
+
+FileSummary probe_imu(const std::string& path, const ReadOptions& options) {
+    const ImuFormat f = detail::effective_format(path, options);
+    if (f == ImuFormat::xsens_mtb) return detail::probe_mtb(path, options);
+    const auto m = detail::read_devices(path, f, options);
+    FileSummary s;
+    s.path = path;
+    s.format = f;
+    s.notes = m.notes;
+    for (const auto& d : m.devices) {
+        const ImuRecording& r = d.rec;
+        DeviceSummary ds;
+        ds.device_id = r.device_id;
+        ds.label = d.label;
+        ds.rate_hz = r.rate_hz;
+        ds.rate_origin = d.rate_origin;
+        ds.channels = d.channels;
+        ds.samples = r.size();
+        if (!r.counter.empty()) {
+            ds.first_counter = r.counter.front();
+            ds.last_counter = r.counter.back();
+        }
+        for (std::size_t i = 1; i < r.size(); ++i)
+            ds.lost_packets += static_cast<std::size_t>(r.counter[i] - r.counter[i - 1] - 1);
+        for (std::size_t i = 0; i < r.size(); ++i)
+            for (int k = 0; k < 3; ++k)
+                ds.bad_values += (!std::isfinite(r.acc_m_s2[i][k])) + (!std::isfinite(r.gyr_rad_s[i][k]));
+        ds.duration_s = r.rate_hz > 0 ? double(ds.last_counter - ds.first_counter) / r.rate_hz : 0.0;
+        s.devices.push_back(ds);
+    }
+    return s;
+}
+
+}  // namespace kneeimu

@@ -1,0 +1,37 @@
+// Internal to the read stage: the per-format readers behind read_imu / probe_imu.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "kneeimu/read.hpp"
+
+namespace kneeimu::detail {
+
+/// One device as a reader found it, with what `kneeimu info` reports about it.
+struct DeviceRead {
+    ImuRecording rec;
+    std::string label;
+    std::string acc_unit = "m/s^2", gyr_unit = "rad/s";  ///< units in the FILE (rec is always SI)
+    std::vector<std::string> channels;
+    std::string rate_origin;
+};
+struct MultiRead {
+    std::vector<DeviceRead> devices;
+    std::vector<std::string> notes;
+};
+
+MultiRead read_mtb_devices(const std::string& path, const ReadOptions& o);
+FileSummary probe_mtb(const std::string& path, const ReadOptions& o);  // handles Awinda snapshots
+MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o);
+MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o);
+MultiRead read_apdm_h5_devices(const std::string& path, const ReadOptions& o);
+MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o);
+
+/// Rate check shared by all readers: file rate vs --rate (error beyond 1%), or --rate, or error.
+double resolve_rate(const std::string& path, double file_rate, const char* origin, double option_rate);
+
+/// Counters from timestamps [s]: round((t - t0) * rate); NaN times are an error naming the line.
+void counters_from_time(ImuRecording& rec, const std::vector<double>& t_s);
+
+}  // namespace kneeimu::detail
