@@ -55,7 +55,7 @@ kneeimu_stage(gait SOURCES ${KNEEIMU_gait_SOURCES} DEPS kneeimu_angle
 kneeimu_stage(report SOURCES ${KNEEIMU_report_SOURCES} DEPS kneeimu_gait
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 # Live processing: reads samples as they arrive and drives the angle and gait stages.
-kneeimu_stage(stream SOURCES ${KNEEIMU_stream_SOURCES} DEPS kneeimu_gait kneeimu_read)
+kneeimu_stage(stream SOURCES ${KNEEIMU_stream_SOURCES} DEPS kneeimu_gait kneeimu_read PRIVATE_DEPS FastFloat::fast_float)
 
 # The whole toolkit as one target.
 add_library(kneeimu INTERFACE)

@@ -56,5 +56,7 @@ void register_calibrate(CLI::App& app);
 void register_angle(CLI::App& app);
 void register_demo(CLI::App& app);
 void register_info(CLI::App& app);
+void register_gait(CLI::App& app);
+void register_stream(CLI::App& app);
 
 }  // namespace kneeimu::cli

@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
     register_angle(app);
     register_demo(app);
     register_info(app);
+    register_gait(app);
+    register_stream(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -10,3 +10,7 @@ target_link_libraries(bench_accuracy PRIVATE kneeimu::angle kneeimu::simulate fm
 target_compile_definitions(bench_accuracy PRIVATE KNEEIMU_SHARED_DIR="${KNEEIMU_SHARED_DIR}")
 
 # Live path: update() latency (median, p99), the in-process line path, `kneeimu stream` throughput.
+add_executable(bench_stream bench_stream.cpp)
+target_link_libraries(bench_stream PRIVATE kneeimu::stream kneeimu::simulate benchmark::benchmark fmt::fmt)
+target_compile_definitions(bench_stream PRIVATE KNEEIMU_CLI="$<TARGET_FILE:kneeimu_cli>")
+add_dependencies(bench_stream kneeimu_cli)

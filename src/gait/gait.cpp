@@ -1,1 +1,281 @@
-// The gait stage: see include/kneeimu/gait.hpp (to be written).
+// The gait stage's online event detector (see include/kneeimu/gait.hpp and docs/gait.md).
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/gait.hpp"
+
+namespace kneeimu {
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+std::size_t samples_of(double s, double rate_hz) {
+    return static_cast<std::size_t>(std::max(0.0, std::round(s * rate_hz)));
+}
+
+void check_params(const GaitParams& p, double rate_hz) {
+    auto bad = [](const std::string& why) { throw Error("gait parameters", why); };
+    if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) bad(fmt::format("sample rate must be positive (got {})", rate_hz));
+    if (!(p.smoothing_window_s >= 0.0)) bad("smoothing_window_s must be >= 0");
+    if (!(p.peak_half_window_s > 0.0)) bad("peak_half_window_s must be > 0");
+    if (!(p.heel_strike_window_s > 0.0) || !(p.toe_off_window_s > 0.0)) bad("event windows must be > 0");
+    if (!(p.min_half_window_s >= 0.0)) bad("min_half_window_s must be >= 0");
+    if (!(p.heel_strike_window_s + p.min_half_window_s < 2.0 * p.peak_half_window_s))
+        bad("heel_strike_window_s + min_half_window_s must be below 2 * peak_half_window_s");
+    if (!(p.min_stride_s > 0.0 && p.max_stride_s > p.min_stride_s)) bad("need 0 < min_stride_s < max_stride_s");
+    if (p.min_bout_strides < 1) bad("min_bout_strides must be >= 1");
+}
+
+}  // namespace
+
+const char* to_string(GaitEventType t) {
+    switch (t) {
+    case GaitEventType::ToeOff: return "toe_off";
+    case GaitEventType::MidSwing: return "mid_swing";
+    case GaitEventType::HeelStrike: return "heel_strike";
+    }
+    return "?";
+}
+
+GaitEventDetector::GaitEventDetector(double rate_hz, const GaitParams& params) : params_(params), rate_hz_(rate_hz) {
+    check_params(params_, rate_hz_);
+    sign_ = params_.polarity == SwingPolarity::Negative ? -1.0 : 1.0;
+    half_smooth_ = samples_of(0.5 * params_.smoothing_window_s, rate_hz_);
+    half_peak_ = std::max<std::size_t>(1, samples_of(params_.peak_half_window_s, rate_hz_));
+    hs_win_ = std::max<std::size_t>(1, samples_of(params_.heel_strike_window_s, rate_hz_));
+    to_win_ = std::max<std::size_t>(1, samples_of(params_.toe_off_window_s, rate_hz_));
+    half_min_ = samples_of(params_.min_half_window_s, rate_hz_);
+    cap_ = std::max({2 * half_peak_, half_peak_ + to_win_ + half_min_, hs_win_ + half_min_}) + 4;
+    // Hann window of 2h+1 taps (the end taps, zero in a Hann window, are not counted).
+    kernel_.resize(2 * half_smooth_ + 1);
+    for (std::size_t i = 0; i < kernel_.size(); ++i) {
+        const double x = (static_cast<double>(i) + 1.0) / (static_cast<double>(kernel_.size()) + 1.0);
+        kernel_[i] = 0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * x);
+    }
+}
+
+void GaitEventDetector::reset() {
+    raw_.clear();
+    time_.clear();
+    flex_.clear();
+    smooth_.clear();
+    raw_count_ = smoothed_count_ = 0;
+    run_.clear();
+    emitted_ = 0;
+    confirmed_ = false;
+    bout_ = 0;
+    next_peak_candidate_ = 0;
+}
+
+double GaitEventDetector::max_delay_in_bout_s() const {
+    return static_cast<double>(half_smooth_ + std::max(to_win_ + half_peak_, hs_win_ + half_min_)) / rate_hz_;
+}
+
+double GaitEventDetector::max_delay_s() const {
+    return params_.min_bout_strides * params_.max_stride_s +
+           static_cast<double>(half_smooth_ + to_win_ + half_peak_) / rate_hz_;
+}
+
+double GaitEventDetector::ys(std::uint64_t k) const {
+    return smooth_[static_cast<std::size_t>(k - (smoothed_count_ - smooth_.size()))];
+}
+double GaitEventDetector::ts(std::uint64_t k) const {
+    return time_[static_cast<std::size_t>(k - (raw_count_ - time_.size()))];
+}
+double GaitEventDetector::fl(std::uint64_t k) const {
+    return flex_[static_cast<std::size_t>(k - (raw_count_ - flex_.size()))];
+}
+
+bool GaitEventDetector::is_local_min(std::uint64_t k, std::uint64_t newest) const {
+    const std::uint64_t oldest = smoothed_count_ - smooth_.size();
+    const std::uint64_t lo = k >= oldest + half_min_ ? k - half_min_ : oldest;
+    const std::uint64_t hi = std::min<std::uint64_t>(newest, k + half_min_);
+    if (k == 0 || k >= newest) return false;  // a minimum needs a neighbour on both sides
+    const double v = ys(k);
+    for (std::uint64_t i = lo; i < k; ++i)
+        if (ys(i) <= v) return false;
+    for (std::uint64_t i = k + 1; i <= hi; ++i)
+        if (ys(i) < v) return false;
+    return true;
+}
+
+GaitEvent GaitEventDetector::make_event(GaitEventType type, std::uint64_t k) const {
+    GaitEvent e;
+    e.type = type;
+    e.sample = k;
+    e.time_s = ts(k);
+    e.shank_rate_rad_s = sign_ * ys(k);
+    const std::uint64_t oldest = smoothed_count_ - smooth_.size();
+    if (k > oldest && k + 1 < smoothed_count_) {
+        const double y0 = ys(k - 1), y1 = ys(k), y2 = ys(k + 1);
+        const double den = y0 - 2.0 * y1 + y2;
+        if (std::abs(den) > 1e-12) {
+            const double d = std::clamp(0.5 * (y0 - y2) / den, -0.5, 0.5);
+            e.time_s += d * 0.5 * (ts(k + 1) - ts(k - 1));
+        }
+    }
+    e.bout = bout_;
+    return e;
+}
+
+void GaitEventDetector::emit_ready(std::vector<GaitEvent>& out) {
+    if (!confirmed_) return;
+    auto put = [&](std::optional<GaitEvent>& e, int idx) {
+        if (!e) return;
+        e->bout = bout_;
+        e->swing = idx;
+        out.push_back(*e);
+    };
+    while (emitted_ < run_.size()) {
+        Swing& s = run_[emitted_];
+        const int idx = static_cast<int>(emitted_);
+        if (!s.head_out) {
+            put(s.to, idx);
+            put(s.ms, idx);
+            s.head_out = true;
+        }
+        if (!s.hs_done) break;
+        put(s.hs, idx);
+        ++emitted_;
+    }
+}
+
+void GaitEventDetector::close_bout(std::vector<GaitEvent>& out) {
+    if (confirmed_) {
+        for (auto& s : run_) s.hs_done = true;  // at the end of input: whatever was found
+        emit_ready(out);
+        ++bout_;
+    }
+    run_.clear();
+    emitted_ = 0;
+    confirmed_ = false;
+}
+
+void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>& out, bool final) {
+    // 1. Heel strikes whose search window is complete: the first local minimum after the peak.
+    for (auto& s : run_) {
+        if (s.hs_done || (!final && n < s.peak + hs_win_ + half_min_)) continue;
+        const std::uint64_t end = std::min<std::uint64_t>(s.peak + hs_win_, n);
+        std::optional<GaitEvent> first_min;  // the fallback of ZeroCrossing (no crossing in the window)
+        for (std::uint64_t k = s.peak + 1; k <= end; ++k) {
+            if (params_.heel_strike_rule == HeelStrikeRule::ZeroCrossing) {
+                if (!first_min && is_local_min(k, n)) first_min = make_event(GaitEventType::HeelStrike, k);
+                if (ys(k) > 0.0) continue;
+                // The crossing between k-1 (> 0) and k (<= 0), interpolated linearly.
+                const std::uint64_t at = (ys(k - 1) < -ys(k)) ? k - 1 : k;
+                GaitEvent e = make_event(GaitEventType::HeelStrike, at);
+                e.time_s = ts(k - 1) + (ts(k) - ts(k - 1)) * ys(k - 1) / (ys(k - 1) - ys(k));
+                s.hs = e;
+                break;
+            }
+            if (is_local_min(k, n)) {
+                s.hs = make_event(GaitEventType::HeelStrike, k);
+                break;
+            }
+        }
+        if (!s.hs && first_min) s.hs = first_min;
+        s.hs_done = true;
+    }
+    // 2. Mid-swing peaks, decided half_peak_ samples late (at the end of input: with what is there).
+    const std::uint64_t oldest = smoothed_count_ - smooth_.size();
+    while (next_peak_candidate_ <= n && (final || next_peak_candidate_ + half_peak_ <= n)) {
+        const std::uint64_t c = next_peak_candidate_++;
+        const double v = ys(c);
+        if (v < params_.min_swing_peak_deg_s / kDeg || c == n) continue;
+        bool peak = true;
+        const std::uint64_t lo = c >= oldest + half_peak_ ? c - half_peak_ : oldest;
+        const std::uint64_t hi = std::min<std::uint64_t>(n, c + half_peak_);
+        for (std::uint64_t i = lo; i < c && peak; ++i) peak = ys(i) < v;
+        for (std::uint64_t i = c + 1; i <= hi && peak; ++i) peak = ys(i) <= v;
+        if (!peak) continue;
+        // The knee must bend in the swing around the peak.
+        double max_flex = -1e9;
+        for (std::uint64_t i = lo; i <= hi; ++i) max_flex = std::max(max_flex, fl(i));
+        if (max_flex < params_.min_swing_flexion_deg / kDeg) continue;
+
+        if (!run_.empty()) {
+            const double gap_s = static_cast<double>(c - run_.back().peak) / rate_hz_;
+            if (gap_s > params_.max_stride_s || gap_s < params_.min_stride_s) close_bout(out);
+        }
+        Swing s;
+        s.peak = c;
+        s.ms = make_event(GaitEventType::MidSwing, c);
+        // Toe-off: the last local minimum before the peak, after the previous heel strike.
+        std::uint64_t floor_k = c >= oldest + to_win_ ? c - to_win_ : oldest;
+        if (!run_.empty() && run_.back().hs) floor_k = std::max(floor_k, run_.back().hs->sample + 1);
+        for (std::uint64_t k = c; k-- > floor_k;) {
+            if (is_local_min(k, n)) {
+                s.to = make_event(GaitEventType::ToeOff, k);
+                break;
+            }
+        }
+        run_.push_back(std::move(s));
+        if (static_cast<int>(run_.size()) - 1 >= params_.min_bout_strides) confirmed_ = true;
+    }
+    // 3. A bout ends when no peak follows within max_stride_s.
+    if (!run_.empty() && !final && n >= half_peak_ &&
+        static_cast<double>(n - half_peak_) > static_cast<double>(run_.back().peak) + params_.max_stride_s * rate_hz_)
+        close_bout(out);
+    emit_ready(out);
+}
+
+std::vector<GaitEvent> GaitEventDetector::update(double time_s, double shank_rate_rad_s, double knee_flexion_rad) {
+    std::vector<GaitEvent> out;
+    raw_.push_back(sign_ * shank_rate_rad_s);
+    time_.push_back(time_s);
+    flex_.push_back(knee_flexion_rad);
+    ++raw_count_;
+    const std::size_t w = kernel_.size();
+    while (raw_.size() > w) raw_.pop_front();
+    while (time_.size() > cap_ + w + 2) time_.pop_front();
+    while (flex_.size() > cap_ + w + 2) flex_.pop_front();
+    // Smoothed value of the sample half_smooth_ back (truncated kernel at the start).
+    if (raw_count_ > half_smooth_) {
+        const std::uint64_t k = raw_count_ - 1 - half_smooth_;
+        const std::uint64_t first_raw = raw_count_ - raw_.size();
+        double s = 0.0, ws = 0.0;
+        for (std::size_t i = 0; i < w; ++i) {
+            const std::int64_t idx = static_cast<std::int64_t>(k) - static_cast<std::int64_t>(half_smooth_) +
+                                     static_cast<std::int64_t>(i);
+            if (idx < static_cast<std::int64_t>(first_raw)) continue;
+            s += kernel_[i] * raw_[static_cast<std::size_t>(idx - static_cast<std::int64_t>(first_raw))];
+            ws += kernel_[i];
+        }
+        smooth_.push_back(s / ws);
+        ++smoothed_count_;
+        while (smooth_.size() > cap_) smooth_.pop_front();
+        process_smoothed(k, out, false);
+    }
+    return out;
+}
+
+std::vector<GaitEvent> GaitEventDetector::finish() {
+    std::vector<GaitEvent> out;
+    const std::size_t w = kernel_.size();
+    const std::uint64_t first_raw = raw_count_ - raw_.size();
+    // The last half_smooth_ samples, with the kernel truncated at the end.
+    while (smoothed_count_ < raw_count_) {
+        const std::uint64_t k = smoothed_count_;
+        double s = 0.0, ws = 0.0;
+        for (std::size_t i = 0; i < w; ++i) {
+            const std::int64_t idx = static_cast<std::int64_t>(k) - static_cast<std::int64_t>(half_smooth_) +
+                                     static_cast<std::int64_t>(i);
+            if (idx < static_cast<std::int64_t>(first_raw) || idx >= static_cast<std::int64_t>(raw_count_)) continue;
+            s += kernel_[i] * raw_[static_cast<std::size_t>(idx - static_cast<std::int64_t>(first_raw))];
+            ws += kernel_[i];
+        }
+        smooth_.push_back(s / ws);
+        ++smoothed_count_;
+        while (smooth_.size() > cap_) smooth_.pop_front();
+        process_smoothed(k, out, false);
+    }
+    if (smoothed_count_ > 0) process_smoothed(smoothed_count_ - 1, out, true);
+    close_bout(out);
+    return out;
+}
+
+}  // namespace kneeimu

@@ -1,0 +1,80 @@
+// kneeimu gait: gait events, strides, their knee-angle parameters and the clinical tests from an
+// angles.csv (docs/gait.md).
+#include <cmath>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "cli.hpp"
+#include "kneeimu/error.hpp"
+#include "kneeimu/gait.hpp"
+
+namespace fs = std::filesystem;
+
+namespace kneeimu::cli {
+namespace {
+
+// gait.json -> gait_strides.csv beside it.
+std::string strides_path_for(const std::string& json) {
+    fs::path p(json);
+    return (p.parent_path() / (p.stem().string() + "_strides.csv")).string();
+}
+
+void print_side(const char* name, const GaitSide& s) {
+    fmt::print("{}{} strides in {} walking bout(s) ({} excluded), cadence {:.1f} steps/min, stride time {:.3f} s, "
+               "stance {:.1f} %, peak swing flexion {:.1f} deg; {} sit-to-stand repetition(s)\n",
+               name, s.strides.size(), s.bout_count, s.excluded.size(), s.cadence_steps_per_min,
+               s.stride_time_s.mean, s.stance_percent.mean, s.peak_swing_flexion_deg.mean,
+               s.sit_to_stand.repetitions.size());
+}
+
+}  // namespace
+
+void register_gait(CLI::App& app) {
+    auto* cmd = app.add_subcommand("gait", "Gait events, strides and clinical tests from an angles.csv");
+    static std::string angles, angles_right, out, strides;
+    static GaitParams p;
+    static SitToStandParams sts;
+    static std::string polarity = "auto", heel_strike = "zero-crossing";
+    cmd->add_option("--angles", angles, "angles.csv from 'kneeimu angle'")->required();
+    cmd->add_option("--angles-right", angles_right, "angles.csv of the other (right) leg: both sides and symmetry");
+    cmd->add_option("-o,--output", out, "gait.json to write")->required();
+    cmd->add_option("--strides", strides, "Strides CSV to write [default: beside gait.json, NAME_strides.csv]");
+    cmd->add_option("--min-swing-peak", p.min_swing_peak_deg_s, "Least mid-swing shank rate [deg/s]")
+        ->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--min-bout-strides", p.min_bout_strides, "Strides a walking bout needs")
+        ->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--min-stride", p.min_stride_s, "Shortest plausible stride [s]")->capture_default_str();
+    cmd->add_option("--max-stride", p.max_stride_s, "Longest plausible stride [s]")->capture_default_str();
+    cmd->add_option("--window", p.trend_window_s, "Window of walk_over_time [s]")
+        ->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--polarity", polarity, "Sign of the mid-swing peak: auto | positive | negative")
+        ->capture_default_str()->check(CLI::IsMember({"auto", "positive", "negative"}));
+    cmd->add_option("--heel-strike", heel_strike, "Heel-strike rule: zero-crossing | first-minimum")
+        ->capture_default_str()->check(CLI::IsMember({"zero-crossing", "first-minimum"}));
+    cmd->callback([] {
+        p.heel_strike_rule = heel_strike == "first-minimum" ? HeelStrikeRule::FirstMinimum : HeelStrikeRule::ZeroCrossing;
+        p.polarity = polarity == "positive" ? SwingPolarity::Positive
+                     : polarity == "negative" ? SwingPolarity::Negative : SwingPolarity::Auto;
+        const std::string sp = strides.empty() ? strides_path_for(out) : strides;
+        check_output(out, {angles, angles_right});
+        check_output(sp, {angles, angles_right, out});
+        GaitSide left = analyse_gait(read_angles_csv(angles), p, sts);
+        left.source = angles;
+        std::optional<GaitSide> right;
+        if (!angles_right.empty()) {
+            right = analyse_gait(read_angles_csv(angles_right), p, sts);
+            right->source = angles_right;
+        }
+        write_gait_json(out, left, right ? &*right : nullptr, p);
+        write_gait_strides_csv(sp, left, right ? &*right : nullptr);
+        print_side(right ? "left: " : "", left);
+        if (right) print_side("right: ", *right);
+        fmt::print("gait written to {} and {}\n", out, sp);
+    });
+}
+
+}  // namespace kneeimu::cli

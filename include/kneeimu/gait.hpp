@@ -1,0 +1,291 @@
+// Gait stage: gait events from the shank gyroscope, strides and their knee-angle parameters,
+// sit-to-stand repetitions and the walk's trend over time (thesis 3.1). Definitions and units of
+// every number: docs/gait.md.
+//
+// In the style of VQF (like the angle stage): a parameters struct with the unit of every
+// setting, an online detector with a per-sample update() and a bounded, documented delay, and a
+// batch call built on that same update(), so live and offline events are identical.
+//
+// Method (Aminian et al. 2002, Salarian et al. 2004): the shank's angular rate about the knee
+// axis (angles.csv shank_rate_deg_s, g2.j2) has a large peak in mid-swing; heel strike (initial
+// contact) is the first minimum after it, toe-off the last minimum before it. Walking bouts are
+// found first (at least `min_bout_strides` consecutive strides of plausible length); events are
+// reported only inside bouts, so turns, pauses, starts and stops do not produce strides.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "kneeimu/align.hpp"
+#include "kneeimu/angle.hpp"
+
+namespace kneeimu {
+
+/// Which way the mid-swing peak of the shank rate points.
+enum class SwingPolarity {
+    /// Batch: decided by the data (the sign of the largest excursion of the smoothed rate).
+    /// Online: Positive, which is kneeimu's convention (flexion positive makes g2.j2 the shank's
+    /// forward rotation, positive in swing, for either leg); resolve it once with
+    /// resolve_swing_polarity() when a stored trial is at hand.
+    Auto,
+    Positive,
+    Negative,
+};
+
+/// Which instant after the mid-swing peak is the heel strike (initial contact).
+enum class HeelStrikeRule {
+    /// The first local minimum of the shank rate after the peak (Aminian 2002, Salarian 2004).
+    /// With a heel impact this follows contact closely (Greene 2010: tens of ms); without one
+    /// (the simulator) it is the loading-response dip, ~7 % of the cycle after contact.
+    FirstMinimum,
+    /// The shank rate's downward zero crossing after the peak: the shank stops swinging forward,
+    /// which is where the knee reaches its terminal-swing extension and contact occurs. Where the
+    /// rate does not cross zero within heel_strike_window_s (a short stopping step), the first
+    /// minimum is used.
+    ZeroCrossing,
+};
+
+struct GaitParams {
+    /// Zero-phase smoothing of the shank rate: a centred Hann window of this total length [s].
+    /// It delays the detector by half of it but does not shift the events in time.
+    double smoothing_window_s = 0.05;
+    /// A mid-swing peak must exceed this shank rate (after the sign is applied) [deg/s].
+    double min_swing_peak_deg_s = 100.0;
+    /// A mid-swing peak is the largest value within +- this time [s] (also the shortest time
+    /// between two peaks of one leg).
+    double peak_half_window_s = 0.3;
+    /// Heel strike: searched within this time after the mid-swing peak [s].
+    double heel_strike_window_s = 0.4;
+    /// Default ZeroCrossing: within 30 ms of contact in simulation and within ~20 ms of the Vicon
+    /// knee's terminal-swing minimum on neura-walk-left, where the first minimum lags 30-90 ms.
+    HeelStrikeRule heel_strike_rule = HeelStrikeRule::ZeroCrossing;
+    /// Toe-off: the last local minimum within this time before the mid-swing peak [s].
+    double toe_off_window_s = 0.5;
+    /// A local minimum must be the lowest value within +- this time (rejects noise wiggles) [s].
+    double min_half_window_s = 0.03;
+    /// Plausible time between consecutive mid-swing peaks of one leg, i.e. a stride [s]. A longer
+    /// gap ends a walking bout; shorter peaks cannot occur (peak_half_window_s).
+    double min_stride_s = 0.6;
+    double max_stride_s = 2.5;
+    /// A walking bout needs at least this many consecutive plausible strides (mid-swing peak to
+    /// mid-swing peak) [strides]. Bouts are only reported once confirmed.
+    int min_bout_strides = 3;
+    /// The knee must flex at least this much within +- peak_half_window_s of a mid-swing peak
+    /// (rejects shank rotations without a swing, e.g. turning on the spot) [deg].
+    double min_swing_flexion_deg = 15.0;
+    SwingPolarity polarity = SwingPolarity::Auto;
+
+    // Stride acceptance (analysis; the detector does not use these).
+    double min_stance_percent = 40.0;  ///< strides with stance below this are excluded [% of stride]
+    double max_stance_percent = 80.0;  ///< strides with stance above this are excluded [% of stride]
+    /// Loading response: the first part of the stride searched for the flexion peak [% of stride].
+    double loading_response_percent = 20.0;
+    /// Length of the windows of walk_over_time (six-minute-walk style trend) [s].
+    double trend_window_s = 60.0;
+};
+
+enum class GaitEventType : std::uint8_t { ToeOff, MidSwing, HeelStrike };
+const char* to_string(GaitEventType t);
+
+struct GaitEvent {
+    GaitEventType type = GaitEventType::MidSwing;
+    double time_s = 0.0;            ///< refined by parabolic interpolation over 3 samples [s]
+    std::uint64_t sample = 0;       ///< index of the sample (count of update() calls before it)
+    double shank_rate_rad_s = 0.0;  ///< smoothed shank rate at the event, as in the input [rad/s]
+    int bout = 0;                   ///< walking bout number, from 0
+    int swing = 0;                  ///< mid-swing number within the bout, from 0
+};
+
+/// Online detector. Feed every sample (equally spaced at rate_hz) with update(); it returns the
+/// events that became certain with this sample, in time order, each exactly once.
+///
+/// Delay (look-ahead): inside a confirmed bout a mid-swing is returned half the smoothing window
+/// + peak_half_window_s after it occurred, a toe-off with that mid-swing (at most
+/// toe_off_window_s earlier), a heel strike at most half the smoothing window +
+/// heel_strike_window_s + min_half_window_s after its mid-swing: max_delay_in_bout_s()
+/// (default 0.825 s). The events of a bout's first strides wait until the bout is confirmed:
+/// max_delay_s() = min_bout_strides * max_stride_s + toe_off_window_s + peak_half_window_s +
+/// half the smoothing window (default 8.325 s). finish() flushes the end of a recording.
+class GaitEventDetector {
+public:
+    GaitEventDetector(double rate_hz, const GaitParams& params = {});
+
+    std::vector<GaitEvent> update(double time_s, double shank_rate_rad_s, double knee_flexion_rad);
+    /// End of input: the samples still waiting for look-ahead are decided with what is there.
+    std::vector<GaitEvent> finish();
+    void reset();
+
+    double max_delay_s() const;
+    double max_delay_in_bout_s() const;
+    /// Samples the detector keeps (look-back and look-ahead) [samples].
+    std::size_t buffer_samples() const { return cap_; }
+    SwingPolarity polarity() const { return sign_ > 0 ? SwingPolarity::Positive : SwingPolarity::Negative; }
+    const GaitParams& params() const { return params_; }
+
+private:
+    struct Swing {
+        std::uint64_t peak = 0;
+        std::optional<GaitEvent> to, ms, hs;
+        bool hs_done = false;  ///< the heel-strike search is over (found or not)
+        bool head_out = false; ///< toe-off and mid-swing returned
+    };
+    void process_smoothed(std::uint64_t k, std::vector<GaitEvent>& out, bool final);
+    double ys(std::uint64_t k) const;       // smoothed, signed value at absolute index k
+    double ts(std::uint64_t k) const;       // time of absolute index k
+    double fl(std::uint64_t k) const;       // knee flexion of absolute index k
+    bool is_local_min(std::uint64_t k, std::uint64_t newest) const;
+    GaitEvent make_event(GaitEventType type, std::uint64_t k) const;
+    void close_bout(std::vector<GaitEvent>& out);
+    void emit_ready(std::vector<GaitEvent>& out);
+
+    GaitParams params_;
+    double rate_hz_;
+    double sign_ = 1.0;
+    std::size_t half_smooth_, half_peak_, hs_win_, to_win_, half_min_, cap_;
+    std::vector<double> kernel_;
+    std::deque<double> raw_, time_, flex_;  // raw signed rate, time, flexion of the last samples
+    std::deque<double> smooth_;      // smoothed values; smooth_.back() is index smoothed_count_-1
+    std::uint64_t raw_count_ = 0, smoothed_count_ = 0;
+    std::vector<Swing> run_;         // swings of the current (maybe unconfirmed) bout
+    std::size_t emitted_ = 0;        // swings of run_ whose events are all returned
+    bool confirmed_ = false;
+    int bout_ = 0;
+    std::uint64_t next_peak_candidate_ = 0;  ///< next smoothed index to test for a peak
+};
+
+/// One contiguous track of the gait stage's input (a row of angles.csv per sample).
+struct GaitInput {
+    double rate_hz = 0.0;
+    std::vector<double> time_s;
+    std::vector<double> knee_flexion_rad;
+    std::vector<double> shank_rate_rad_s;
+    std::vector<std::uint8_t> flags;
+    std::size_t size() const { return time_s.size(); }
+};
+
+/// The gait input from the angle stage's output, in memory.
+GaitInput gait_input(const AlignedSegment& seg, const std::vector<KneeAngleSample>& angles);
+
+/// Reads angles.csv (`time_s,knee_flexion_deg,...,shank_rate_deg_s,flags`; columns found by
+/// name; extra columns ignored). Split into tracks where time jumps by more than 1.5 sample
+/// periods (one per aligned segment). Throws kneeimu::Error "FILE:LINE: reason" for a missing
+/// column, a non-number, a non-finite or decreasing time, fewer than 2 rows.
+std::vector<GaitInput> read_angles_csv(const std::string& path);
+
+/// The polarity the data shows: the sign of the largest excursion of the smoothed shank rate.
+SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& params = {});
+
+/// The batch path: a fresh GaitEventDetector over every sample, then finish(). With
+/// params.polarity == Auto the polarity is first resolved from the data.
+std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams& params = {});
+
+/// One stride: heel strike to the next heel strike of the same leg. Angles in degrees, flexion
+/// positive; times in seconds from the trial's first sample; "percent" = % of the stride.
+struct Stride {
+    int bout = 0;
+    double start_s = 0.0, end_s = 0.0, stride_time_s = 0.0;
+    double toe_off_s = 0.0;  ///< NaN when missing
+    double stance_time_s = 0.0, swing_time_s = 0.0;
+    double stance_percent = 0.0, swing_percent = 0.0;
+    double flexion_initial_contact_deg = 0.0;
+    double loading_response_peak_deg = 0.0;  ///< max in the first loading_response_percent
+    double stance_min_flexion_deg = 0.0;     ///< min from the loading peak to toe-off
+    double flexion_toe_off_deg = 0.0;
+    double peak_swing_flexion_deg = 0.0;     ///< max from toe-off to the end
+    double peak_swing_time_percent = 0.0;    ///< time of that max [% of stride]
+    double range_of_motion_deg = 0.0;        ///< max - min over the stride
+    std::vector<double> curve_deg;           ///< 101 points, 0..100 % of the stride
+};
+
+struct ExcludedStride {
+    int bout = 0;
+    double start_s = 0.0, end_s = 0.0;
+    std::string reason;
+};
+
+struct MeanSd {
+    double mean = 0.0, sd = 0.0;  ///< SD with n-1; 0 for a single value; NaN for none
+};
+
+struct SitToStandRep {
+    double start_s = 0.0;          ///< the knee starts extending from seated [s]
+    double standing_s = 0.0;       ///< standing reached (extension stops) [s]
+    double sit_down_start_s = 0.0; ///< the knee starts flexing to sit [s]
+    double end_s = 0.0;            ///< seated again (flexion stops) [s]; NaN if the trial ends first
+    double duration_s = 0.0;       ///< end_s - start_s [s]
+    double stand_up_duration_s = 0.0;  ///< standing_s - start_s [s]
+    double peak_flexion_deg = 0.0;     ///< max flexion from the start to the end [deg]
+    double standing_flexion_deg = 0.0; ///< min flexion while standing [deg]
+};
+
+struct SitToStandParams {
+    double seated_min_flexion_deg = 60.0;    ///< flexion above this counts as seated [deg]
+    double standing_max_flexion_deg = 25.0;  ///< flexion below this counts as standing [deg]
+    double still_rate_deg_s = 8.0;           ///< movement starts/ends where |d flexion/dt| crosses this [deg/s]
+    /// Shortest time from leaving seated_min to reaching standing_max flexion [s]. A swing
+    /// passes these levels in ~0.15 s; the simulated stand-up (1.5 s) in 0.3 s.
+    double min_transition_s = 0.2;
+    /// Shortest time continuously above seated_min_flexion_deg before a stand-up [s] (a swing
+    /// stays above 60 deg for ~0.1 s).
+    double min_seated_s = 0.3;
+};
+
+struct SitToStandResult {
+    std::vector<SitToStandRep> repetitions;
+    /// Stand-ups started within 30 s of the first (30-second chair-stand test count).
+    int chair_stand_30s_count = 0;
+    /// Five-times sit-to-stand: start of the first to the end of the fifth repetition [s]; NaN
+    /// with fewer than five.
+    double five_times_sit_to_stand_s = 0.0;
+};
+
+struct WalkWindow {
+    double start_s = 0.0, end_s = 0.0;
+    int stride_count = 0;
+    double cadence_steps_per_min = 0.0;  ///< NaN without strides
+    double mean_peak_swing_flexion_deg = 0.0;
+};
+
+struct GaitSide {
+    std::string source;
+    SwingPolarity polarity = SwingPolarity::Positive;
+    std::vector<GaitEvent> events;
+    int bout_count = 0;
+    std::vector<Stride> strides;
+    std::vector<ExcludedStride> excluded;
+    double cadence_steps_per_min = 0.0;  ///< 2 * 60 / mean stride time (one leg's strides) [steps/min]
+    MeanSd stride_time_s, stance_percent, swing_percent, flexion_initial_contact_deg,
+        loading_response_peak_deg, stance_min_flexion_deg, flexion_toe_off_deg, peak_swing_flexion_deg,
+        peak_swing_time_percent, range_of_motion_deg;
+    std::vector<double> mean_curve_deg, sd_curve_deg;  ///< 101 points each; empty without strides
+    SitToStandResult sit_to_stand;
+    std::vector<WalkWindow> walk_over_time;
+};
+
+/// Strides, their parameters and the summaries from detected events and the knee angle.
+GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& params = {},
+                      const SitToStandParams& sts = {});
+
+/// Sit-to-stand repetitions from the knee angle alone; samples inside `walking` intervals are
+/// not used as transitions.
+SitToStandResult detect_sit_to_stand(const GaitInput& in, const SitToStandParams& params = {},
+                                     const std::vector<std::pair<double, double>>& walking = {});
+
+/// The knee angle of [start_s, end_s] resampled at 101 points (linear interpolation) [deg].
+std::vector<double> normalised_curve_deg(const GaitInput& in, double start_s, double end_s);
+
+/// Symmetry index 100 * (L - R) / (0.5 * (L + R)) [%].
+double symmetry_index_percent(double left, double right);
+
+/// gait.json (atomic). `right` may be null; with both sides the JSON holds "left", "right" and
+/// "symmetry_index_percent".
+void write_gait_json(const std::string& path, const GaitSide& side, const GaitSide* right = nullptr,
+                     const GaitParams& params = {});
+/// Strides as CSV, one row per stride (accepted and excluded, with the reason) (atomic).
+void write_gait_strides_csv(const std::string& path, const GaitSide& side, const GaitSide* right = nullptr);
+
+}  // namespace kneeimu

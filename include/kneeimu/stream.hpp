@@ -1,0 +1,274 @@
+// Stream stage: samples as they arrive (a pipe, a wireless station) in, knee angle lines out.
+//
+// Three layers, each usable alone and none allocating per sample after construction:
+//   1. line parsers (parse_stream_csv, parse_interleaved_line): one text line -> numbers;
+//   2. assemblers (CsvStreamAssembler, InterleavedStreamAssembler): parsed lines -> samples on
+//      one uniform grid, lost samples bridged by linear interpolation, bad lines flagged;
+//   3. sinks (StreamAngleWriter, StreamCalibrator): grid samples -> KneeAngleEstimator::update()
+//      -> output lines `time_s,knee_flexion_deg,flags`.
+// The command `kneeimu stream` (docs/stream.md) wires them to stdin/stdout.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kneeimu/align.hpp"
+#include "kneeimu/angle.hpp"
+#include "kneeimu/calibration.hpp"
+
+namespace kneeimu {
+
+/// What a parser made of one line.
+enum class LineStatus : std::uint8_t {
+    Ok,
+    Skip,         ///< blank line, `#` comment or a header line (first field not a number): ignored
+    FieldCount,   ///< wrong number of fields
+    NotANumber,   ///< a field that is not a number
+    NonFinite,    ///< NaN or Inf
+    BadTime,      ///< CSV: time_s not increasing (duplicate or out of order)
+    UnknownSensor,///< interleaved: a sensor that is neither the thigh's nor the shank's
+    BadCounter,   ///< interleaved: packet counter not an integer in 0..65535
+    Late,         ///< interleaved: counter older than the reorder window (already output)
+    Duplicate,    ///< interleaved: this sensor already delivered this counter
+    TooLong,      ///< line longer than the reader's buffer
+};
+const char* to_string(LineStatus s);
+
+/// One line of the default CSV format (13 fields, m/s^2 and rad/s):
+/// time_s,thigh_acc_x,thigh_acc_y,thigh_acc_z,thigh_gyr_x,thigh_gyr_y,thigh_gyr_z,
+///        shank_acc_x,shank_acc_y,shank_acc_z,shank_gyr_x,shank_gyr_y,shank_gyr_z
+struct StreamCsvSample {
+    double time_s = 0.0;
+    Eigen::Vector3d thigh_acc_m_s2, thigh_gyr_rad_s, shank_acc_m_s2, shank_gyr_rad_s;
+};
+inline constexpr std::string_view kStreamCsvHeader =
+    "time_s,thigh_acc_x,thigh_acc_y,thigh_acc_z,thigh_gyr_x,thigh_gyr_y,thigh_gyr_z,"
+    "shank_acc_x,shank_acc_y,shank_acc_z,shank_gyr_x,shank_gyr_y,shank_gyr_z";
+
+/// Parses one CSV line (fields split on ',', spaces around fields and a trailing '\r' allowed).
+/// On NotANumber/NonFinite/FieldCount, `out.time_s` is the first field's value when that is a
+/// finite number, else NaN. Numbers: fast_float (locale-independent, '.' decimal point).
+LineStatus parse_stream_csv(std::string_view line, StreamCsvSample& out);
+
+/// One line of the interleaved station format:
+/// sensor_id_or_index,packet_counter,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z
+struct SensorPacket {
+    std::string_view sensor;     ///< first field, trimmed (points into the line)
+    std::uint16_t counter = 0;   ///< Xsens PacketCounter (wraps at 65536)
+    Eigen::Vector3d acc_m_s2, gyr_rad_s;
+};
+LineStatus parse_interleaved_line(std::string_view line, SensorPacket& out);
+
+/// A sample of both sensors on the stream's uniform grid.
+struct GridSample {
+    double time_s = 0.0;
+    Eigen::Vector3d thigh_acc_m_s2 = Eigen::Vector3d::Zero(), thigh_gyr_rad_s = Eigen::Vector3d::Zero();
+    Eigen::Vector3d shank_acc_m_s2 = Eigen::Vector3d::Zero(), shank_gyr_rad_s = Eigen::Vector3d::Zero();
+    std::uint8_t flags = 0;  ///< kFlagLostPacket (bridged), kFlagBadValue (bad line here)
+    bool restart = false;    ///< a gap longer than the bridge limit came before: start afresh
+    bool written = false;    ///< a line for this instant was already written (a carried bad line)
+};
+
+/// Receives the assemblers' output, in time order.
+class StreamSink {
+public:
+    virtual ~StreamSink() = default;
+    /// A grid sample to estimate (and to write, unless s.written).
+    virtual void sample(const GridSample& s) = 0;
+    /// A bad line: write a line now at time_s with the last angle carried (NaN before any).
+    virtual void carried(double time_s, std::uint8_t flags) = 0;
+    /// End of input.
+    virtual void finish() {}
+};
+
+/// Counts of what an assembler saw.
+struct StreamCounts {
+    std::uint64_t lines = 0;       ///< lines given to push_line (skipped ones included)
+    std::uint64_t samples = 0;     ///< grid samples passed on (bridged ones included)
+    std::uint64_t bridged = 0;     ///< grid samples made by interpolation or holding (lost)
+    std::uint64_t bad_lines = 0;   ///< lines rejected (any status but Ok and Skip)
+    std::uint64_t restarts = 0;    ///< gaps longer than the bridge limit
+};
+
+struct StreamOptions {
+    double rate_hz = 0.0;    ///< sample rate [Hz], > 0
+    /// Longest gap bridged by interpolation [s] (as AlignOptions::max_gap_s). After a longer gap
+    /// the estimator restarts from the accelerometer angle (GridSample::restart).
+    double max_gap_s = AlignOptions{}.max_gap_s;
+    /// Interleaved format: how many packet counters a line may arrive late and still be used
+    /// [packets]; a sample missing a sensor is output (bridged) once this many newer counters
+    /// arrived, so a lost packet delays the output by at most this many sample periods.
+    std::size_t reorder_window = 8;
+};
+
+/// Default format: one line per sample with its time. Time steps of more than 1.5 sample periods
+/// are lost samples: on the next good line, those within max_gap_s are bridged by linear
+/// interpolation between the last good sample and this one (flag kFlagLostPacket; this is what
+/// the align stage does offline, so the result is the same), longer gaps restart the estimator.
+/// A bad line is passed on at once as carried(); its instant is bridged (flag kFlagBadValue,
+/// written = true) when the next good line arrives.
+class CsvStreamAssembler {
+public:
+    CsvStreamAssembler(const StreamOptions& options, StreamSink& sink);
+    LineStatus push_line(std::string_view line);
+    void finish() { sink_->finish(); }
+    const StreamCounts& counts() const { return counts_; }
+
+private:
+    void bad(double time_s, bool slot);
+    StreamOptions opt_;
+    StreamSink* sink_;
+    double dt_s_;
+    std::int64_t max_bridge_;
+    bool have_last_ = false;
+    StreamCsvSample last_, cur_;
+    std::int64_t pending_bad_ = 0;
+    StreamCounts counts_;
+};
+
+/// Which sensor is which in the interleaved format: a line's first field is compared with
+/// these ids (exactly, then case-insensitively); "0"/"thigh" always mean the thigh and
+/// "1"/"shank" the shank. Unset ids are taken in order of first appearance (thigh first).
+struct SensorIds {
+    std::string thigh, shank;
+};
+
+/// Xsens device ids found as `_XXXXXXXX.txt` in the calibration's sources (thigh first).
+SensorIds sensor_ids_from_sources(const std::vector<std::string>& sources);
+
+/// Interleaved format: packets of both sensors paired by packet counter (wrap-aware). A counter
+/// that only one sensor delivered is a lost packet of the other: bridged by linear interpolation
+/// with the next packet of that sensor already in the window (else its last values held), flag
+/// kFlagLostPacket. Lines older than the window (Late), duplicates and bad lines are dropped and
+/// flag the next sample output with kFlagBadValue. A sensor silent for longer than max_gap_s:
+/// its samples are not output and the estimator restarts when it is back. Counter gaps of both
+/// sensors longer than max_gap_s restart too. Sample time = (counter - first counter) / rate.
+class InterleavedStreamAssembler {
+public:
+    InterleavedStreamAssembler(const StreamOptions& options, SensorIds ids, StreamSink& sink);
+    LineStatus push_line(std::string_view line);
+    void finish();
+    const StreamCounts& counts() const { return counts_; }
+    const SensorIds& ids() const { return ids_; }
+
+private:
+    struct Slot {
+        std::int64_t counter = -1;
+        bool has[2] = {false, false};
+        Eigen::Vector3d acc[2], gyr[2];
+    };
+    struct Last {
+        bool valid = false;
+        std::int64_t counter = 0;
+        Eigen::Vector3d acc, gyr;
+    };
+    int sensor_index(std::string_view id);
+    Slot& slot(std::int64_t c) { return ring_[static_cast<std::size_t>(c) % ring_.size()]; }
+    void emit(std::int64_t c);
+    void drain_all();
+
+    StreamOptions opt_;
+    SensorIds ids_;
+    StreamSink* sink_;
+    std::int64_t max_bridge_;
+    std::vector<Slot> ring_;
+    bool started_ = false;
+    std::int64_t base_ = 0, newest_ = 0, first_ = 0;
+    Last last_[2];
+    std::int64_t hole_run_[2] = {0, 0};
+    bool restart_pending_ = false, bad_pending_ = false;
+    std::int64_t late_run_ = 0;
+    StreamCounts counts_;
+};
+
+/// One output line `time_s,knee_flexion_deg,flags` ("%.4f,%.4f,%u\n"; angle `nan` when there is
+/// none) appended to `out` without allocating while out.capacity() suffices.
+void append_stream_line(std::string& out, double time_s, double knee_flexion_rad, std::uint8_t flags);
+inline constexpr std::string_view kStreamOutputHeader = "time_s,knee_flexion_deg,flags";
+
+/// Called after every update() of a StreamAngleWriter (e.g. to feed a GaitEventDetector).
+using StreamSampleHook = std::function<void(const GridSample&, const KneeAngleSample&)>;
+
+/// Runs KneeAngleEstimator::update() on every grid sample and appends the output lines to a
+/// string the caller drains (clear()) whenever it likes; reserve() it once at start-up.
+class StreamAngleWriter : public StreamSink {
+public:
+    StreamAngleWriter(const Calibration& calibration, double rate_hz, const KneeAngleParams& params,
+                      std::string& out);
+    void sample(const GridSample& s) override;
+    void carried(double time_s, std::uint8_t flags) override;
+    const KneeAngleSample& last() const { return last_; }
+    KneeAngleEstimator& estimator() { return est_; }
+    /// Optional; called after the sample's line was appended.
+    StreamSampleHook on_sample;
+
+private:
+    KneeAngleEstimator est_;
+    std::string* out_;
+    KneeAngleSample last_;
+    bool have_ = false;
+};
+
+/// --calibrate-seconds: buffers the first `seconds` of grid samples (and carried lines), then
+/// calibrates on them (kneeimu::calibrate: the same checks; it throws kneeimu::Error on refusal)
+/// and replays everything buffered into a StreamAngleWriter, so the output has a line for the
+/// calibration samples too; from then on samples go straight through. At end of input before
+/// `seconds`, calibrates on what was buffered.
+class StreamCalibrator : public StreamSink {
+public:
+    StreamCalibrator(double seconds, double rate_hz, const CalibrationOptions& copt,
+                     const KneeAngleParams& params, std::string& out);
+    void sample(const GridSample& s) override;
+    void carried(double time_s, std::uint8_t flags) override;
+    void finish() override;
+    /// The calibration, once made.
+    const std::optional<Calibration>& calibration() const { return cal_; }
+    /// Called once right after calibrating (e.g. to save and print it).
+    std::function<void(const Calibration&)> on_calibrated;
+    /// Given to the StreamAngleWriter made after calibrating.
+    StreamSampleHook on_sample;
+
+private:
+    void calibrate_now();
+    struct Event {
+        GridSample s;
+        bool is_carried = false;
+    };
+    double rate_hz_;
+    std::size_t n_, samples_ = 0;
+    CalibrationOptions copt_;
+    KneeAngleParams params_;
+    std::string* out_;
+    std::vector<Event> buf_;
+    std::optional<Calibration> cal_;
+    std::optional<StreamAngleWriter> writer_;
+};
+
+/// Splits a byte stream into lines without allocating: feed() what read(2) returned, then take
+/// lines with next() until it returns false. Lines longer than the capacity are cut (reported
+/// once as TooLong by the caller via truncated()).
+class LineSplitter {
+public:
+    explicit LineSplitter(std::size_t capacity = 1 << 16);
+    /// Space to read into: call write_ptr() (it compacts) before write_space(); then commit().
+    char* write_ptr();
+    std::size_t write_space() const { return buf_.size() - end_; }
+    void commit(std::size_t n) { end_ += n; }
+    /// The next complete line (without '\n'); at_eof: also the last unterminated one.
+    bool next(std::string_view& line, bool at_eof = false);
+    bool truncated() { const bool t = truncated_; truncated_ = false; return t; }
+
+private:
+    std::vector<char> buf_;
+    std::size_t begin_ = 0, end_ = 0;
+    bool truncated_ = false, skip_ = false;
+};
+
+}  // namespace kneeimu

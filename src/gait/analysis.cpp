@@ -1,0 +1,347 @@
+// Gait stage, batch: events of a whole trial, strides and their knee-angle parameters, sit-to-stand
+// repetitions, the walk's trend over time (definitions: docs/gait.md).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/gait.hpp"
+
+namespace kneeimu {
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Knee flexion at time t by linear interpolation [deg].
+double flexion_at_deg(const GaitInput& in, double t) {
+    const auto& ts = in.time_s;
+    if (t <= ts.front()) return in.knee_flexion_rad.front() * kDeg;
+    if (t >= ts.back()) return in.knee_flexion_rad.back() * kDeg;
+    const auto it = std::upper_bound(ts.begin(), ts.end(), t);
+    const std::size_t k = static_cast<std::size_t>(it - ts.begin());
+    const double a = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
+    return ((1.0 - a) * in.knee_flexion_rad[k - 1] + a * in.knee_flexion_rad[k]) * kDeg;
+}
+
+// Indices of the samples with time in [a, b].
+std::pair<std::size_t, std::size_t> index_range(const GaitInput& in, double a, double b) {
+    const auto lo = std::lower_bound(in.time_s.begin(), in.time_s.end(), a) - in.time_s.begin();
+    const auto hi = std::upper_bound(in.time_s.begin(), in.time_s.end(), b) - in.time_s.begin();
+    return {static_cast<std::size_t>(lo), static_cast<std::size_t>(hi)};
+}
+
+MeanSd mean_sd(const std::vector<double>& v) {
+    MeanSd m;
+    if (v.empty()) return {kNaN, kNaN};
+    double s = 0;
+    for (double x : v) s += x;
+    m.mean = s / static_cast<double>(v.size());
+    if (v.size() > 1) {
+        double ss = 0;
+        for (double x : v) ss += (x - m.mean) * (x - m.mean);
+        m.sd = std::sqrt(ss / static_cast<double>(v.size() - 1));
+    }
+    return m;
+}
+
+struct SwingEvents {
+    std::optional<GaitEvent> to, ms, hs;
+};
+
+// Fills a stride's knee-angle parameters from the track.
+void stride_angles(const GaitInput& in, const GaitParams& p, Stride& s) {
+    s.curve_deg = normalised_curve_deg(in, s.start_s, s.end_s);
+    s.flexion_initial_contact_deg = flexion_at_deg(in, s.start_s);
+    s.flexion_toe_off_deg = flexion_at_deg(in, s.toe_off_s);
+    auto [a, b] = index_range(in, s.start_s, s.end_s);
+    double mx = -1e9, mn = 1e9;
+    for (std::size_t k = a; k < b; ++k) {
+        mx = std::max(mx, in.knee_flexion_rad[k] * kDeg);
+        mn = std::min(mn, in.knee_flexion_rad[k] * kDeg);
+    }
+    s.range_of_motion_deg = mx - mn;
+    // Loading response: max in the first loading_response_percent of the stride.
+    const double lr_end = s.start_s + 0.01 * p.loading_response_percent * s.stride_time_s;
+    auto [la, lb] = index_range(in, s.start_s, lr_end);
+    double lr = s.flexion_initial_contact_deg, lr_t = s.start_s;
+    for (std::size_t k = la; k < lb; ++k)
+        if (in.knee_flexion_rad[k] * kDeg > lr) lr = in.knee_flexion_rad[k] * kDeg, lr_t = in.time_s[k];
+    s.loading_response_peak_deg = lr;
+    // Stance minimum: from the loading peak to toe-off.
+    auto [sa, sb] = index_range(in, lr_t, s.toe_off_s);
+    double smin = std::min(lr, s.flexion_toe_off_deg);
+    for (std::size_t k = sa; k < sb; ++k) smin = std::min(smin, in.knee_flexion_rad[k] * kDeg);
+    s.stance_min_flexion_deg = smin;
+    // Peak swing flexion: toe-off to the end.
+    auto [wa, wb] = index_range(in, s.toe_off_s, s.end_s);
+    double pk = s.flexion_toe_off_deg, pk_t = s.toe_off_s;
+    for (std::size_t k = wa; k < wb; ++k)
+        if (in.knee_flexion_rad[k] * kDeg > pk) pk = in.knee_flexion_rad[k] * kDeg, pk_t = in.time_s[k];
+    s.peak_swing_flexion_deg = pk;
+    s.peak_swing_time_percent = 100.0 * (pk_t - s.start_s) / s.stride_time_s;
+}
+
+}  // namespace
+
+GaitInput gait_input(const AlignedSegment& seg, const std::vector<KneeAngleSample>& angles) {
+    if (angles.size() != seg.size()) throw Error("gait input", "angles and segment differ in length");
+    GaitInput in;
+    in.rate_hz = seg.rate_hz;
+    in.time_s.reserve(angles.size());
+    for (std::size_t k = 0; k < angles.size(); ++k) {
+        in.time_s.push_back(seg.time_s(k));
+        in.knee_flexion_rad.push_back(angles[k].fused_rad);
+        in.shank_rate_rad_s.push_back(angles[k].shank_rate_rad_s);
+        in.flags.push_back(angles[k].flags);
+    }
+    return in;
+}
+
+std::vector<double> normalised_curve_deg(const GaitInput& in, double start_s, double end_s) {
+    std::vector<double> c(101);
+    for (int i = 0; i <= 100; ++i) c[static_cast<std::size_t>(i)] = flexion_at_deg(in, start_s + (end_s - start_s) * i / 100.0);
+    return c;
+}
+
+double symmetry_index_percent(double left, double right) {
+    const double m = 0.5 * (left + right);
+    return m == 0.0 ? kNaN : 100.0 * (left - right) / m;
+}
+
+SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& params) {
+    // A mid-swing peak is broad (~0.2-0.3 s), an impact spike is not: compare the largest
+    // excursions of the rate averaged over 0.2 s.
+    const std::size_t h = std::max<std::size_t>(1, static_cast<std::size_t>(std::round(0.1 * in.rate_hz)));
+    const auto& r = in.shank_rate_rad_s;
+    double hi = 0, lo = 0, s = 0;
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < r.size(); ++k) {
+        s += r[k];
+        ++n;
+        if (n > 2 * h + 1) s -= r[k - 2 * h - 1], --n;
+        hi = std::max(hi, s / static_cast<double>(n));
+        lo = std::min(lo, s / static_cast<double>(n));
+    }
+    (void)params;
+    return -lo > hi ? SwingPolarity::Negative : SwingPolarity::Positive;
+}
+
+std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams& params) {
+    GaitParams p = params;
+    if (p.polarity == SwingPolarity::Auto) p.polarity = resolve_swing_polarity(in, p);
+    GaitEventDetector det(in.rate_hz, p);
+    std::vector<GaitEvent> out;
+    for (std::size_t k = 0; k < in.size(); ++k) {
+        auto ev = det.update(in.time_s[k], in.shank_rate_rad_s[k], in.knee_flexion_rad[k]);
+        out.insert(out.end(), ev.begin(), ev.end());
+    }
+    auto ev = det.finish();
+    out.insert(out.end(), ev.begin(), ev.end());
+    return out;
+}
+
+SitToStandResult detect_sit_to_stand(const GaitInput& in, const SitToStandParams& p,
+                                     const std::vector<std::pair<double, double>>& walking) {
+    SitToStandResult res;
+    const std::size_t n = in.size();
+    if (n < 3) return res;
+    std::vector<double> f(n), rate(n, 0.0);
+    for (std::size_t k = 0; k < n; ++k) f[k] = in.knee_flexion_rad[k] * kDeg;
+    // Flexion rate: central difference over +-0.05 s [deg/s].
+    const std::size_t h = std::max<std::size_t>(1, static_cast<std::size_t>(std::round(0.05 * in.rate_hz)));
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::size_t a = k >= h ? k - h : 0, b = std::min(n - 1, k + h);
+        if (b > a) rate[k] = (f[b] - f[a]) / (in.time_s[b] - in.time_s[a]);
+    }
+    auto walking_at = [&](double t) {
+        for (const auto& [a, b] : walking)
+            if (t >= a && t <= b) return true;
+        return false;
+    };
+    auto back_to_still = [&](std::size_t k) {
+        while (k > 0 && std::abs(rate[k]) > p.still_rate_deg_s) --k;
+        return k;
+    };
+    auto fwd_to_still = [&](std::size_t k) {
+        while (k + 1 < n && std::abs(rate[k]) > p.still_rate_deg_s) ++k;
+        return k;
+    };
+    enum class State { Unknown, Seated, Standing } state = State::Unknown;
+    std::size_t last_seated = 0, last_standing = 0, seated_since = 0;
+    SitToStandRep* open = nullptr;
+    for (std::size_t k = 0; k < n; ++k) {
+        if (f[k] > p.seated_min_flexion_deg) {
+            if (state == State::Standing && open) {
+                // Sat down again: from the last standing sample to this one.
+                open->sit_down_start_s = in.time_s[back_to_still(last_standing)];
+                const std::size_t e = fwd_to_still(k);
+                open->end_s = in.time_s[e];
+                open->duration_s = open->end_s - open->start_s;
+                auto [a, b] = index_range(in, open->start_s, open->end_s);
+                for (std::size_t i = a; i < b; ++i) open->peak_flexion_deg = std::max(open->peak_flexion_deg, f[i]);
+                open = nullptr;
+            }
+            if (state != State::Seated || k != last_seated + 1) seated_since = k;
+            state = State::Seated;
+            last_seated = k;
+        } else if (f[k] < p.standing_max_flexion_deg) {
+            if (state == State::Seated && in.time_s[k] - in.time_s[last_seated] >= p.min_transition_s &&
+                in.time_s[last_seated] - in.time_s[seated_since] >= p.min_seated_s &&
+                !walking_at(in.time_s[k]) && !walking_at(in.time_s[last_seated])) {
+                SitToStandRep r;
+                const std::size_t s0 = back_to_still(last_seated);
+                r.start_s = in.time_s[s0];
+                r.standing_s = in.time_s[fwd_to_still(k)];
+                r.stand_up_duration_s = r.standing_s - r.start_s;
+                r.end_s = r.duration_s = r.sit_down_start_s = kNaN;
+                r.peak_flexion_deg = -1e9;
+                r.standing_flexion_deg = f[k];
+                auto [a, b] = index_range(in, r.start_s, r.standing_s);
+                for (std::size_t i = a; i < b; ++i) r.peak_flexion_deg = std::max(r.peak_flexion_deg, f[i]);
+                res.repetitions.push_back(r);
+                open = &res.repetitions.back();
+            }
+            state = State::Standing;
+            last_standing = k;
+            if (open) open->standing_flexion_deg = std::min(open->standing_flexion_deg, f[k]);
+        }
+    }
+    const auto& reps = res.repetitions;
+    for (const auto& r : reps) res.chair_stand_30s_count += (r.standing_s - reps.front().start_s <= 30.0) ? 1 : 0;
+    res.five_times_sit_to_stand_s = reps.size() >= 5 && std::isfinite(reps[4].end_s) ? reps[4].end_s - reps[0].start_s : kNaN;
+    return res;
+}
+
+GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& params, const SitToStandParams& sts) {
+    GaitSide side;
+    if (tracks.empty()) throw Error("gait", "no samples");
+    GaitParams p = params;
+    if (p.polarity == SwingPolarity::Auto) {
+        // One polarity for the trial: from its longest track.
+        const auto& longest = *std::max_element(tracks.begin(), tracks.end(),
+                                                [](const auto& a, const auto& b) { return a.size() < b.size(); });
+        p.polarity = resolve_swing_polarity(longest, p);
+    }
+    side.polarity = p.polarity;
+    int bout_offset = 0;
+    std::vector<std::pair<double, double>> all_walking;
+    for (const auto& in : tracks) {
+        const auto events = detect_gait_events(in, p);
+        // Per bout, per swing.
+        std::map<int, std::map<int, SwingEvents>> bouts;
+        for (const auto& e : events) {
+            GaitEvent g = e;
+            g.bout += bout_offset;
+            side.events.push_back(g);
+            auto& sw = bouts[g.bout][g.swing];
+            if (g.type == GaitEventType::ToeOff) sw.to = g;
+            else if (g.type == GaitEventType::MidSwing) sw.ms = g;
+            else sw.hs = g;
+        }
+        std::vector<std::pair<double, double>> walking;
+        for (auto& [b, swings] : bouts) {
+            walking.emplace_back(swings.begin()->second.ms->time_s - 0.5, swings.rbegin()->second.ms->time_s + 0.5);
+            std::optional<GaitEvent> start;
+            int start_swing = -1;
+            for (auto& [i, sw] : swings) {
+                if (!sw.hs) continue;
+                if (start) {
+                    const auto& mid = swings[i];
+                    Stride s;
+                    s.bout = b;
+                    s.start_s = start->time_s;
+                    s.end_s = sw.hs->time_s;
+                    s.stride_time_s = s.end_s - s.start_s;
+                    s.toe_off_s = mid.to ? mid.to->time_s : kNaN;
+                    std::string reason;
+                    if (i != start_swing + 1) reason = "missing_heel_strike";
+                    else if (s.stride_time_s < p.min_stride_s) reason = "stride_time_too_short";
+                    else if (s.stride_time_s > p.max_stride_s) reason = "stride_time_too_long";
+                    else if (!mid.to || !(s.toe_off_s > s.start_s && s.toe_off_s < s.end_s)) reason = "missing_toe_off";
+                    if (reason.empty()) {
+                        s.stance_time_s = s.toe_off_s - s.start_s;
+                        s.swing_time_s = s.end_s - s.toe_off_s;
+                        s.stance_percent = 100.0 * s.stance_time_s / s.stride_time_s;
+                        s.swing_percent = 100.0 - s.stance_percent;
+                        if (s.stance_percent < p.min_stance_percent || s.stance_percent > p.max_stance_percent)
+                            reason = fmt::format("stance_percent_out_of_range");
+                    }
+                    if (reason.empty()) {
+                        stride_angles(in, p, s);
+                        side.strides.push_back(std::move(s));
+                    } else {
+                        side.excluded.push_back({b, s.start_s, s.end_s, reason});
+                    }
+                }
+                start = sw.hs;
+                start_swing = i;
+            }
+        }
+        const int bouts_here = bouts.empty() ? 0 : bouts.rbegin()->first - bout_offset + 1;
+        side.bout_count += bouts_here;
+        bout_offset += bouts_here;
+        // Sit-to-stand repetitions outside walking.
+        auto sr = detect_sit_to_stand(in, sts, walking);
+        side.sit_to_stand.repetitions.insert(side.sit_to_stand.repetitions.end(), sr.repetitions.begin(),
+                                             sr.repetitions.end());
+        all_walking.insert(all_walking.end(), walking.begin(), walking.end());
+    }
+    {
+        auto& reps = side.sit_to_stand.repetitions;
+        side.sit_to_stand.chair_stand_30s_count = 0;
+        for (const auto& r : reps) side.sit_to_stand.chair_stand_30s_count += (r.standing_s - reps.front().start_s <= 30.0);
+        side.sit_to_stand.five_times_sit_to_stand_s =
+            reps.size() >= 5 && std::isfinite(reps[4].end_s) ? reps[4].end_s - reps[0].start_s : kNaN;
+    }
+    // Summaries.
+    auto collect = [&](auto member) {
+        std::vector<double> v;
+        for (const auto& s : side.strides) v.push_back(s.*member);
+        return mean_sd(v);
+    };
+    side.stride_time_s = collect(&Stride::stride_time_s);
+    side.stance_percent = collect(&Stride::stance_percent);
+    side.swing_percent = collect(&Stride::swing_percent);
+    side.flexion_initial_contact_deg = collect(&Stride::flexion_initial_contact_deg);
+    side.loading_response_peak_deg = collect(&Stride::loading_response_peak_deg);
+    side.stance_min_flexion_deg = collect(&Stride::stance_min_flexion_deg);
+    side.flexion_toe_off_deg = collect(&Stride::flexion_toe_off_deg);
+    side.peak_swing_flexion_deg = collect(&Stride::peak_swing_flexion_deg);
+    side.peak_swing_time_percent = collect(&Stride::peak_swing_time_percent);
+    side.range_of_motion_deg = collect(&Stride::range_of_motion_deg);
+    side.cadence_steps_per_min = side.strides.empty() ? kNaN : 2.0 * 60.0 / side.stride_time_s.mean;
+    if (!side.strides.empty()) {
+        side.mean_curve_deg.assign(101, 0.0);
+        side.sd_curve_deg.assign(101, 0.0);
+        for (std::size_t i = 0; i <= 100; ++i) {
+            std::vector<double> v;
+            for (const auto& s : side.strides) v.push_back(s.curve_deg[i]);
+            const MeanSd m = mean_sd(v);
+            side.mean_curve_deg[i] = m.mean;
+            side.sd_curve_deg[i] = m.sd;
+        }
+        // Trend: windows of trend_window_s from the first stride.
+        const double t0 = side.strides.front().start_s, w = p.trend_window_s;
+        const double t_end = side.strides.back().start_s;
+        for (int i = 0; t0 + i * w <= t_end; ++i) {
+            WalkWindow win;
+            win.start_s = t0 + i * w;
+            win.end_s = win.start_s + w;
+            std::vector<double> st, pk;
+            for (const auto& s : side.strides)
+                if (s.start_s >= win.start_s && s.start_s < win.end_s) st.push_back(s.stride_time_s), pk.push_back(s.peak_swing_flexion_deg);
+            win.stride_count = static_cast<int>(st.size());
+            win.cadence_steps_per_min = st.empty() ? kNaN : 120.0 / mean_sd(st).mean;
+            win.mean_peak_swing_flexion_deg = pk.empty() ? kNaN : mean_sd(pk).mean;
+            side.walk_over_time.push_back(win);
+        }
+    }
+    return side;
+}
+
+}  // namespace kneeimu

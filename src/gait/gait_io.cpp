@@ -1,0 +1,276 @@
+// Gait stage input (angles.csv) and outputs (gait.json, strides CSV).
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/gait.hpp"
+#include "util/atomic_write.hpp"
+
+namespace kneeimu {
+namespace {
+
+constexpr double kRad = std::numbers::pi / 180.0;
+
+std::vector<std::string_view> split(std::string_view line) {
+    std::vector<std::string_view> f;
+    std::size_t a = 0;
+    while (true) {
+        const std::size_t b = line.find(',', a);
+        f.push_back(line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a));
+        if (b == std::string_view::npos) break;
+        a = b + 1;
+    }
+    return f;
+}
+
+std::string_view trim(std::string_view s) {
+    while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+    while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+    return s;
+}
+
+}  // namespace
+
+std::vector<GaitInput> read_angles_csv(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw Error(path, "cannot open");
+    std::string line;
+    std::size_t lineno = 0;
+    auto where = [&] { return fmt::format("{}:{}", path, lineno); };
+    // Header.
+    std::vector<std::string> names;
+    while (std::getline(f, line)) {
+        ++lineno;
+        std::string_view l = trim(line);
+        if (lineno == 1 && l.starts_with("\xEF\xBB\xBF")) l.remove_prefix(3);
+        if (l.empty()) continue;
+        for (auto n : split(l)) names.emplace_back(trim(n));
+        break;
+    }
+    if (names.empty()) throw Error(path, "empty file (expected an angles.csv header)");
+    auto col = [&](const std::string& n, bool required) -> int {
+        const auto it = std::find(names.begin(), names.end(), n);
+        if (it == names.end()) {
+            if (required) throw Error(where(), fmt::format("missing column '{}' (angles.csv from 'kneeimu angle' expected)", n));
+            return -1;
+        }
+        return static_cast<int>(it - names.begin());
+    };
+    const int c_time = col("time_s", true), c_flex = col("knee_flexion_deg", true),
+              c_rate = col("shank_rate_deg_s", true), c_flags = col("flags", false);
+    std::vector<double> t, fl, rt;
+    std::vector<std::uint8_t> flags;
+    while (std::getline(f, line)) {
+        ++lineno;
+        const std::string_view l = trim(line);
+        if (l.empty()) continue;
+        const auto fields = split(l);
+        if (fields.size() != names.size())
+            throw Error(where(), fmt::format("{} fields, the header has {}", fields.size(), names.size()));
+        auto number = [&](int c) {
+            const std::string_view s = trim(fields[static_cast<std::size_t>(c)]);
+            double v = 0;
+            const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+            if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size())
+                throw Error(where(), fmt::format("column '{}': '{}' is not a number", names[static_cast<std::size_t>(c)], s));
+            if (!std::isfinite(v))
+                throw Error(where(), fmt::format("column '{}': '{}' is not finite", names[static_cast<std::size_t>(c)], s));
+            return v;
+        };
+        const double time = number(c_time);
+        if (!t.empty() && !(time > t.back()))
+            throw Error(where(), fmt::format("time_s {} does not increase (previous {})", time, t.back()));
+        t.push_back(time);
+        fl.push_back(number(c_flex) * kRad);
+        rt.push_back(number(c_rate) * kRad);
+        if (c_flags >= 0) {
+            const double v = number(c_flags);
+            if (v < 0 || v > 255 || v != std::floor(v))
+                throw Error(where(), fmt::format("column 'flags': '{}' is not a flag byte", v));
+            flags.push_back(static_cast<std::uint8_t>(v));
+        } else {
+            flags.push_back(0);
+        }
+    }
+    if (t.size() < 2) throw Error(path, fmt::format("{} data rows; at least 2 needed", t.size()));
+    std::vector<double> dt;
+    for (std::size_t k = 1; k < t.size(); ++k) dt.push_back(t[k] - t[k - 1]);
+    std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+    const double period = dt[dt.size() / 2];
+    std::vector<GaitInput> tracks;
+    std::size_t a = 0;
+    for (std::size_t k = 1; k <= t.size(); ++k) {
+        if (k < t.size() && t[k] - t[k - 1] <= 1.5 * period) continue;
+        GaitInput in;
+        in.rate_hz = 1.0 / period;
+        in.time_s.assign(t.begin() + static_cast<std::ptrdiff_t>(a), t.begin() + static_cast<std::ptrdiff_t>(k));
+        in.knee_flexion_rad.assign(fl.begin() + static_cast<std::ptrdiff_t>(a), fl.begin() + static_cast<std::ptrdiff_t>(k));
+        in.shank_rate_rad_s.assign(rt.begin() + static_cast<std::ptrdiff_t>(a), rt.begin() + static_cast<std::ptrdiff_t>(k));
+        in.flags.assign(flags.begin() + static_cast<std::ptrdiff_t>(a), flags.begin() + static_cast<std::ptrdiff_t>(k));
+        if (in.size() >= 2) tracks.push_back(std::move(in));
+        a = k;
+    }
+    return tracks;
+}
+
+namespace {
+
+using nlohmann::ordered_json;
+
+ordered_json ms(const MeanSd& m) { return {{"mean", m.mean}, {"sd", m.sd}}; }
+
+const char* polarity_name(SwingPolarity p) {
+    return p == SwingPolarity::Negative ? "negative" : p == SwingPolarity::Positive ? "positive" : "auto";
+}
+
+ordered_json side_json(const GaitSide& s, const GaitParams& p) {
+    ordered_json j;
+    j["source"] = s.source;
+    j["swing_polarity"] = polarity_name(s.polarity);
+    j["bout_count"] = s.bout_count;
+    j["stride_count"] = s.strides.size();
+    j["excluded_stride_count"] = s.excluded.size();
+    j["cadence_steps_per_min"] = s.cadence_steps_per_min;
+    j["stride_time_s"] = ms(s.stride_time_s);
+    j["stance_percent"] = ms(s.stance_percent);
+    j["swing_percent"] = ms(s.swing_percent);
+    j["flexion_initial_contact_deg"] = ms(s.flexion_initial_contact_deg);
+    j["loading_response_peak_deg"] = ms(s.loading_response_peak_deg);
+    j["stance_min_flexion_deg"] = ms(s.stance_min_flexion_deg);
+    j["flexion_toe_off_deg"] = ms(s.flexion_toe_off_deg);
+    j["peak_swing_flexion_deg"] = ms(s.peak_swing_flexion_deg);
+    j["peak_swing_time_percent"] = ms(s.peak_swing_time_percent);
+    j["range_of_motion_deg"] = ms(s.range_of_motion_deg);
+    ordered_json strides = ordered_json::array();
+    for (const auto& st : s.strides) {
+        strides.push_back({{"bout", st.bout},
+                           {"start_s", st.start_s},
+                           {"end_s", st.end_s},
+                           {"stride_time_s", st.stride_time_s},
+                           {"toe_off_s", st.toe_off_s},
+                           {"stance_time_s", st.stance_time_s},
+                           {"swing_time_s", st.swing_time_s},
+                           {"stance_percent", st.stance_percent},
+                           {"swing_percent", st.swing_percent},
+                           {"flexion_initial_contact_deg", st.flexion_initial_contact_deg},
+                           {"loading_response_peak_deg", st.loading_response_peak_deg},
+                           {"stance_min_flexion_deg", st.stance_min_flexion_deg},
+                           {"flexion_toe_off_deg", st.flexion_toe_off_deg},
+                           {"peak_swing_flexion_deg", st.peak_swing_flexion_deg},
+                           {"peak_swing_time_percent", st.peak_swing_time_percent},
+                           {"range_of_motion_deg", st.range_of_motion_deg}});
+    }
+    j["strides"] = strides;
+    ordered_json ex = ordered_json::array();
+    std::map<std::string, int> by_reason;
+    for (const auto& e : s.excluded) {
+        ex.push_back({{"bout", e.bout}, {"start_s", e.start_s}, {"end_s", e.end_s}, {"reason", e.reason}});
+        ++by_reason[e.reason];
+    }
+    j["excluded_strides"] = ex;
+    j["excluded_by_reason"] = ordered_json::object();
+    for (const auto& [r, n] : by_reason) j["excluded_by_reason"][r] = n;
+    std::vector<double> pct(101);
+    for (int i = 0; i <= 100; ++i) pct[static_cast<std::size_t>(i)] = i;
+    j["cycle_percent"] = pct;
+    j["mean_curve_deg"] = s.mean_curve_deg;
+    j["sd_curve_deg"] = s.sd_curve_deg;
+    ordered_json ev = ordered_json::array();
+    for (const auto& e : s.events) ev.push_back({{"type", to_string(e.type)}, {"time_s", e.time_s}, {"bout", e.bout}});
+    j["events"] = ev;
+    // Clinical tests.
+    ordered_json sts;
+    const auto& r = s.sit_to_stand;
+    sts["repetition_count"] = r.repetitions.size();
+    sts["chair_stand_30s_count"] = r.chair_stand_30s_count;
+    sts["five_times_sit_to_stand_s"] = r.five_times_sit_to_stand_s;
+    ordered_json reps = ordered_json::array();
+    for (const auto& x : r.repetitions)
+        reps.push_back({{"start_s", x.start_s},
+                        {"standing_s", x.standing_s},
+                        {"sit_down_start_s", x.sit_down_start_s},
+                        {"end_s", x.end_s},
+                        {"duration_s", x.duration_s},
+                        {"stand_up_duration_s", x.stand_up_duration_s},
+                        {"peak_flexion_deg", x.peak_flexion_deg},
+                        {"standing_flexion_deg", x.standing_flexion_deg}});
+    sts["repetitions"] = reps;
+    j["sit_to_stand"] = sts;
+    ordered_json wot;
+    wot["window_s"] = p.trend_window_s;
+    ordered_json wins = ordered_json::array();
+    for (const auto& w : s.walk_over_time)
+        wins.push_back({{"start_s", w.start_s},
+                        {"end_s", w.end_s},
+                        {"stride_count", w.stride_count},
+                        {"cadence_steps_per_min", w.cadence_steps_per_min},
+                        {"mean_peak_swing_flexion_deg", w.mean_peak_swing_flexion_deg}});
+    wot["windows"] = wins;
+    j["walk_over_time"] = wot;
+    j["stair_bouts"] = "not implemented";
+    return j;
+}
+
+}  // namespace
+
+void write_gait_json(const std::string& path, const GaitSide& side, const GaitSide* right, const GaitParams& p) {
+    ordered_json j;
+    j["kneeimu_gait_version"] = 1;
+    j["parameters"] = {{"smoothing_window_s", p.smoothing_window_s},
+                       {"min_swing_peak_deg_s", p.min_swing_peak_deg_s},
+                       {"peak_half_window_s", p.peak_half_window_s},
+                       {"heel_strike_window_s", p.heel_strike_window_s},
+                       {"heel_strike_rule", p.heel_strike_rule == HeelStrikeRule::ZeroCrossing ? "zero_crossing" : "first_minimum"},
+                       {"toe_off_window_s", p.toe_off_window_s},
+                       {"min_half_window_s", p.min_half_window_s},
+                       {"min_stride_s", p.min_stride_s},
+                       {"max_stride_s", p.max_stride_s},
+                       {"min_bout_strides", p.min_bout_strides},
+                       {"min_swing_flexion_deg", p.min_swing_flexion_deg},
+                       {"min_stance_percent", p.min_stance_percent},
+                       {"max_stance_percent", p.max_stance_percent},
+                       {"loading_response_percent", p.loading_response_percent},
+                       {"trend_window_s", p.trend_window_s}};
+    const ordered_json primary = side_json(side, p);
+    for (const auto& [k, v] : primary.items()) j[k] = v;
+    if (right) {
+        j["right"] = side_json(*right, p);
+        j["symmetry_index_percent"] = {
+            {"stride_time", symmetry_index_percent(side.stride_time_s.mean, right->stride_time_s.mean)},
+            {"stance_percent", symmetry_index_percent(side.stance_percent.mean, right->stance_percent.mean)},
+            {"peak_swing_flexion", symmetry_index_percent(side.peak_swing_flexion_deg.mean, right->peak_swing_flexion_deg.mean)},
+            {"range_of_motion", symmetry_index_percent(side.range_of_motion_deg.mean, right->range_of_motion_deg.mean)}};
+    }
+    detail::write_atomically(path, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
+}
+
+void write_gait_strides_csv(const std::string& path, const GaitSide& side, const GaitSide* right) {
+    detail::write_atomically(path, [&](std::ostream& out) {
+        out << "side,bout,start_s,end_s,stride_time_s,toe_off_s,stance_percent,swing_percent,"
+               "flexion_initial_contact_deg,loading_response_peak_deg,stance_min_flexion_deg,flexion_toe_off_deg,"
+               "peak_swing_flexion_deg,peak_swing_time_percent,range_of_motion_deg,excluded_reason\n";
+        auto rows = [&](const GaitSide& s, const char* name) {
+            for (const auto& st : s.strides)
+                out << fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},\n",
+                                   name, st.bout, st.start_s, st.end_s, st.stride_time_s, st.toe_off_s,
+                                   st.stance_percent, st.swing_percent, st.flexion_initial_contact_deg,
+                                   st.loading_response_peak_deg, st.stance_min_flexion_deg, st.flexion_toe_off_deg,
+                                   st.peak_swing_flexion_deg, st.peak_swing_time_percent, st.range_of_motion_deg);
+            for (const auto& e : s.excluded)
+                out << fmt::format("{},{},{:.4f},{:.4f},{:.4f},,,,,,,,,,,{}\n", name, e.bout, e.start_s, e.end_s,
+                                   e.end_s - e.start_s, e.reason);
+        };
+        rows(side, right ? "left" : "primary");
+        if (right) rows(*right, "right");
+    });
+}
+
+}  // namespace kneeimu

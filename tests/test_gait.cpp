@@ -1,0 +1,448 @@
+// Gait stage: events, strides, sit-to-stand against the simulator's truth and the neura-walk-left
+// reference; online == batch; malformed angles.csv.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+
+#include "kneeimu/angle.hpp"
+#include "kneeimu/error.hpp"
+#include "kneeimu/gait.hpp"
+#include "kneeimu/read.hpp"
+#include "kneeimu/report.hpp"
+#include "shared_data.hpp"
+#include "sim_pipeline.hpp"
+
+namespace fs = std::filesystem;
+using namespace kneeimu;
+using namespace kneeimu::test;
+
+namespace {
+
+Calibration calibration_for(SimMounting m, std::uint64_t mounting_seed) {
+    return calibrate(aligned(simulate(sim_config(SimMotion::Calibration, 20.0, m, mounting_seed, 1000 + mounting_seed))));
+}
+
+struct Trial {
+    SimResult sim;
+    AlignedSegment seg;
+    std::vector<KneeAngleSample> angles;
+    GaitInput in;
+};
+
+Trial run_trial(const SimConfig& c, const Calibration& cal) {
+    Trial t{simulate(c), {}, {}, {}};
+    t.seg = aligned(t.sim);
+    t.angles = estimate_angles(t.seg, cal);
+    t.in = gait_input(t.seg, t.angles);
+    return t;
+}
+
+std::vector<double> times_of(const std::vector<GaitEvent>& ev, GaitEventType type) {
+    std::vector<double> out;
+    for (const auto& e : ev)
+        if (e.type == type) out.push_back(e.time_s);
+    return out;
+}
+
+double truth_flexion_deg(const SimTruth& truth, double t) {
+    const double rate = truth.config.rate_hz;
+    const auto k = static_cast<std::size_t>(std::clamp(t * rate, 0.0, static_cast<double>(truth.time_s.size() - 2)));
+    const double a = t * rate - static_cast<double>(k);
+    return ((1 - a) * truth.knee_flexion_rad[k] + a * truth.knee_flexion_rad[k + 1]) * kDeg;
+}
+
+struct WalkCase {
+    double stride_s;
+    SimMounting mounting;
+    std::uint64_t seed;
+    const char* name;
+};
+class SimWalking : public ::testing::TestWithParam<WalkCase> {};
+
+TEST_P(SimWalking, StridesEventsCadencePeakSwingAgainstTruth) {
+    const auto& p = GetParam();
+    SimConfig c = sim_config(SimMotion::Walking, 30.0, p.mounting, p.seed, 40 + p.seed);
+    c.stride_time_s = p.stride_s;
+    const Trial t = run_trial(c, calibration_for(p.mounting, p.seed));
+    // Both heel-strike rules: the zero crossing is contact itself (within 30 ms); the first minimum
+    // (Aminian/Salarian) follows it by a constant lag, since the simulator has no heel impact and
+    // its first minimum is the loading-response dip: 0 to 8 % of the stride late.
+    GaitParams fm;
+    fm.heel_strike_rule = HeelStrikeRule::FirstMinimum;
+    const GaitSide side_fm = analyse_gait({t.in}, fm);
+    const GaitSide side = analyse_gait({t.in});  // default: zero crossing
+    const GaitSide& side_zc = side;
+    // kneeimu's convention: flexion positive makes the mid-swing peak of g2.j2 positive.
+    EXPECT_EQ(side.polarity, SwingPolarity::Positive);
+    EXPECT_EQ(side.bout_count, 1);
+
+    // Truth heel strikes of steady walking that have half a stride of data after them are all
+    // found; no detected heel strike in steady walking lacks a truth one.
+    const double end_s = t.in.time_s.back();
+    std::vector<double> truth;
+    for (double h : t.sim.truth.heel_strike_s)
+        if (h <= end_s - 0.5 * p.stride_s) truth.push_back(h);
+    ASSERT_GE(truth.size(), 20u);
+    double max_err = 0, min_lag = 1e9, max_lag = -1e9;
+    for (int rule = 0; rule < 2; ++rule) {
+        const auto hs = times_of((rule ? side_fm : side_zc).events, GaitEventType::HeelStrike);
+        const double lo = rule ? 0.0 : -0.030, hi = rule ? 0.08 * p.stride_s : 0.030;
+        for (double h : truth) {
+            double best = 1e9;
+            for (double d : hs)
+                if (std::abs(d - h) < std::abs(best)) best = d - h;
+            EXPECT_GE(best, lo) << p.name << " rule " << rule << ": truth heel strike at " << h << " s";
+            EXPECT_LE(best, hi) << p.name << " rule " << rule << ": truth heel strike at " << h << " s";
+            if (rule == 0) max_err = std::max(max_err, std::abs(best));
+            else min_lag = std::min(min_lag, best), max_lag = std::max(max_lag, best);
+        }
+        std::size_t steady = 0;
+        for (double d : hs) {
+            if (d < truth.front() - 0.5 * p.stride_s) continue;  // gait initiation (the simulator's ramp)
+            if (d > truth.back() + 0.5 * p.stride_s) continue;   // after the last truth heel strike kept
+            ++steady;
+            double best = 1e9;
+            for (double h : t.sim.truth.heel_strike_s) best = std::min(best, std::abs(d - h));
+            EXPECT_LT(best, 0.1 * p.stride_s) << p.name << ": extra heel strike at " << d << " s";
+        }
+        EXPECT_EQ(steady, truth.size()) << p.name << " rule " << rule;
+    }
+    // The lag of the first minimum is constant: stride times are unaffected.
+    EXPECT_LT(max_lag - min_lag, 0.010) << p.name;
+
+    // Strides in steady walking: one per pair of truth heel strikes, none excluded.
+    std::size_t strides = 0;
+    for (const auto& s : side.strides) strides += s.start_s >= truth.front() - 0.03 && s.end_s <= truth.back() + 0.03 ? 1 : 0;
+    EXPECT_EQ(strides, truth.size() - 1) << p.name;
+    EXPECT_TRUE(side.excluded.empty()) << p.name << ": " << side.excluded.front().reason;
+
+    const double truth_cadence = 120.0 / p.stride_s;
+    EXPECT_NEAR(side.cadence_steps_per_min, truth_cadence, 0.01 * truth_cadence) << p.name;
+    EXPECT_NEAR(side.stride_time_s.mean, p.stride_s, 0.01 * p.stride_s);
+
+    // Peak swing flexion against the truth angle's over the same stride (same events).
+    double max_peak_err = 0;
+    for (const auto& s : side.strides) {
+        double truth_peak = -1e9;
+        for (double tt = s.toe_off_s; tt <= s.end_s; tt += 0.002) truth_peak = std::max(truth_peak, truth_flexion_deg(t.sim.truth, tt));
+        EXPECT_NEAR(s.peak_swing_flexion_deg, truth_peak, 2.0) << p.name << " stride at " << s.start_s;
+        max_peak_err = std::max(max_peak_err, std::abs(s.peak_swing_flexion_deg - truth_peak));
+        // The simulated curve: toe-off near 60 % (knee at ~38 deg), peak ~62.5 deg at ~72 %.
+        EXPECT_GT(s.stance_percent, 52.0);
+        EXPECT_LT(s.stance_percent, 66.0);
+        EXPECT_NEAR(s.peak_swing_time_percent, 72.0, 4.0);
+    }
+    ASSERT_EQ(side.mean_curve_deg.size(), 101u);
+    ASSERT_EQ(side.sd_curve_deg.size(), 101u);
+    const double mean_peak = *std::max_element(side.mean_curve_deg.begin(), side.mean_curve_deg.end());
+    EXPECT_NEAR(mean_peak, 62.5, 2.5);
+    std::printf("[ figures  ] %s: zero-crossing heel strike error max %.1f ms; first-minimum lag %.1f-%.1f ms\n", p.name,
+                1000 * max_err, 1000 * min_lag, 1000 * max_lag);
+    std::printf("[ figures  ] %s: %zu strides, max heel-strike error %.1f ms, cadence %.2f (truth %.2f) steps/min, "
+                "stance %.1f %%, max peak-swing error %.2f deg, mean curve peak %.1f deg\n",
+                p.name, side.strides.size(), 1000 * max_lag, side.cadence_steps_per_min, truth_cadence,
+                side.stance_percent.mean, max_peak_err, mean_peak);
+    // Nothing there to call a sit-to-stand.
+    EXPECT_TRUE(side.sit_to_stand.repetitions.empty());
+    ASSERT_EQ(side.walk_over_time.size(), 1u);
+    EXPECT_EQ(side.walk_over_time[0].stride_count, static_cast<int>(side.strides.size()));
+}
+
+INSTANTIATE_TEST_SUITE_P(Strides, SimWalking,
+                         ::testing::Values(WalkCase{1.1, SimMounting::Random, 3, "stride_1_10_random_3"},
+                                           WalkCase{0.95, SimMounting::Random, 21, "stride_0_95_random_21"},
+                                           WalkCase{1.3, SimMounting::UpsideDown, 2, "stride_1_30_upside_down"}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+// The live detector, fed one sample at a time, returns exactly the batch events, each within
+// the documented delay of the sample it belongs to.
+TEST(GaitOnline, EqualsBatchEventForEventWithinTheDelayBound) {
+    const Trial t = run_trial(sim_config(SimMotion::Walking, 25.0, SimMounting::Random, 7, 8), calibration_for(SimMounting::Random, 7));
+    GaitParams p;
+    const auto batch = detect_gait_events(t.in, p);
+    ASSERT_GT(batch.size(), 40u);
+    p.polarity = resolve_swing_polarity(t.in, p);
+    GaitEventDetector det(t.in.rate_hz, p);
+    std::vector<GaitEvent> live;
+    double max_delay = 0, max_delay_in_bout = 0;
+    for (std::size_t k = 0; k < t.in.size(); ++k) {
+        for (const auto& e : det.update(t.in.time_s[k], t.in.shank_rate_rad_s[k], t.in.knee_flexion_rad[k])) {
+            const double d = static_cast<double>(k - e.sample) / t.in.rate_hz;
+            max_delay = std::max(max_delay, d);
+            if (e.swing > p.min_bout_strides) max_delay_in_bout = std::max(max_delay_in_bout, d);
+            live.push_back(e);
+        }
+    }
+    for (const auto& e : det.finish()) live.push_back(e);
+    ASSERT_EQ(live.size(), batch.size());
+    for (std::size_t i = 0; i < live.size(); ++i) {
+        EXPECT_EQ(live[i].type, batch[i].type) << i;
+        EXPECT_EQ(live[i].sample, batch[i].sample) << i;
+        EXPECT_EQ(live[i].time_s, batch[i].time_s) << i;
+        EXPECT_EQ(live[i].bout, batch[i].bout) << i;
+    }
+    EXPECT_LE(max_delay, det.max_delay_s() + 1e-9);
+    EXPECT_LE(max_delay_in_bout, det.max_delay_in_bout_s() + 1e-9);
+    std::printf("[ figures  ] %zu events; delay max %.2f s (bound %.2f s), inside a confirmed bout %.2f s (bound %.2f s)\n",
+                live.size(), max_delay, det.max_delay_s(), max_delay_in_bout, det.max_delay_in_bout_s());
+}
+
+// A pause in the middle (5 s standing still) splits the walk into two bouts, and no stride spans it.
+TEST(GaitBouts, PauseSplitsBoutsAndNoStrideSpansIt) {
+    const Trial t = run_trial(sim_config(SimMotion::Walking, 20.0, SimMounting::Upright, 1, 3), calibration_for(SimMounting::Upright, 1));
+    const GaitSide whole = analyse_gait({t.in});
+    GaitInput in = t.in;
+    const std::size_t cut = static_cast<std::size_t>(12.0 * in.rate_hz);
+    const std::size_t still = static_cast<std::size_t>(5.0 * in.rate_hz);
+    GaitInput p;
+    p.rate_hz = in.rate_hz;
+    for (std::size_t k = 0; k < in.size() + still; ++k) {
+        p.time_s.push_back(static_cast<double>(k) / in.rate_hz);
+        const bool paused = k >= cut && k < cut + still;
+        const std::size_t src = k < cut ? k : (paused ? cut : k - still);
+        p.knee_flexion_rad.push_back(in.knee_flexion_rad[src]);
+        p.shank_rate_rad_s.push_back(paused ? 0.0 : in.shank_rate_rad_s[src]);
+        p.flags.push_back(0);
+    }
+    const GaitSide side = analyse_gait({p});
+    EXPECT_EQ(side.bout_count, 2);
+    for (const auto& s : side.strides) EXPECT_FALSE(s.start_s < 12.0 && s.end_s > 12.0) << s.start_s;
+    // At most the two strides cut by the pause are lost.
+    EXPECT_GE(side.strides.size() + 2, whole.strides.size());
+}
+
+// Few swings (fewer than min_bout_strides strides) are not a walking bout: no events at all.
+TEST(GaitBouts, TwoStridesAreNoBout) {
+    const Trial t = run_trial(sim_config(SimMotion::Walking, 30.0, SimMounting::Upright, 1, 4), calibration_for(SimMounting::Upright, 1));
+    GaitInput in = t.in;
+    const double keep_from = t.sim.truth.heel_strike_s[4] - 0.05, keep_to = t.sim.truth.heel_strike_s[6] + 0.05;
+    for (std::size_t k = 0; k < in.size(); ++k) {
+        if (in.time_s[k] < keep_from || in.time_s[k] > keep_to) in.shank_rate_rad_s[k] = 0.0;
+    }
+    EXPECT_TRUE(detect_gait_events(in).empty());
+}
+
+TEST(SitToStand, RepetitionsCountedAgainstTruth) {
+    const Trial t = run_trial(sim_config(SimMotion::SitToStand, 31.0, SimMounting::Random, 3, 6), calibration_for(SimMounting::Random, 3));
+    const GaitSide side = analyse_gait({t.in});
+    const auto& truth = t.sim.truth.stand_up_s;
+    ASSERT_EQ(truth.size(), 5u);
+    const auto& reps = side.sit_to_stand.repetitions;
+    ASSERT_EQ(reps.size(), truth.size());
+    for (std::size_t i = 0; i < reps.size(); ++i) {
+        EXPECT_NEAR(reps[i].start_s, truth[i], 0.2) << i;
+        EXPECT_NEAR(reps[i].stand_up_duration_s, 1.5, 0.4) << i;   // the simulator: 1.5 s up (slow ends)
+        EXPECT_NEAR(reps[i].duration_s, 4.5, 0.5) << i;            // up, 1.5 s standing, 1.5 s down
+        EXPECT_NEAR(reps[i].peak_flexion_deg, 90.0, 3.0) << i;
+        EXPECT_LT(reps[i].standing_flexion_deg, 5.0) << i;
+    }
+    EXPECT_EQ(side.sit_to_stand.chair_stand_30s_count, 5);
+    EXPECT_NEAR(side.sit_to_stand.five_times_sit_to_stand_s, 4 * 6.0 + 4.5, 0.5);
+    EXPECT_EQ(side.strides.size(), 0u);
+}
+
+// --- angles.csv input -------------------------------------------------------------------------
+
+class AnglesCsv : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir = fs::temp_directory_path() / ("kneeimu_gait_" + std::to_string(::getpid()) + "_" +
+                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::create_directories(dir);
+    }
+    void TearDown() override { fs::remove_all(dir); }
+    std::string write(const std::string& name, const std::string& text) {
+        const std::string p = (dir / name).string();
+        std::ofstream(p) << text;
+        return p;
+    }
+    // The error message of reading `text` as angles.csv ("" when it reads).
+    std::string error_of(const std::string& text) {
+        const std::string p = write("a.csv", text);
+        try {
+            read_angles_csv(p);
+        } catch (const Error& e) {
+            return e.what();
+        }
+        return "";
+    }
+    fs::path dir;
+};
+
+constexpr const char* kHeader = "time_s,knee_flexion_deg,gyr_only_deg,acc_only_deg,shank_rate_deg_s,flags\n";
+
+TEST_F(AnglesCsv, MalformedFilesNameFileLineAndReason) {
+    const std::string good = "0.00,1,1,1,2,0\n0.01,1,1,,2,0\n";
+    EXPECT_EQ(error_of(std::string(kHeader) + good), "");
+    std::string e = error_of("time_s,knee_flexion_deg,flags\n0,1,0\n");
+    EXPECT_NE(e.find("a.csv:1: missing column 'shank_rate_deg_s'"), std::string::npos) << e;
+    e = error_of(std::string(kHeader) + good + "0.02,abc,1,1,2,0\n");
+    EXPECT_NE(e.find("a.csv:4: column 'knee_flexion_deg': 'abc' is not a number"), std::string::npos) << e;
+    e = error_of(std::string(kHeader) + good + "nan,1,1,1,2,0\n");
+    EXPECT_NE(e.find("a.csv:4: column 'time_s': 'nan' is not finite"), std::string::npos) << e;
+    e = error_of(std::string(kHeader) + good + "0.005,1,1,1,2,0\n");
+    EXPECT_NE(e.find("a.csv:4: time_s 0.005 does not increase"), std::string::npos) << e;
+    e = error_of(std::string(kHeader) + good + "0.02,1,1,1\n");
+    EXPECT_NE(e.find("a.csv:4: 4 fields, the header has 6"), std::string::npos) << e;
+    e = error_of(kHeader);
+    EXPECT_NE(e.find("0 data rows"), std::string::npos) << e;
+}
+
+// What write_angles_csv writes, read_angles_csv reads back (4 decimals), split at segment gaps.
+TEST_F(AnglesCsv, RoundTripAndSplitAtGaps) {
+    const Trial t = run_trial(sim_config(SimMotion::Walking, 12.0, SimMounting::Upright, 1, 3), calibration_for(SimMounting::Upright, 1));
+    AlignedSegment later = t.seg;
+    later.t0_s = t.seg.time_s(t.seg.size() - 1) + 2.0;
+    const std::string p = (dir / "angles.csv").string();
+    write_angles_csv(p, {{&t.seg, t.angles}, {&later, t.angles}});
+    const auto tracks = read_angles_csv(p);
+    ASSERT_EQ(tracks.size(), 2u);
+    ASSERT_EQ(tracks[0].size(), t.in.size());
+    EXPECT_NEAR(tracks[0].rate_hz, 100.0, 0.01);
+    for (std::size_t k = 0; k < t.in.size(); k += 97) {
+        EXPECT_NEAR(tracks[0].knee_flexion_rad[k], t.in.knee_flexion_rad[k], 1e-4 / kDeg);
+        EXPECT_NEAR(tracks[1].shank_rate_rad_s[k], t.in.shank_rate_rad_s[k], 1e-3 / kDeg);
+    }
+}
+
+// The command line: gait.json and the strides CSV beside it; a malformed file is one line, exit 1.
+TEST_F(AnglesCsv, CommandLine) {
+    const Trial t = run_trial(sim_config(SimMotion::Walking, 15.0, SimMounting::Upright, 1, 3), calibration_for(SimMounting::Upright, 1));
+    const std::string a = (dir / "angles.csv").string();
+    write_angles_csv(a, {{&t.seg, t.angles}});
+    auto run = [](const std::string& args, std::string& out) {
+        FILE* p = popen((std::string(KNEEIMU_CLI) + " " + args + " 2>&1").c_str(), "r");
+        char buf[4096];
+        out.clear();
+        while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+        const int st = pclose(p);
+        return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    };
+    std::string out;
+    const std::string g = (dir / "gait.json").string();
+    ASSERT_EQ(run("gait --angles " + a + " -o " + g + " --angles-right " + a, out), 0) << out;
+    ASSERT_TRUE(fs::exists(dir / "gait_strides.csv"));
+    std::ifstream js(g);
+    std::stringstream ss;
+    ss << js.rdbuf();
+    const std::string json = ss.str();
+    for (const char* key : {"\"stride_count\"", "\"cadence_steps_per_min\"", "\"strides\"", "\"excluded_strides\"",
+                            "\"mean_curve_deg\"", "\"sd_curve_deg\"", "\"start_s\"", "\"end_s\"", "\"stance_percent\"",
+                            "\"peak_swing_flexion_deg\"", "\"sit_to_stand\"", "\"walk_over_time\"", "\"right\"",
+                            "\"symmetry_index_percent\""})
+        EXPECT_NE(json.find(key), std::string::npos) << key;
+    // The same file as both legs: symmetric.
+    EXPECT_NE(json.find("\"stride_time\": 0.0"), std::string::npos);
+
+    const std::string bad = write("bad.csv", std::string(kHeader) + "0,1,1,1,2,0\nnan,1,1,1,2,0\n");
+    EXPECT_EQ(run("gait --angles " + bad + " -o " + (dir / "g2.json").string(), out), 1);
+    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+    EXPECT_NE(out.find("bad.csv:3:"), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / "g2.json"));
+}
+
+// --- real data --------------------------------------------------------------------------------
+
+// Starts of the runs of 1 in the reference's left_foot_stationary column [s] (frame 1-based).
+std::vector<double> stationary_run_starts(const std::string& path, double rate_hz) {
+    std::ifstream f(path);
+    std::string line;
+    std::getline(f, line);
+    std::vector<double> starts;
+    int prev = 0;
+    while (std::getline(f, line)) {
+        const auto c = line.find(',');
+        const int frame = std::stoi(line.substr(0, c)), v = std::stoi(line.substr(c + 1));
+        if (v == 1 && prev == 0) starts.push_back((frame - 1) / rate_hz);
+        prev = v;
+    }
+    return starts;
+}
+
+TEST(GaitRealData, NeuraWalkLeftStridesAndMeanCurve) {
+    const std::string base = "data/neura-walk-left/";
+    KNEEIMU_REQUIRE_SHARED(base + "S02-Trial-Walk-1-left-foot-stationary.csv");
+    const ImuRecording thigh = read_xsens_text(shared_path(base + "S02-Trial-Walk-1-000_00B40C45.txt"));
+    const ImuRecording shank = read_xsens_text(shared_path(base + "S02-Trial-Walk-1-000_00B40C44.txt"));
+    const auto segs = align(thigh, shank);
+    ASSERT_EQ(segs.size(), 1u);
+    const Calibration cal = calibrate(segs[0]);
+    const auto angles = estimate_angles(segs[0], cal);
+    const GaitInput in = gait_input(segs[0], angles);
+    const GaitSide side = analyse_gait({in});
+
+    const double rate = in.rate_hz;
+    const double bout_from = (1120 - 1) / rate, bout_to = (2074 - 1) / rate;
+    const auto ref = stationary_run_starts(shared_path(base + "S02-Trial-Walk-1-left-foot-stationary.csv"), rate);
+    ASSERT_GE(ref.size(), 6u);
+    // Every stride inside the walking bout.
+    ASSERT_FALSE(side.strides.empty());
+    for (const auto& s : side.strides) {
+        EXPECT_GE(s.start_s, bout_from - 0.5);
+        EXPECT_LE(s.end_s, bout_to + 0.5);
+    }
+    // Reference: the runs of 1 (foot stationary) follow each heel strike by a fraction of stance
+    // (0.3-0.45 s here): each detected heel strike precedes its own reference run start.
+    const auto hs = times_of(side.events, GaitEventType::HeelStrike);
+    std::vector<int> run_of;
+    for (double h : hs) {
+        int which = -1;
+        for (std::size_t i = 0; i < ref.size(); ++i)
+            if (ref[i] - h > -0.10 && ref[i] - h < 0.45) which = static_cast<int>(i);
+        EXPECT_GE(which, 0) << "heel strike at " << h << " s has no reference run after it";
+        if (!run_of.empty()) EXPECT_GT(which, run_of.back()) << "two heel strikes before one run, at " << h;
+        run_of.push_back(which);
+    }
+    // The first run starts with the data (frame 1120: standing before the first step), so no
+    // heel strike precedes it: the reference has ref.size() - 2 strides with a heel strike at
+    // each end, one per pair of consecutive runs from the second on.
+    const std::size_t ref_strides = ref.size() - 2;
+    std::printf("[ figures  ] neura-walk-left: %zu strides (%zu excluded), reference %zu strides\n",
+                side.strides.size(), side.excluded.size(), ref_strides);
+    EXPECT_EQ(side.strides.size(), ref_strides);
+    EXPECT_EQ(hs.size(), ref_strides + 1);
+    // Stride times: each within 0.15 s of its reference run-to-run time (the run onsets are a
+    // hand-judged foot-flat, jittering by ~0.1 s), the mean within 4 %.
+    double ours = 0, theirs = 0;
+    // The last stride ends in the stopping step, whose foot is stationary at once (no roll-over):
+    // its run onset is no heel-strike reference; it is left out of this comparison.
+    for (std::size_t i = 0; i + 2 < hs.size() && i + 1 < run_of.size(); ++i) {
+        if (run_of[i] < 0 || run_of[i + 1] < 0) continue;
+        const double r = ref[static_cast<std::size_t>(run_of[i + 1])] - ref[static_cast<std::size_t>(run_of[i])];
+        EXPECT_NEAR(hs[i + 1] - hs[i], r, 0.15) << "stride from " << hs[i] << " s";
+        ours += hs[i + 1] - hs[i];
+        theirs += r;
+    }
+    EXPECT_NEAR(ours / theirs, 1.0, 0.04);
+    std::printf("[ figures  ] neura-walk-left: mean stride time %.3f s, reference %.3f s\n",
+                ours / static_cast<double>(ref_strides - 1), theirs / static_cast<double>(ref_strides - 1));
+    // Vicon mean curve with the same events.
+    std::ifstream vf(shared_path(base + "S02-Trial-Walk-1-vicon-left-knee-flexion.csv"));
+    std::string line;
+    std::getline(vf, line);
+    GaitInput vicon;
+    vicon.rate_hz = rate;
+    while (std::getline(vf, line)) {
+        const auto c = line.find(',');
+        vicon.time_s.push_back(std::stod(line.substr(0, c)));
+        vicon.knee_flexion_rad.push_back(std::stod(line.substr(c + 1)) / kDeg);
+    }
+    std::vector<double> vmean(101, 0.0);
+    for (const auto& s : side.strides) {
+        const auto curve = normalised_curve_deg(vicon, s.start_s - segs[0].t0_s, s.end_s - segs[0].t0_s);
+        for (std::size_t i = 0; i <= 100; ++i) vmean[i] += curve[i] / static_cast<double>(side.strides.size());
+    }
+    const double imu_peak = *std::max_element(side.mean_curve_deg.begin(), side.mean_curve_deg.end());
+    const double vicon_peak = *std::max_element(vmean.begin(), vmean.end());
+    std::printf("[ figures  ] mean-curve peak swing flexion: IMU %.1f deg, Vicon %.1f deg (difference %.1f deg); "
+                "cadence %.1f steps/min, stance %.1f %%\n",
+                imu_peak, vicon_peak, imu_peak - vicon_peak, side.cadence_steps_per_min, side.stance_percent.mean);
+    EXPECT_NEAR(imu_peak, vicon_peak, 5.0) << "depends on the real-data calibration (being improved)";
+}
+
+}  // namespace

@@ -1,0 +1,694 @@
+// The stream stage and `kneeimu stream`: live output equals the offline `kneeimu angle`, gaps and
+// bad lines are flagged and never fatal, the interleaved station format, calibration from the
+// start of the stream, SIGTERM, and no allocation per sample.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <new>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fmt/format.h>
+
+#include "kneeimu/align.hpp"
+#include "kneeimu/angle.hpp"
+#include "kneeimu/calibration.hpp"
+#include "kneeimu/gait.hpp"
+#include "kneeimu/read.hpp"
+#include "kneeimu/simulate.hpp"
+#include "kneeimu/stream.hpp"
+#include "shared_data.hpp"
+#include "sim_pipeline.hpp"
+
+// ---- Allocation counting: every operator new of this program goes through here. -------------
+namespace {
+std::atomic<bool> g_count_allocs{false};
+std::atomic<long> g_allocs{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+    if (g_count_allocs.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
+    if (void* p = std::malloc(n ? n : 1)) return p;
+    throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return ::operator new(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+    try {
+        return ::operator new(n);
+    } catch (...) {
+        return nullptr;
+    }
+}
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return ::operator new(n, std::nothrow); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+using namespace kneeimu;
+using namespace kneeimu::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliRun {
+    int status = -1;
+    std::string out, err;
+};
+
+std::string slurp(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+std::vector<std::string> split_lines(const std::string& s) {
+    std::vector<std::string> v;
+    std::stringstream ss(s);
+    std::string l;
+    while (std::getline(ss, l)) v.push_back(l);
+    return v;
+}
+
+class Stream : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir = fs::temp_directory_path() / ("kneeimu_stream_" + std::to_string(::getpid()) + "_" +
+                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::create_directories(dir);
+    }
+    void TearDown() override { fs::remove_all(dir); }
+    std::string p(const std::string& name) const { return (dir / name).string(); }
+
+    // Runs the CLI with `args`, `input` on stdin.
+    CliRun cli(const std::string& args, const std::string& input = "") const {
+        {
+            std::ofstream f(p("stdin.txt"), std::ios::binary);
+            f << input;
+        }
+        const std::string cmd = fmt::format("{} {} < '{}' > '{}' 2> '{}'", KNEEIMU_CLI, args, p("stdin.txt"),
+                                            p("stdout.txt"), p("stderr.txt"));
+        const int st = std::system(cmd.c_str());
+        CliRun r;
+        r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+        r.out = slurp(p("stdout.txt"));
+        r.err = slurp(p("stderr.txt"));
+        return r;
+    }
+    fs::path dir;
+};
+
+// One default-format line per aligned sample, values exact (shortest round-trip).
+std::string csv_line(double t, const Eigen::Vector3d& a1, const Eigen::Vector3d& g1, const Eigen::Vector3d& a2,
+                     const Eigen::Vector3d& g2) {
+    return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", t, a1.x(), a1.y(), a1.z(), g1.x(), g1.y(), g1.z(),
+                       a2.x(), a2.y(), a2.z(), g2.x(), g2.y(), g2.z());
+}
+std::string csv_line(const AlignedSegment& s, std::size_t k) {
+    return csv_line(s.time_s(k), s.thigh_acc_m_s2[k], s.thigh_gyr_rad_s[k], s.shank_acc_m_s2[k], s.shank_gyr_rad_s[k]);
+}
+std::string csv_of(const AlignedSegment& s) {
+    std::string out = std::string(kStreamCsvHeader) + "\n";
+    for (std::size_t k = 0; k < s.size(); ++k) out += csv_line(s, k);
+    return out;
+}
+
+// angles.csv rows reduced to the stream's columns: time_s,knee_flexion_deg,flags.
+std::vector<std::string> offline_rows(const std::string& angles_csv) {
+    std::vector<std::string> rows;
+    const auto lines = split_lines(slurp(angles_csv));
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        const auto& l = lines[i];
+        const auto c1 = l.find(','), c2 = l.find(',', c1 + 1);
+        rows.push_back(l.substr(0, c2) + "," + l.substr(l.rfind(',') + 1));
+    }
+    return rows;
+}
+
+std::vector<std::string> stream_rows(const CliRun& r) {
+    auto lines = split_lines(r.out);
+    EXPECT_FALSE(lines.empty());
+    if (lines.empty()) return {};
+    EXPECT_EQ(lines.front(), std::string(kStreamOutputHeader));
+    lines.erase(lines.begin());
+    return lines;
+}
+
+struct Row {
+    double t = 0, deg = 0;
+    int flags = 0;
+};
+Row parse_row(const std::string& l) {
+    Row r;
+    char angle[64] = {};
+    EXPECT_EQ(std::sscanf(l.c_str(), "%lf,%63[^,],%d", &r.t, angle, &r.flags), 3) << l;
+    r.deg = std::strtod(angle, nullptr);
+    return r;
+}
+
+Calibration sim_calibration(SimMounting m, std::uint64_t seed) {
+    return calibrate(aligned(simulate(sim_config(SimMotion::Calibration, 15.0, m, seed, 500 + seed))));
+}
+
+// ---- Offline == live ---------------------------------------------------------------------------
+
+TEST_F(Stream, CsvStreamEqualsOfflineAngleOnSimulatedWalk) {
+    save_calibration(p("c.json"), sim_calibration(SimMounting::Random, 4));
+    const SimResult walk = simulate(sim_config(SimMotion::Walking, 12.0, SimMounting::Random, 4, 2));
+    write_simulation(walk, p("walk"));
+    auto r = cli("angle --calibration " + p("c.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
+                 p("walk_shank.txt") + " -o " + p("angles.csv"));
+    ASSERT_EQ(r.status, 0) << r.err << r.out;
+    // The stream gets exactly the values `kneeimu angle` read from the files.
+    const auto seg = align(read_xsens_text(p("walk_thigh.txt")), read_xsens_text(p("walk_shank.txt"))).front();
+    r = cli("stream --calibration " + p("c.json"), csv_of(seg));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto live = stream_rows(r), offline = offline_rows(p("angles.csv"));
+    ASSERT_EQ(live.size(), offline.size());
+    for (std::size_t k = 0; k < live.size(); ++k) ASSERT_EQ(live[k], offline[k]) << "sample " << k;
+
+    // In memory, to the last bit: assembler + writer == estimate_angles.
+    const Calibration cal = load_calibration(p("c.json"));
+    const auto batch = estimate_angles(seg, cal);
+    struct Capture : StreamSink {
+        KneeAngleEstimator est;
+        std::vector<double> fused;
+        explicit Capture(const Calibration& c) : est(c, 100.0) {}
+        void sample(const GridSample& s) override {
+            fused.push_back(est.update(s.thigh_acc_m_s2, s.thigh_gyr_rad_s, s.shank_acc_m_s2, s.shank_gyr_rad_s,
+                                       s.flags).fused_rad);
+        }
+        void carried(double, std::uint8_t) override { ADD_FAILURE(); }
+    } cap(cal);
+    StreamOptions so;
+    so.rate_hz = seg.rate_hz;
+    CsvStreamAssembler as(so, cap);
+    const auto lines = split_lines(csv_of(seg));
+    for (const auto& l : lines) as.push_line(l);
+    ASSERT_EQ(cap.fused.size(), batch.size());
+    for (std::size_t k = 0; k < batch.size(); ++k) ASSERT_EQ(cap.fused[k], batch[k].fused_rad) << k;
+}
+
+TEST_F(Stream, CsvStreamEqualsOfflineAngleOnRealRecording) {
+    const std::string dir_rel = "data/neura-walk-left/";
+    KNEEIMU_REQUIRE_SHARED(dir_rel + "S02-Trial-Walk-1-000_00B40C45.txt");
+    KNEEIMU_REQUIRE_SHARED(dir_rel + "S02-Trial-Walk-1-000_00B40C44.txt");
+    const std::string thigh = shared_path(dir_rel + "S02-Trial-Walk-1-000_00B40C45.txt");
+    const std::string shank = shared_path(dir_rel + "S02-Trial-Walk-1-000_00B40C44.txt");
+    const auto seg = align(read_xsens_text(thigh), read_xsens_text(shank)).front();
+    save_calibration(p("c.json"), calibrate(seg, {}, {thigh, shank}));
+    auto r = cli("angle --calibration " + p("c.json") + " --thigh " + thigh + " --shank " + shank + " -o " +
+                 p("angles.csv"));
+    ASSERT_EQ(r.status, 0) << r.err << r.out;
+    r = cli("stream --calibration " + p("c.json"), csv_of(seg));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto live = stream_rows(r), offline = offline_rows(p("angles.csv"));
+    ASSERT_EQ(live.size(), offline.size());
+    ASSERT_GT(live.size(), 2000u);
+    for (std::size_t k = 0; k < live.size(); ++k) ASSERT_EQ(live[k], offline[k]) << "sample " << k;
+}
+
+// ---- Gaps and bad lines ------------------------------------------------------------------------
+
+TEST_F(Stream, GapsAreBridgedAndBadLinesFlaggedNeverFatal) {
+    save_calibration(p("c.json"), sim_calibration(SimMounting::Upright, 1));
+    const SimResult walk = simulate(sim_config(SimMotion::Walking, 8.0, SimMounting::Upright, 1, 3));
+    write_simulation(walk, p("walk"));
+    ImuRecording th = read_xsens_text(p("walk_thigh.txt")), sh = read_xsens_text(p("walk_shank.txt"));
+    const auto seg = align(th, sh).front();
+    ASSERT_EQ(seg.size(), th.size());
+
+    // Lost samples (both sensors) at 300 and 500..502; bad lines at 400 (not a number), 401 (NaN),
+    // 600 (field count). Offline: the same rows removed / NaN in the files.
+    const std::set<std::size_t> lost = {300, 500, 501, 502}, bad = {400, 401, 600};
+    std::string in = std::string(kStreamCsvHeader) + "\n";
+    for (std::size_t k = 0; k < seg.size(); ++k) {
+        if (lost.count(k)) continue;
+        if (k == 400) in += "0.4x,1,2,3,4,5,6,7,8,9,10,11,12\n";
+        else if (k == 401) in += fmt::format("{},nan,1,2,3,4,5,6,7,8,9,10,11\n", seg.time_s(k));
+        else if (k == 600) in += "6.00,1,2,3\n";
+        else in += csv_line(seg, k);
+    }
+    in += "garbage that is not a sample\n";  // a bad line at the very end, after the last sample
+    ImuRecording th2 = th, sh2 = sh;
+    const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::nan(""));
+    for (std::size_t k : bad) th2.acc_m_s2[k] = th2.gyr_rad_s[k] = sh2.acc_m_s2[k] = sh2.gyr_rad_s[k] = nan;
+    for (auto* rec : {&th2, &sh2}) {
+        for (auto it = lost.rbegin(); it != lost.rend(); ++it) {
+            rec->counter.erase(rec->counter.begin() + *it);
+            rec->acc_m_s2.erase(rec->acc_m_s2.begin() + *it);
+            rec->gyr_rad_s.erase(rec->gyr_rad_s.begin() + *it);
+            rec->line.erase(rec->line.begin() + *it);
+        }
+    }
+    write_xsens_text(p("gap_thigh.txt"), th2);
+    write_xsens_text(p("gap_shank.txt"), sh2);
+    auto r = cli("angle --calibration " + p("c.json") + " --thigh " + p("gap_thigh.txt") + " --shank " +
+                 p("gap_shank.txt") + " -o " + p("angles.csv"));
+    ASSERT_EQ(r.status, 0) << r.err << r.out;
+    const auto offline = offline_rows(p("angles.csv"));
+    ASSERT_EQ(offline.size(), seg.size());
+
+    r = cli("stream --calibration " + p("c.json"), in);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto live = stream_rows(r);
+    ASSERT_EQ(live.size(), seg.size() + 1);  // one line per sample, and one for the trailing bad line
+    // Line numbers: the header is line 1, sample k line k + 2, less the one removed (300) before.
+    EXPECT_NE(r.err.find("<stdin>:401: a field is not a number"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("<stdin>:402: NaN or Inf value"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("wrong number of fields"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("4 bad line(s)"), std::string::npos) << r.err;
+    for (std::size_t k = 0; k < seg.size(); ++k) {
+        const Row a = parse_row(live[k]), o = parse_row(offline[k]);
+        EXPECT_NEAR(a.t, seg.time_s(k), 1e-9) << k;
+        if (bad.count(k)) {
+            // Written at once with the last good sample's angle, flagged bad.
+            EXPECT_EQ(a.flags, kFlagBadValue) << k;
+            const std::size_t prev = k == 401 ? 399 : k - 1;
+            EXPECT_EQ(a.deg, parse_row(live[prev]).deg) << k;
+        } else {
+            // Everything else, bridged samples included, as offline (to the printed 1e-4 deg).
+            EXPECT_NEAR(a.deg, o.deg, 1.01e-4) << k << ": " << live[k] << " vs " << offline[k];
+            EXPECT_EQ(a.flags, o.flags) << k;
+            if (lost.count(k)) EXPECT_TRUE(a.flags & kFlagLostPacket) << k;
+        }
+    }
+    EXPECT_EQ(parse_row(live.back()).flags, kFlagBadValue);
+
+    // A gap longer than --max-gap restarts the estimator: no lines in the gap, flagged after it.
+    in = std::string(kStreamCsvHeader) + "\n";
+    for (std::size_t k = 0; k < seg.size(); ++k) {
+        if (k < 200 || k >= 300) in += csv_line(seg, k);
+    }
+    in += csv_line(seg, 300);  // a duplicate time: bad, not fatal
+    r = cli("stream --calibration " + p("c.json"), in);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto restarted = stream_rows(r);
+    ASSERT_EQ(restarted.size(), seg.size() - 100 + 1);
+    EXPECT_EQ(parse_row(restarted[200]).flags & kFlagLostPacket, kFlagLostPacket);
+    EXPECT_NEAR(parse_row(restarted[200]).t, seg.time_s(300), 1e-9);
+    EXPECT_NE(r.err.find("1 restart(s)"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("time_s not increasing"), std::string::npos) << r.err;
+
+    // Nothing but garbage, and nothing at all: still exit 0.
+    r = cli("stream --calibration " + p("c.json"), "a,b,c\n1,2\n\xff\xfe\n");
+    EXPECT_EQ(r.status, 0) << r.err;
+    r = cli("stream --calibration " + p("c.json"), "");
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.out, std::string(kStreamOutputHeader) + "\n");
+}
+
+// ---- Interleaved station format ------------------------------------------------------------------
+
+std::string packet_line(const std::string& id, std::int64_t counter, const ImuRecording& rec, std::size_t i) {
+    const auto& a = rec.acc_m_s2[i];
+    const auto& g = rec.gyr_rad_s[i];
+    return fmt::format("{},{},{},{},{},{},{},{}\n", id, counter % 65536, a.x(), a.y(), a.z(), g.x(), g.y(), g.z());
+}
+
+TEST_F(Stream, InterleavedWithLostPacketsEqualsOffline) {
+    save_calibration(p("c.json"), sim_calibration(SimMounting::Random, 3));
+    // 2 % packet loss of each sensor; a seed where both sensors have the first packet.
+    SimConfig c = sim_config(SimMotion::Walking, 10.0, SimMounting::Random, 3, 1);
+    c.packet_loss = 0.02;
+    SimResult walk;
+    for (std::uint64_t seed = 1;; ++seed) {
+        c.noise_seed = seed;
+        walk = simulate(c);
+        if (walk.thigh.counter.front() == walk.shank.counter.front() &&
+            walk.thigh.counter.back() == walk.shank.counter.back())
+            break;
+    }
+    write_simulation(walk, p("walk"));
+    auto r = cli("angle --calibration " + p("c.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
+                 p("walk_shank.txt") + " -o " + p("angles.csv"));
+    ASSERT_EQ(r.status, 0) << r.err << r.out;
+    const auto offline = offline_rows(p("angles.csv"));
+
+    // As a station delivers them: by counter, the two sensors in either order, one line three
+    // packets late (within the window), counters wrapping 65535 -> 0 (the simulator starts at 65000).
+    const ImuRecording th = read_xsens_text(p("walk_thigh.txt")), sh = read_xsens_text(p("walk_shank.txt"));
+    std::map<std::int64_t, std::pair<int, int>> by_counter;
+    for (std::size_t i = 0; i < th.size(); ++i) by_counter[th.counter[i]].first = static_cast<int>(i) + 1;
+    for (std::size_t i = 0; i < sh.size(); ++i) by_counter[sh.counter[i]].second = static_cast<int>(i) + 1;
+    std::vector<std::string> lines = {"sensor,packet_counter,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n"};
+    int lost_thigh = 0, lost_shank = 0;
+    for (const auto& [ctr, idx] : by_counter) {
+        std::vector<std::string> pair;
+        if (idx.first) pair.push_back(packet_line("00B40C45", ctr, th, static_cast<std::size_t>(idx.first - 1)));
+        else ++lost_thigh;
+        if (idx.second) pair.push_back(packet_line("00B40C44", ctr, sh, static_cast<std::size_t>(idx.second - 1)));
+        else ++lost_shank;
+        if (ctr % 7 == 3) std::reverse(pair.begin(), pair.end());
+        lines.insert(lines.end(), pair.begin(), pair.end());
+    }
+    ASSERT_GT(lost_thigh, 3);
+    ASSERT_GT(lost_shank, 3);
+    std::swap(lines[401], lines[407]);  // late by three packets: inside the default window of 8
+    std::string in;
+    for (const auto& l : lines) in += l;
+    r = cli("stream --format xsens-interleaved --thigh-id 00B40C45 --shank-id 00B40C44 --calibration " + p("c.json"), in);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto live = stream_rows(r);
+    ASSERT_GE(live.size(), offline.size());
+    std::size_t flagged = 0;
+    for (std::size_t k = 0; k < offline.size(); ++k) {
+        const Row a = parse_row(live[k]), o = parse_row(offline[k]);
+        ASSERT_NEAR(a.t, o.t, 1e-9) << k;
+        ASSERT_NEAR(a.deg, o.deg, 1.01e-4) << k << ": " << live[k] << " vs " << offline[k];
+        ASSERT_EQ(a.flags, o.flags) << k;
+        flagged += (a.flags & kFlagLostPacket) ? 1 : 0;
+    }
+    EXPECT_GE(flagged, static_cast<std::size_t>(std::max(lost_thigh, lost_shank)));
+
+    // Sensors by index, thigh and shank ids from the calibration's sources... here by index 0/1,
+    // with a line far too late (dropped, flagged on the next sample) and a garbage line.
+    in.clear();
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        std::string l = lines[i];
+        l.replace(0, 8, l.rfind("00B40C45", 0) == 0 ? "0" : "1");
+        in += l;
+        if (i == 600) in += lines[100].replace(0, 8, "0");  // ~250 packets late
+        if (i == 700) in += "1,12,not,a,number,,,\n";
+    }
+    r = cli("stream --format xsens-interleaved --calibration " + p("c.json"), in);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("older than the reorder window"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("2 bad line(s)"), std::string::npos) << r.err;
+    const auto live2 = stream_rows(r);
+    ASSERT_EQ(live2.size(), live.size());
+    std::size_t bad_flagged = 0;
+    for (const auto& l : live2) bad_flagged += (parse_row(l).flags & kFlagBadValue) ? 1 : 0;
+    EXPECT_EQ(bad_flagged, 2u);
+}
+
+TEST(StreamUnit, InterleavedOneSensorSilentRestartsAndNeverCrashes) {
+    struct Count : StreamSink {
+        int samples = 0, restarts = 0, lost = 0;
+        void sample(const GridSample& s) override {
+            ++samples;
+            restarts += s.restart;
+            lost += (s.flags & kFlagLostPacket) ? 1 : 0;
+        }
+        void carried(double, std::uint8_t) override {}
+    } sink;
+    StreamOptions so;
+    so.rate_hz = 100;
+    InterleavedStreamAssembler as(so, {}, sink);
+    const std::string v = ",0,0,9.81,0,0,0";
+    for (int c = 65500; c < 65500 + 400; ++c) {
+        as.push_line(fmt::format("thigh,{}{}", c % 65536, v));
+        if (c < 65600 || c >= 65700) as.push_line(fmt::format("shank,{}{}", c % 65536, v));  // 1 s silent
+    }
+    as.finish();
+    EXPECT_EQ(sink.restarts, 2);  // the start, and after the outage
+    EXPECT_EQ(sink.lost, 25);     // the first 0.25 s of the outage bridged, the rest not output
+    EXPECT_EQ(sink.samples, 400 - 100 + 25);
+    EXPECT_EQ(as.counts().bad_lines, 0u);
+    // The whole station silent for 10 s (counter jump), then back: a restart, no bridging.
+    as.push_line(fmt::format("thigh,{}{}", (65500 + 1400) % 65536, v));
+    as.push_line(fmt::format("shank,{}{}", (65500 + 1400) % 65536, v));
+    as.finish();
+    EXPECT_EQ(sink.restarts, 3);
+    EXPECT_EQ(sink.samples, 400 - 100 + 25 + 1);
+}
+
+// ---- Calibration from the start of the stream -----------------------------------------------------
+
+TEST_F(Stream, CalibrateSecondsThenWalkWithinOneDegree) {
+    const SimResult cal = simulate(sim_config(SimMotion::Calibration, 20.0, SimMounting::Random, 21, 7));
+    const SimResult walk = simulate(sim_config(SimMotion::Walking, 20.0, SimMounting::Random, 21, 8));
+    const auto cs = aligned(cal), ws = aligned(walk);
+    ASSERT_GE(cs.size(), 2000u);
+    const double walk_t0 = cs.time_s(cs.size() - 1) + 0.01;
+    std::string in;
+    for (std::size_t k = 0; k < cs.size(); ++k) in += csv_line(cs, k);
+    for (std::size_t k = 0; k < ws.size(); ++k) {
+        in += csv_line(walk_t0 + ws.time_s(k), ws.thigh_acc_m_s2[k], ws.thigh_gyr_rad_s[k], ws.shank_acc_m_s2[k],
+                       ws.shank_gyr_rad_s[k]);
+    }
+    auto r = cli("stream --calibrate-seconds 20 --rate 100 -o " + p("c.json"), in);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(fs::exists(p("c.json")));
+    const Calibration saved = load_calibration(p("c.json"));
+    EXPECT_LT(axis_error_deg(saved.j_thigh, walk.truth.j_thigh), 3.0);
+    const auto live = stream_rows(r);
+    ASSERT_EQ(live.size(), cs.size() + ws.size());  // the calibration samples are output too
+    double se = 0;
+    int n = 0;
+    for (std::size_t k = 0; k < ws.size(); ++k) {
+        const Row a = parse_row(live[cs.size() + k]);
+        if (ws.time_s(k) < 3.0) continue;  // after the junction of the two recordings
+        const auto idx = static_cast<std::size_t>(std::llround(ws.time_s(k) * 100));
+        const double e = a.deg - walk.truth.knee_flexion_rad[idx] * kDeg;
+        se += e * e;
+        ++n;
+    }
+    EXPECT_GT(n, 1500);
+    EXPECT_LT(std::sqrt(se / n), 1.0);
+
+    // Too little motion to calibrate (2 s of standing): refused with the one-line error, exit 1.
+    r = cli("stream --calibrate-seconds 2 --rate 100", in);
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_NE(r.err.find("kneeimu: error:"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    // Options that do not go together.
+    EXPECT_NE(cli("stream --rate 100", in).status, 0);
+    EXPECT_NE(cli("stream --calibrate-seconds 5", in).status, 0);  // no rate
+}
+
+// ---- Gait events online ----------------------------------------------------------------------------
+
+TEST_F(Stream, EventsOptionPrintsHeelStrikesNearTheTruth) {
+    save_calibration(p("c.json"), sim_calibration(SimMounting::Upright, 1));
+    const SimResult walk = simulate(sim_config(SimMotion::Walking, 20.0, SimMounting::Upright, 1, 6));
+    const auto seg = aligned(walk);
+    auto r = cli("stream --events --calibration " + p("c.json"), csv_of(seg));
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::vector<double> hs;
+    std::vector<std::string> live_events;
+    std::size_t rows = 0, to = 0;
+    for (const auto& l : split_lines(r.out)) {
+        if (l.rfind("#event,", 0) == 0) live_events.push_back(l);
+        if (l.rfind("#event,heel_strike,", 0) == 0) hs.push_back(std::stod(l.substr(19)));
+        else if (l.rfind("#event,toe_off,", 0) == 0) ++to;
+        else if (l[0] != '#') ++rows;
+    }
+    EXPECT_EQ(rows, seg.size() + 1);  // the angle lines are all there, header included
+    EXPECT_GT(hs.size(), 8u);
+    EXPECT_GT(to, 8u);
+    // The same events as the gait stage's batch path on the offline angles (online polarity).
+    GaitParams gp;
+    gp.polarity = SwingPolarity::Positive;
+    std::vector<std::string> batch_events;
+    for (const auto& e : detect_gait_events(gait_input(seg, estimate_angles(seg, load_calibration(p("c.json")))), gp)) {
+        if (e.type != GaitEventType::MidSwing) batch_events.push_back(fmt::format("#event,{},{:.4f}", to_string(e.type), e.time_s));
+    }
+    EXPECT_EQ(live_events, batch_events);
+    // And mostly at the simulated heel strikes.
+    std::size_t near = 0;
+    for (double t : hs) {
+        double best = 1e9;
+        for (double h : walk.truth.heel_strike_s) best = std::min(best, std::abs(h - t));
+        near += best < 0.1 ? 1 : 0;
+    }
+    EXPECT_GE(near, hs.size() - 1);
+}
+
+// ---- SIGTERM ------------------------------------------------------------------------------------
+
+TEST_F(Stream, SigtermEndsCleanlyWithExitZero) {
+    save_calibration(p("c.json"), sim_calibration(SimMounting::Upright, 1));
+    const auto seg = aligned(simulate(sim_config(SimMotion::Walking, 5.0, SimMounting::Upright, 1, 4)));
+    int to_child[2];
+    ASSERT_EQ(::pipe(to_child), 0);
+    const std::string out_path = p("live.txt");
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        ::dup2(to_child[0], STDIN_FILENO);
+        ::close(to_child[0]);
+        ::close(to_child[1]);
+        const int fd = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        ::dup2(fd, STDOUT_FILENO);
+        const int dn = ::open("/dev/null", O_WRONLY);
+        ::dup2(dn, STDERR_FILENO);
+        const std::string cal = p("c.json");
+        ::execl(KNEEIMU_CLI, KNEEIMU_CLI, "stream", "--calibration", cal.c_str(), static_cast<char*>(nullptr));
+        ::_exit(127);
+    }
+    ::close(to_child[0]);
+    std::string in;
+    for (std::size_t k = 0; k < 200; ++k) in += csv_line(seg, k);
+    ASSERT_EQ(::write(to_child[1], in.data(), in.size()), static_cast<ssize_t>(in.size()));
+    // Live: the 200 lines are out while stdin is still open.
+    std::size_t n = 0;
+    for (int i = 0; i < 500 && n < 201; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        n = split_lines(slurp(out_path)).size();
+    }
+    EXPECT_EQ(n, 201u);
+    ASSERT_EQ(::kill(pid, SIGTERM), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ::close(to_child[1]);
+    ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+    EXPECT_EQ(split_lines(slurp(out_path)).size(), 201u);
+}
+
+// ---- Parsers ------------------------------------------------------------------------------------
+
+TEST(StreamUnit, CsvParser) {
+    StreamCsvSample s;
+    EXPECT_EQ(parse_stream_csv("0.01,1,2,3,4,5,6,7,8,9,10,11,12\r", s), LineStatus::Ok);
+    EXPECT_EQ(s.time_s, 0.01);
+    EXPECT_EQ(s.shank_gyr_rad_s, Eigen::Vector3d(10, 11, 12));
+    EXPECT_EQ(parse_stream_csv(" 1 , +1,2e0,-3,4,5,6,7,8,9,10,11,.5", s), LineStatus::Ok);
+    EXPECT_EQ(s.thigh_acc_m_s2, Eigen::Vector3d(1, 2, -3));
+    EXPECT_EQ(s.shank_gyr_rad_s.z(), 0.5);
+    EXPECT_EQ(parse_stream_csv("", s), LineStatus::Skip);
+    EXPECT_EQ(parse_stream_csv("# comment", s), LineStatus::Skip);
+    EXPECT_EQ(parse_stream_csv(kStreamCsvHeader, s), LineStatus::Skip);
+    EXPECT_EQ(parse_stream_csv("2.5,1,2,3", s), LineStatus::FieldCount);
+    EXPECT_EQ(s.time_s, 2.5);
+    EXPECT_EQ(parse_stream_csv("1,1,2,3,4,5,6,7,8,9,10,11,12,13", s), LineStatus::FieldCount);
+    EXPECT_EQ(parse_stream_csv("1,1,2,3,4,5,6,7,8,9,10,11,", s), LineStatus::NotANumber);
+    EXPECT_EQ(parse_stream_csv("1,1,2,3,4,5,6,7,8,9,10,11,1,2", s), LineStatus::FieldCount);
+    EXPECT_EQ(parse_stream_csv("1,1,2,3,4,5,6,7,8,9,10,11,9,81", s), LineStatus::FieldCount);
+    EXPECT_EQ(parse_stream_csv("1,1,2,3,4,5,6,7,8,9,10,11,12x", s), LineStatus::NotANumber);
+    EXPECT_EQ(parse_stream_csv("1,NaN,2,3,4,5,6,7,8,9,10,11,12", s), LineStatus::NonFinite);
+    EXPECT_EQ(parse_stream_csv("1,1,2,3,4,5,6,7,8,9,10,11,-inf", s), LineStatus::NonFinite);
+    EXPECT_EQ(parse_stream_csv("1,1,2,3,4,5,6,7,8,9,10,11,1e999", s), LineStatus::NonFinite);
+    SensorPacket pk;
+    EXPECT_EQ(parse_interleaved_line("00B40C45,65535,1,2,3,4,5,6", pk), LineStatus::Ok);
+    EXPECT_EQ(pk.sensor, "00B40C45");
+    EXPECT_EQ(pk.counter, 65535);
+    EXPECT_EQ(pk.gyr_rad_s, Eigen::Vector3d(4, 5, 6));
+    EXPECT_EQ(parse_interleaved_line("0,65536,1,2,3,4,5,6", pk), LineStatus::BadCounter);
+    EXPECT_EQ(parse_interleaved_line("0,-1,1,2,3,4,5,6", pk), LineStatus::BadCounter);
+    EXPECT_EQ(parse_interleaved_line("0,1,1,2,3,4,5", pk), LineStatus::FieldCount);
+    EXPECT_EQ(parse_interleaved_line("sensor,packet_counter,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z", pk),
+              LineStatus::Skip);
+    EXPECT_EQ(sensor_ids_from_sources({"/a/S02-000_00B40C45.txt", "/a/S02-000_00B40C44.txt"}).shank, "00B40C44");
+}
+
+TEST(StreamUnit, LineSplitterCutsOverlongLines) {
+    LineSplitter sp(32);
+    const std::string data = "short\n" + std::string(100, 'x') + "\nnext\nlast";
+    std::size_t off = 0;
+    std::vector<std::string> got;
+    bool cut = false;
+    while (off < data.size()) {
+        const std::size_t n = std::min(sp.write_space(), data.size() - off);
+        std::memcpy(sp.write_ptr(), data.data() + off, n);
+        sp.commit(n);
+        off += n;
+        std::string_view l;
+        while (sp.next(l)) {
+            got.emplace_back(l);
+            cut = cut || sp.truncated();
+        }
+    }
+    std::string_view l;
+    while (sp.next(l, true)) got.emplace_back(l);
+    ASSERT_EQ(got.size(), 4u);
+    EXPECT_EQ(got[0], "short");
+    EXPECT_EQ(got[1].size(), 32u);
+    EXPECT_TRUE(cut);
+    EXPECT_EQ(got[2], "next");
+    EXPECT_EQ(got[3], "last");
+}
+
+// ---- No allocation per sample ----------------------------------------------------------------------
+
+TEST(StreamUnit, NoAllocationPerSample) {
+    const Calibration cal = sim_calibration(SimMounting::Random, 3);
+    SimConfig c = sim_config(SimMotion::Walking, 20.0, SimMounting::Random, 3, 5);
+    c.packet_loss = 0.02;
+    const SimResult walk = simulate(c);
+    const auto seg = aligned(walk);
+    // Lines prepared first (their strings are the input, not the per-sample work).
+    std::vector<std::string> csv;
+    for (std::size_t k = 0; k < seg.size(); ++k) {
+        if (k % 97 == 5) continue;  // lost samples: bridged
+        csv.push_back(k % 89 == 7 ? std::string("1.0,bad") : csv_line(seg, k));
+    }
+    std::vector<std::pair<std::int64_t, std::string>> by_counter;
+    for (std::size_t k = 0; k < walk.thigh.size(); ++k)
+        by_counter.emplace_back(walk.thigh.counter[k], packet_line("thigh", walk.thigh.counter[k], walk.thigh, k));
+    for (std::size_t k = 0; k < walk.shank.size(); ++k)
+        by_counter.emplace_back(walk.shank.counter[k], packet_line("shank", walk.shank.counter[k], walk.shank, k));
+    std::stable_sort(by_counter.begin(), by_counter.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<std::string> il;
+    for (auto& [c, l] : by_counter) il.push_back(std::move(l));
+
+    std::string out;
+    out.reserve(1 << 16);
+    StreamAngleWriter writer(cal, seg.rate_hz, {}, out);
+    StreamOptions so;
+    so.rate_hz = seg.rate_hz;
+    CsvStreamAssembler as(so, writer);
+    InterleavedStreamAssembler ias(so, {}, writer);
+    KneeAngleEstimator est(cal, seg.rate_hz);
+    LineSplitter sp;
+    double sink = 0;
+
+    g_allocs = 0;
+    g_count_allocs = true;
+    for (std::size_t k = 0; k < seg.size(); ++k) {
+        sink += est.update(seg.thigh_acc_m_s2[k], seg.thigh_gyr_rad_s[k], seg.shank_acc_m_s2[k],
+                           seg.shank_gyr_rad_s[k], seg.flags[k]).fused_rad;
+    }
+    const long update_allocs = g_allocs.exchange(0);
+    for (const auto& l : csv) {
+        as.push_line(l);
+        if (out.size() > 60000) out.clear();
+    }
+    const long csv_allocs = g_allocs.exchange(0);
+    for (const auto& l : il) {
+        ias.push_line(l);
+        if (out.size() > 60000) out.clear();
+    }
+    ias.finish();
+    const long il_allocs = g_allocs.exchange(0);
+    for (const auto& l : csv) {
+        std::memcpy(sp.write_ptr(), l.data(), l.size());
+        sp.write_ptr()[l.size()] = '\n';
+        sp.commit(l.size() + 1);
+        std::string_view v;
+        while (sp.next(v)) sink += static_cast<double>(v.size());
+    }
+    const long split_allocs = g_allocs.exchange(0);
+    g_count_allocs = false;
+
+    EXPECT_EQ(update_allocs, 0) << "KneeAngleEstimator::update allocates";
+    EXPECT_EQ(csv_allocs, 0) << "CSV parse + assemble + update + format allocates";
+    EXPECT_EQ(il_allocs, 0) << "interleaved parse + pair + update + format allocates";
+    EXPECT_EQ(split_allocs, 0);
+    EXPECT_GT(as.counts().bridged, 10u);
+    EXPECT_GT(ias.counts().bridged, 10u);
+    EXPECT_GT(as.counts().bad_lines, 10u);
+    EXPECT_TRUE(std::isfinite(sink));
+}
+
+}  // namespace
