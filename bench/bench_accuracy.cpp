@@ -171,7 +171,11 @@ int main() {
     // Fusion variants, each against the default: what helps stays, what does not is left off.
     // (Measured and removed: an accelerometer weight falling with | |a~1| - |a~2| |, the
     // disagreement of the two joint-centre accelerations: it raised the real RMSE at every
-    // scale from 0.5 to 4 m/s^2 and left the simulated one unchanged.)
+    // scale from 0.5 to 4 m/s^2 and left the simulated one unchanged. Also measured and removed:
+    // a weight falling with | |a_i| - 9.81 |, trusting the accelerometer less while the segments
+    // accelerate hard: at scales 1-8 m/s^2 and tau 0.25-4 s no combination beat the default on
+    // the real walk (best 5.16 deg RMSE, 4.51 offset-removed, against 5.26 / 4.41), and it
+    // doubled the simulated error at small scales.)
     struct Variant {
         std::string name;
         KneeAngleParams p;
