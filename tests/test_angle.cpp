@@ -170,3 +170,24 @@ TEST(Angle, BadParametersAreErrors) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Angle, SwappedThighAndShankFilesStillGiveTheKneeAngle) {
+    // The method is symmetric in the two segments and the sign is fixed by "flexion positive",
+    // so a thigh file given as the shank (and vice versa) yields the same knee angle, not a
+    // silently wrong one. (The shank-rate column then holds the thigh's rate: gait events need
+    // the files the right way round.)
+    auto swap = [](SimResult s) {
+        std::swap(s.thigh, s.shank);
+        return s;
+    };
+    const auto cal_sim = swap(simulate(sim_config(SimMotion::Calibration, 20.0, SimMounting::Random, 5, 5)));
+    const Calibration cal = calibrate(aligned(cal_sim));
+    TrialRun r{swap(simulate(sim_config(SimMotion::Walking, 20.0, SimMounting::Random, 5, 6))), {}, {}};
+    r.seg = aligned(r.trial);
+    r.angles = estimate_angles(r.seg, cal);
+    EXPECT_LT(rmse_deg(r, 3.0), 1.0);
+}
+
+}  // namespace
