@@ -2,7 +2,7 @@ find_package(benchmark REQUIRED)
 
 # Speed: per-sample cost of the live estimator and of the calibration.
 add_executable(bench_speed bench_speed.cpp)
-target_link_libraries(bench_speed PRIVATE kneeimu::angle kneeimu::simulate benchmark::benchmark fmt::fmt)
+target_link_libraries(bench_speed PRIVATE kneeimu::report kneeimu::simulate benchmark::benchmark fmt::fmt)
 
 # Accuracy: error against truth (simulated hinge) for every mounting and fusion time constant.
 add_executable(bench_accuracy bench_accuracy.cpp)

@@ -1,6 +1,7 @@
 // Accuracy benchmark: knee flexion error against truth, for simulated hinges (every mounting,
 // start posture, long hold, packet loss) and the real recording in ../shared (Vicon reference),
 // swept over the fusion time constant. Prints one table (markdown) and the chosen default.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -50,6 +51,7 @@ struct Scenario {
     AlignedSegment trial;
     Calibration cal;
     std::vector<double> ref_deg;  // per trial sample; NaN = not scored
+    double axis_error_deg = NAN;  // simulated: largest angle between estimated and true axis
 };
 
 SimConfig cfg(SimMotion m, double s, SimMounting mount, std::uint64_t seed, std::uint64_t noise) {
@@ -71,6 +73,10 @@ Scenario simulated(const std::string& name, SimConfig trial_cfg, double score_fr
     const SimResult cs = simulate(cc);
     const SimResult ts = simulate(trial_cfg);
     Scenario s{name, align(ts.thigh, ts.shank).front(), calibrate(align(cs.thigh, cs.shank).front()), {}};
+    auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+        return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDeg;
+    };
+    s.axis_error_deg = std::max(angle(s.cal.j_thigh, cs.truth.j_thigh), angle(s.cal.j_shank, cs.truth.j_shank));
     for (std::size_t k = 0; k < s.trial.size(); ++k) {
         const double t = s.trial.time_s(k);
         const auto idx = static_cast<std::size_t>(std::llround(t * s.trial.rate_hz));
@@ -141,14 +147,14 @@ int main() {
 
     const std::vector<double> taus = {0.25, 0.5, 1.0, 2.0, 4.0};
     fmt::print("Fused knee flexion RMSE [deg] against truth (simulated) or Vicon (real), by fusion time constant\n\n");
-    fmt::print("| scenario |");
+    fmt::print("| scenario | axis error [deg] |");
     for (double t : taus) fmt::print(" tau {} s |", t);
-    fmt::print("\n|---|");
+    fmt::print("\n|---|---|");
     for (std::size_t i = 0; i < taus.size(); ++i) fmt::print("---|");
     fmt::print("\n");
     std::map<double, double> sim_sum;
     for (const auto& s : sc) {
-        fmt::print("| {} |", s.name);
+        fmt::print("| {} | {} |", s.name, std::isnan(s.axis_error_deg) ? std::string("-") : fmt::format("{:.3f}", s.axis_error_deg));
         for (double t : taus) {
             const Metrics m = score(s, t);
             if (s.name.rfind("real", 0) == 0) {
