@@ -1,0 +1,320 @@
+// kneeimu batch: a study of simulated trials (known mountings and gait) with one broken row,
+// against the simulator's truth and against each trial's own gait.json.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct Result {
+    int status;
+    std::string out;  // stdout and stderr
+};
+
+Result run(const std::string& args) {
+    const std::string cmd = std::string(KNEEIMU_CLI) + " " + args + " 2>&1";
+    Result r{0, {}};
+    FILE* p = popen(cmd.c_str(), "r");
+    char buf[4096];
+    while (std::size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
+    const int st = pclose(p);
+    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return r;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+}
+
+json read_json(const fs::path& p) {
+    std::ifstream f(p);
+    return json::parse(f);
+}
+
+// summary.csv as rows of column -> text (no quoted fields expected except in "error").
+std::vector<std::map<std::string, std::string>> read_summary(const fs::path& p) {
+    std::ifstream f(p);
+    std::string line;
+    std::vector<std::string> head;
+    std::vector<std::map<std::string, std::string>> rows;
+    auto split = [](const std::string& l) {
+        std::vector<std::string> out;
+        std::string cur;
+        bool q = false;
+        for (std::size_t i = 0; i < l.size(); ++i) {
+            const char c = l[i];
+            if (q) {
+                if (c == '"' && i + 1 < l.size() && l[i + 1] == '"') cur += '"', ++i;
+                else if (c == '"') q = false;
+                else cur += c;
+            } else if (c == '"') {
+                q = true;
+            } else if (c == ',') {
+                out.push_back(cur);
+                cur.clear();
+            } else {
+                cur += c;
+            }
+        }
+        out.push_back(cur);
+        return out;
+    };
+    std::getline(f, line);
+    head = split(line);
+    while (std::getline(f, line)) {
+        const auto v = split(line);
+        EXPECT_EQ(v.size(), head.size()) << line;
+        std::map<std::string, std::string> r;
+        for (std::size_t i = 0; i < head.size() && i < v.size(); ++i) r[head[i]] = v[i];
+        rows.push_back(r);
+    }
+    return rows;
+}
+
+double angle_deg(const json& a, const json& b) {
+    double dot = 0, na = 0, nb = 0;
+    for (int i = 0; i < 3; ++i) {
+        dot += a[i].get<double>() * b[i].get<double>();
+        na += a[i].get<double>() * a[i].get<double>();
+        nb += b[i].get<double>() * b[i].get<double>();
+    }
+    return std::acos(std::clamp(dot / std::sqrt(na * nb), -1.0, 1.0)) * 180.0 / std::numbers::pi;
+}
+
+// Mean over the truth strides (heel strike to heel strike, after the start-up) of the largest
+// true knee flexion [deg].
+double truth_mean_peak_flexion_deg(const fs::path& truth_csv, const std::vector<double>& hs) {
+    std::ifstream f(truth_csv);
+    std::string line;
+    std::getline(f, line);
+    std::vector<double> t, fl;
+    while (std::getline(f, line)) {
+        double a, b;
+        if (std::sscanf(line.c_str(), "%lf,%lf", &a, &b) == 2) t.push_back(a), fl.push_back(b);
+    }
+    double sum = 0;
+    int n = 0;
+    for (std::size_t i = 1; i + 1 < hs.size(); ++i) {  // skip the first (gait initiation)
+        double peak = -1e9;
+        for (std::size_t k = 0; k < t.size(); ++k)
+            if (t[k] >= hs[i] && t[k] < hs[i + 1]) peak = std::max(peak, fl[k]);
+        sum += peak;
+        ++n;
+    }
+    return sum / n;
+}
+
+class Batch : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir = fs::temp_directory_path() / ("kneeimu_batch_" + std::to_string(::getpid()) + "_" +
+                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir);
+        fs::create_directories(dir / "data");
+        fs::create_directories(dir / "cal");
+    }
+    void TearDown() override {
+        if (!HasFailure()) fs::remove_all(dir);
+    }
+    std::string p(const std::string& name) const { return (dir / name).string(); }
+    fs::path dir;
+};
+
+constexpr double kStride = 1.1;  // the simulator's default stride time [s]
+
+TEST_F(Batch, StudyOfTrialsWithABrokenRow) {
+    // Patient 1: one calibration recording (mounting seed 21), two walking visits with the same
+    // mounting. Patient 2: one walking trial calibrated from itself (it starts with 2 s of still
+    // standing). Patient 3: a thigh file that does not exist.
+    ASSERT_EQ(run("simulate --motion calibration --duration 15 --mounting random --mounting-seed 21 -o " +
+                  p("cal/p1"))
+                  .status,
+              0);
+    ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting random --mounting-seed 21 --noise-seed 1 -o " +
+                  p("data/p1v1"))
+                  .status,
+              0);
+    ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting random --mounting-seed 21 --noise-seed 2 "
+                  "--packet-loss 0.01 -o " + p("data/p1v2"))
+                  .status,
+              0);
+    ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting random --mounting-seed 22 --noise-seed 3 -o " +
+                  p("data/p2v1"))
+                  .status,
+              0);
+    auto r = run("calibrate --thigh " + p("cal/p1_thigh.txt") + " --shank " + p("cal/p1_shank.txt") + " -o " +
+                 p("cal/p1.json"));
+    ASSERT_EQ(r.status, 0) << r.out;
+
+    // Paths relative to the manifest's folder; a comment and a blank line are skipped.
+    std::ofstream(p("study.csv")) << "patient,visit,thigh,shank,calibration,calibration_thigh,calibration_shank\n"
+                                     "# simulated study\n"
+                                     "P1,V1,data/p1v1_thigh.txt,data/p1v1_shank.txt,cal/p1.json,,\n"
+                                     "P1,V2,data/p1v2_thigh.txt,data/p1v2_shank.txt,,cal/p1_thigh.txt,cal/p1_shank.txt\n"
+                                     "\n"
+                                     "P2,V1,data/p2v1_thigh.txt,data/p2v1_shank.txt,,,\n"
+                                     "P3,V1,data/missing_thigh.txt,data/p2v1_shank.txt,,,\n";
+
+    r = run("batch " + p("study.csv") + " --count");
+    EXPECT_EQ(r.status, 0) << r.out;
+    EXPECT_EQ(r.out, "4\n");
+
+    // All trials, two at a time: the broken one is reported in one line, the others complete.
+    r = run("batch " + p("study.csv") + " -o " + p("out2") + " --jobs 2");
+    EXPECT_EQ(r.status, 1) << r.out;
+    std::vector<std::string> fail_lines;
+    {
+        std::istringstream is(r.out);
+        for (std::string l; std::getline(is, l);)
+            if (l.find("failed:") != std::string::npos) fail_lines.push_back(l);
+    }
+    ASSERT_EQ(fail_lines.size(), 1u) << r.out;
+    EXPECT_NE(fail_lines[0].find("P3_V1"), std::string::npos) << fail_lines[0];
+    EXPECT_NE(fail_lines[0].find("missing_thigh.txt"), std::string::npos) << fail_lines[0];
+    EXPECT_NE(r.out.find("3 of 4 trials ok, 1 failed"), std::string::npos) << r.out;
+
+    const auto rows = read_summary(dir / "out2" / "summary.csv");
+    ASSERT_EQ(rows.size(), 4u);
+    const char* names[] = {"P1_V1", "P1_V2", "P2_V1", "P3_V1"};
+    const char* truths[] = {"data/p1v1", "data/p1v2", "data/p2v1"};
+    for (int i = 0; i < 4; ++i) {
+        const auto& row = rows[static_cast<std::size_t>(i)];
+        EXPECT_EQ(row.at("row"), std::to_string(i + 1));
+        EXPECT_EQ(row.at("trial"), names[i]);
+        const fs::path td = dir / "out2" / names[i];
+        if (i == 3) {
+            EXPECT_EQ(row.at("status"), "failed");
+            EXPECT_NE(row.at("error").find("missing_thigh.txt"), std::string::npos) << row.at("error");
+            EXPECT_EQ(row.at("stride_count"), "");
+            // The failed trial's folder holds only its row.
+            EXPECT_TRUE(fs::exists(td / "trial_summary.csv"));
+            EXPECT_FALSE(fs::exists(td / "gait.json"));
+            EXPECT_FALSE(fs::exists(td / "angles.csv"));
+            continue;
+        }
+        ASSERT_EQ(row.at("status"), "ok") << names[i] << ": " << row.at("error");
+        EXPECT_EQ(row.at("error"), "");
+        ASSERT_TRUE(fs::exists(td / "calibration.json"));
+        ASSERT_TRUE(fs::exists(td / "angles.csv"));
+        ASSERT_TRUE(fs::exists(td / "gait.json"));
+        EXPECT_EQ(row.at("calibration_from"), i == 0 ? "file" : i == 1 ? "recording" : "trial");
+
+        // The summary holds each trial's gait.json and calibration.json numbers.
+        const json g = read_json(td / "gait.json");
+        const json c = read_json(td / "calibration.json");
+        EXPECT_EQ(std::stoi(row.at("stride_count")), g["stride_count"].get<int>());
+        EXPECT_EQ(std::stoi(row.at("bout_count")), g["bout_count"].get<int>());
+        EXPECT_DOUBLE_EQ(std::stod(row.at("cadence_steps_per_min")), g["cadence_steps_per_min"].get<double>());
+        EXPECT_DOUBLE_EQ(std::stod(row.at("peak_swing_flexion_deg_mean")), g["peak_swing_flexion_deg"]["mean"].get<double>());
+        EXPECT_DOUBLE_EQ(std::stod(row.at("stance_percent_mean")), g["stance_percent"]["mean"].get<double>());
+        EXPECT_DOUBLE_EQ(std::stod(row.at("range_of_motion_deg_mean")), g["range_of_motion_deg"]["mean"].get<double>());
+        EXPECT_DOUBLE_EQ(std::stod(row.at("stride_time_s_mean")), g["stride_time_s"]["mean"].get<double>());
+        EXPECT_EQ(row.at("calibration_verdict"), c["quality"]["verdict"].get<std::string>());
+        EXPECT_DOUBLE_EQ(std::stod(row.at("j_thigh_sd_deg")), c["quality"]["j_thigh_sd_deg"].get<double>());
+        EXPECT_DOUBLE_EQ(std::stod(row.at("j_shank_sd_deg")), c["quality"]["j_shank_sd_deg"].get<double>());
+
+        // ... and the truth: cadence of the simulated stride, strides = truth heel strikes - 1
+        // (give or take the start-up), peak swing flexion, joint axes of the known mounting.
+        const json truth = read_json(dir / (std::string(truths[i]) + "_truth.json"));
+        const auto hs = truth["heel_strike_s"].get<std::vector<double>>();
+        EXPECT_NEAR(std::stod(row.at("cadence_steps_per_min")), 120.0 / kStride, 0.01 * 120.0 / kStride) << names[i];
+        EXPECT_NEAR(std::stod(row.at("stride_count")), static_cast<double>(hs.size()) - 1, 2.0) << names[i];
+        EXPECT_GE(std::stoi(row.at("stride_count")), 5) << names[i];
+        const double truth_peak = truth_mean_peak_flexion_deg(dir / (std::string(truths[i]) + "_truth.csv"), hs);
+        EXPECT_NEAR(std::stod(row.at("peak_swing_flexion_deg_mean")), truth_peak, 3.0) << names[i];
+        EXPECT_LT(angle_deg(c["j_thigh"], truth["j_thigh"]), 5.0) << names[i];
+        EXPECT_LT(angle_deg(c["j_shank"], truth["j_shank"]), 5.0) << names[i];
+        // gait.json is what `kneeimu gait` makes of the trial's angles.csv.
+        r = run("gait --angles " + (td / "angles.csv").string() + " -o " + p(std::string(names[i]) + "_gait.json"));
+        ASSERT_EQ(r.status, 0) << r.out;
+        const json g2 = read_json(p(std::string(names[i]) + "_gait.json"));
+        EXPECT_TRUE(g2["strides"] == g["strides"]) << names[i];
+    }
+    // Both visits of patient 1 use the same calibration (a file made from the recording, and the
+    // recording itself).
+    const json c1 = read_json(dir / "out2" / "P1_V1" / "calibration.json");
+    const json c2 = read_json(dir / "out2" / "P1_V2" / "calibration.json");
+    EXPECT_EQ(c1["j_thigh"], c2["j_thigh"]);
+    EXPECT_EQ(c1["j_shank"], c2["j_shank"]);
+    // The lost packets of P1_V2 are counted.
+    EXPECT_EQ(rows[0].at("lost_packets"), "0");
+    EXPECT_NE(rows[1].at("lost_packets"), "0");
+
+    // One job at a time gives the same summary, byte for byte.
+    r = run("batch " + p("study.csv") + " -o " + p("out1") + " --jobs 1");
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_TRUE(slurp(dir / "out1" / "summary.csv") == slurp(dir / "out2" / "summary.csv"));
+
+    // One row at a time (a Slurm array task each), then --summarize: the same summary again.
+    r = run("batch " + p("study.csv") + " -o " + p("outr") + " --only-row 3");
+    EXPECT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(fs::exists(dir / "outr" / "P2_V1" / "gait.json"));
+    EXPECT_FALSE(fs::exists(dir / "outr" / "P1_V1"));
+    EXPECT_FALSE(fs::exists(dir / "outr" / "summary.csv"));
+    EXPECT_TRUE(slurp(dir / "outr" / "P2_V1" / "gait.json") == slurp(dir / "out2" / "P2_V1" / "gait.json"));
+    // Not every row processed yet: --summarize names the missing ones and fails.
+    r = run("batch " + p("study.csv") + " -o " + p("outr") + " --summarize");
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("not processed"), std::string::npos) << r.out;
+    for (int row : {1, 2, 4}) {
+        r = run("batch " + p("study.csv") + " -o " + p("outr") + " --only-row " + std::to_string(row));
+        EXPECT_EQ(r.status, row == 4 ? 1 : 0) << r.out;
+    }
+    r = run("batch " + p("study.csv") + " -o " + p("outr") + " --summarize");
+    EXPECT_EQ(r.status, 1) << r.out;  // row 4 failed
+    EXPECT_TRUE(slurp(dir / "outr" / "summary.csv") == slurp(dir / "out2" / "summary.csv"));
+
+    r = run("batch " + p("study.csv") + " -o " + p("outr") + " --only-row 5");
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("4 trial row(s)"), std::string::npos) << r.out;
+}
+
+TEST_F(Batch, ManifestProblems) {
+    // A header without a required column: one line, exit 1, nothing processed.
+    std::ofstream(p("bad.csv")) << "patient,visit,thigh\nP1,V1,a.txt\n";
+    auto r = run("batch " + p("bad.csv") + " -o " + p("out"));
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("shank"), std::string::npos) << r.out;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+    EXPECT_FALSE(fs::exists(dir / "out" / "summary.csv"));
+
+    // Problems of single rows fail those rows only (with the manifest line), each in one line.
+    std::ofstream(p("rows.csv")) << "patient;visit;thigh;shank;calibration;calibration_thigh;calibration_shank;notes\n"
+                                    "P1;V1;a.txt;b.txt;c.json;ct.txt;cs.txt;both calibrations\n"
+                                    "P1;V2;a.txt;b.txt;;ct.txt;;half a recording\n"
+                                    "P1;V1;a.txt;b.txt;;;;duplicate of row 1\n"
+                                    "\"P 2\";V1;;b.txt;;;;no thigh\n";
+    r = run("batch " + p("rows.csv") + " -o " + p("out"));
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("notes"), std::string::npos) << r.out;  // the ignored column is named
+    const auto rows = read_summary(dir / "out" / "summary.csv");
+    ASSERT_EQ(rows.size(), 4u);
+    for (const auto& row : rows) EXPECT_EQ(row.at("status"), "failed");
+    EXPECT_NE(rows[0].at("error").find("rows.csv:2"), std::string::npos) << rows[0].at("error");
+    EXPECT_NE(rows[0].at("error").find("not both"), std::string::npos) << rows[0].at("error");
+    EXPECT_NE(rows[1].at("error").find("calibration_shank"), std::string::npos) << rows[1].at("error");
+    EXPECT_NE(rows[2].at("error").find("row 1"), std::string::npos) << rows[2].at("error");
+    EXPECT_EQ(rows[3].at("trial"), "P_2_V1");
+    EXPECT_NE(rows[3].at("error").find("no thigh"), std::string::npos) << rows[3].at("error");
+}
+
+}  // namespace
