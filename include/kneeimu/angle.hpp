@@ -21,7 +21,7 @@ struct KneeAngleParams {
     /// accelerometer angle [s]. Per-sample gain = dt / (tau + dt), so it behaves the same at any
     /// rate (thesis Eq. 4.12 with lambda = 0.01 at 100 Hz is tau ~ 1 s). Default chosen with the
     /// accuracy benchmark (bench/bench_accuracy): see README.
-    double fusion_time_constant_s = 1.0;
+    double fusion_time_constant_s = 0.5;
     /// The accelerometer angle counts as undefined (and the gyroscope alone carries the angle,
     /// flag kFlagAccUndefined) where the shifted acceleration's part in the joint plane is below
     /// this fraction of its length, i.e. within ~asin(0.2) = 11.5 deg of the axis [-].

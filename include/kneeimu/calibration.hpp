@@ -45,6 +45,11 @@ struct CalibrationOptions {
     double still_gyr_rad_s = 0.15;     ///< "still": |gyr| of both sensors below this [rad/s]
     double still_acc_dev_m_s2 = 0.6;   ///< "still": | |acc| - 9.81 | below this [m/s^2]
     AxisMethod axis_method = AxisMethod::Auto;
+    /// Huber loss of the accelerometer-constraint fit: residuals beyond this are weighted
+    /// linearly, not squared (impacts, skin motion). 0 = plain least squares. Chosen with the
+    /// accuracy benchmark: 0.1-0.5 all give real RMSE 4.8 deg against 5.26 for plain least squares,
+    /// simulated unchanged [m/s^2].
+    double position_huber_m_s2 = 0.5;
     /// Auto: largest tilt of a Hinge axis from the zero pose's horizontal plane still accepted [deg].
     double max_level_tilt_deg = 15.0;
     /// Refusal thresholds: a calibration beyond any of them is refused (kneeimu::Error) with the

@@ -346,7 +346,9 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
 
     // The zero pose first: it also gives the gyroscope biases and the direction of gravity in
     // each sensor while the leg stands straight.
-    const auto [z0, z1] = find_zero(seg, opt, where);
+    // Not a structured binding: clang 14 (the fuzz build) cannot capture one in the lambda below.
+    const auto zero_period = find_zero(seg, opt, where);
+    const auto z0 = zero_period.first, z1 = zero_period.second;
     Vector3d bias1 = Vector3d::Zero(), bias2 = Vector3d::Zero(), up1 = Vector3d::Zero(), up2 = Vector3d::Zero();
     for (std::size_t k = z0; k < z1; ++k) {
         bias1 += seg.thigh_gyr_rad_s[k];
@@ -434,13 +436,27 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
     // 2. Positions from the accelerometer constraint (independent of the axis signs).
     Vector3d o1 = Vector3d::Zero(), o2 = Vector3d::Zero();
     {
-        ceres::Problem problem;
-        auto* cost = new ceres::AutoDiffCostFunction<PositionCost, ceres::DYNAMIC, 3, 3>(
-            new PositionCost{a1, a2, G1, G2}, m);
-        problem.AddResidualBlock(cost, nullptr, o1.data(), o2.data());
+        // With a robust loss, one residual block per sample, so the loss acts on each sample's
+        // residual: impacts and skin motion give a few large residuals that plain least squares
+        // follows. The loss outlives the problem, which does not own it.
+        ceres::HuberLoss huber(opt.position_huber_m_s2 > 0 ? opt.position_huber_m_s2 : 1.0);
+        ceres::Problem::Options po;
+        po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+        ceres::Problem problem(po);
+        if (opt.position_huber_m_s2 > 0) {
+            for (int i = 0; i < m; ++i) {
+                const auto one = [&](const auto& v) { return std::span(v).subspan(static_cast<std::size_t>(i), 1); };
+                auto* cost = new ceres::AutoDiffCostFunction<PositionCost, 1, 3, 3>(
+                    new PositionCost{one(a1), one(a2), one(G1), one(G2)});
+                problem.AddResidualBlock(cost, &huber, o1.data(), o2.data());
+            }
+        } else {
+            auto* cost = new ceres::AutoDiffCostFunction<PositionCost, ceres::DYNAMIC, 3, 3>(
+                new PositionCost{a1, a2, G1, G2}, m);
+            problem.AddResidualBlock(cost, nullptr, o1.data(), o2.data());
+        }
         ceres::Solver::Summary summary;
         ceres::Solve(solver_options(), &problem, &summary);
-        q.position_rms_m_s2 = std::sqrt(2.0 * summary.final_cost / m);
     }
 
     // 3. Relative sign: the shifted accelerations are one physical vector, so their components
@@ -483,6 +499,7 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt,
         }
         Eigen::MatrixXd null(6, 1);
         null << j1, j2;
+        q.position_rms_m_s2 = std::sqrt(cost / m);
         const Eigen::MatrixXd cov = covariance(J, cost / std::max(1, m - 5), null);
         q.o_thigh_sd_m = max_sd(cov.block(0, 0, 3, 3));
         q.o_shank_sd_m = max_sd(cov.block(3, 3, 3, 3));
