@@ -56,6 +56,7 @@ kneeimu_stage(report SOURCES ${KNEEIMU_report_SOURCES} DEPS kneeimu_gait
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 # Live processing: reads samples as they arrive and drives the angle and gait stages.
 kneeimu_stage(stream SOURCES ${KNEEIMU_stream_SOURCES} DEPS kneeimu_gait kneeimu_read PRIVATE_DEPS FastFloat::fast_float)
+include(cmake/report_assets.cmake)
 
 # The whole toolkit as one target.
 add_library(kneeimu INTERFACE)

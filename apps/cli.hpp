@@ -58,6 +58,7 @@ void register_demo(CLI::App& app);
 void register_info(CLI::App& app);
 void register_gait(CLI::App& app);
 void register_stream(CLI::App& app);
+void register_report(CLI::App& app);
 void register_batch(CLI::App& app);
 
 }  // namespace kneeimu::cli

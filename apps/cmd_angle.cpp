@@ -11,9 +11,12 @@
 
 #include "cli.hpp"
 #include "kneeimu/error.hpp"
+#include "kneeimu/html_report.hpp"
 #include "kneeimu/mot.hpp"
 
 namespace kneeimu::cli {
+// Defined in cmd_report.cpp: writes the report and prints what it wrote.
+ReportFiles run_report(const ReportInputs& in, const std::string& out);
 
 namespace {
 KneeSide g_mot_side = KneeSide::right;  // --side: the .mot column (knee_angle_r / knee_angle_l)
@@ -50,7 +53,7 @@ AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const Kn
 void register_angle(CLI::App& app) {
     auto* cmd = app.add_subcommand("angle", "Knee flexion angle of a trial, with a calibration");
     static InputOptions in;
-    static std::string cal_path, out;
+    static std::string cal_path, out, report;
     static KneeAngleParams params;
     add_input_options(cmd, in);
     cmd->add_option("--calibration", cal_path, "calibration.json from 'kneeimu calibrate'")->required();
@@ -60,7 +63,18 @@ void register_angle(CLI::App& app) {
     cmd->add_option("--side", g_mot_side, "Knee side for .mot output: right (knee_angle_r, default) or left")
         ->transform(CLI::CheckedTransformer(std::map<std::string, KneeSide>{{"left", KneeSide::left},
                                                                             {"right", KneeSide::right}}));
-    cmd->callback([] { run_angle(in, cal_path, params, out); });
+    cmd->add_option("--report", report, "Also write the HTML report of these angles (and SVG figures beside it)");
+    cmd->callback([] {
+        const bool mot = out.size() >= 4 && out.compare(out.size() - 4, 4, ".mot") == 0;
+        if (!report.empty() && mot) throw Error(out, "--report needs an angles.csv output, not .mot");
+        if (!report.empty()) check_output(report, {in.thigh, in.shank, cal_path, out});
+        run_angle(in, cal_path, params, out);
+        if (report.empty()) return;
+        ReportInputs r;
+        r.angles_csv = out;
+        r.calibration_json = cal_path;
+        run_report(r, report);
+    });
 }
 
 }  // namespace kneeimu::cli

@@ -1,4 +1,4 @@
-// kneeimu demo: simulate, calibrate, compute angles, compare with the truth.
+// kneeimu demo: simulate, calibrate, compute angles, compare with the truth, gait, report.
 #include <cmath>
 #include <filesystem>
 #include <numbers>
@@ -10,11 +10,16 @@
 
 #include "cli.hpp"
 #include "kneeimu/error.hpp"
+#include "kneeimu/gait.hpp"
+#include "kneeimu/html_report.hpp"
 #include "kneeimu/simulate.hpp"
 
 namespace fs = std::filesystem;
 
 namespace kneeimu::cli {
+// Defined in cmd_report.cpp: writes the report and prints what it wrote.
+ReportFiles run_report(const ReportInputs& in, const std::string& out);
+
 namespace {
 
 constexpr double kDeg = 180.0 / std::numbers::pi;
@@ -79,10 +84,31 @@ void run_demo(const std::string& dir) {
     fmt::print("   knee flexion RMSE against the simulated truth: {:.2f} deg (whole trial), {:.2f} deg "
                "(walking, after 4 s)\n",
                rmse_deg(run, trial.truth, 0.0), rmse_deg(run, trial.truth, 4.0));
+
+    fmt::print("4. kneeimu gait --angles {0}/angles.csv -o {0}/gait.json\n", dir);
+    GaitSide gait = analyse_gait(read_angles_csv(dir + "/angles.csv"));
+    gait.source = dir + "/angles.csv";
+    write_gait_json(dir + "/gait.json", gait);
+    write_gait_strides_csv(dir + "/gait_strides.csv", gait);
+    fmt::print("   {} strides ({} excluded), cadence {:.1f} steps/min, peak swing flexion {:.1f} deg; written to "
+               "{}/gait.json and {}/gait_strides.csv\n",
+               gait.strides.size(), gait.excluded.size(), gait.cadence_steps_per_min, gait.peak_swing_flexion_deg.mean, dir,
+               dir);
+
+    fmt::print("5. kneeimu report --angles {0}/angles.csv --gait {0}/gait.json --calibration {0}/calibration.json "
+               "-o {0}/report.html\n   ",
+               dir);
+    ReportInputs r;
+    r.angles_csv = dir + "/angles.csv";
+    r.gait_json = dir + "/gait.json";
+    r.calibration_json = dir + "/calibration.json";
+    r.title = "kneeimu demo (simulated walking)";
+    run_report(r, dir + "/report.html");
+    fmt::print("   open {}/report.html in a browser (works offline; print it for a PDF)\n", dir);
 }
 
 void register_demo(CLI::App& app) {
-    auto* cmd = app.add_subcommand("demo", "Simulate, calibrate and compute angles; compare with the truth");
+    auto* cmd = app.add_subcommand("demo", "Simulate, calibrate, compute angles (compared with the truth), gait and the HTML report");
     static std::string dir = "kneeimu-demo";
     cmd->add_option("-o,--output", dir, "Folder for the outputs")->capture_default_str();
     cmd->callback([] { run_demo(dir); });

@@ -11,10 +11,13 @@
 #include "cli.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
+#include "kneeimu/html_report.hpp"
 
 namespace fs = std::filesystem;
 
 namespace kneeimu::cli {
+// Defined in cmd_report.cpp: writes the report and prints what it wrote.
+ReportFiles run_report(const ReportInputs& in, const std::string& out);
 namespace {
 
 // gait.json -> gait_strides.csv beside it.
@@ -35,7 +38,7 @@ void print_side(const char* name, const GaitSide& s) {
 
 void register_gait(CLI::App& app) {
     auto* cmd = app.add_subcommand("gait", "Gait events, strides and clinical tests from an angles.csv");
-    static std::string angles, angles_right, out, strides;
+    static std::string angles, angles_right, out, strides, report;
     static GaitParams p;
     static SitToStandParams sts;
     static std::string polarity = "auto", heel_strike = "zero-crossing";
@@ -55,6 +58,7 @@ void register_gait(CLI::App& app) {
         ->capture_default_str()->check(CLI::IsMember({"auto", "positive", "negative"}));
     cmd->add_option("--heel-strike", heel_strike, "Heel-strike rule: zero-crossing | first-minimum")
         ->capture_default_str()->check(CLI::IsMember({"zero-crossing", "first-minimum"}));
+    cmd->add_option("--report", report, "Also write the HTML report of this gait analysis (and SVG figures beside it)");
     cmd->callback([] {
         p.heel_strike_rule = heel_strike == "first-minimum" ? HeelStrikeRule::FirstMinimum : HeelStrikeRule::ZeroCrossing;
         p.polarity = polarity == "positive" ? SwingPolarity::Positive
@@ -62,6 +66,7 @@ void register_gait(CLI::App& app) {
         const std::string sp = strides.empty() ? strides_path_for(out) : strides;
         check_output(out, {angles, angles_right});
         check_output(sp, {angles, angles_right, out});
+        if (!report.empty()) check_output(report, {angles, angles_right, out, sp});
         GaitSide left = analyse_gait(read_angles_csv(angles), p, sts);
         left.source = angles;
         std::optional<GaitSide> right;
@@ -74,6 +79,12 @@ void register_gait(CLI::App& app) {
         print_side(right ? "left: " : "", left);
         if (right) print_side("right: ", *right);
         fmt::print("gait written to {} and {}\n", out, sp);
+        if (report.empty()) return;
+        ReportInputs r;
+        r.angles_csv = angles;
+        r.angles_right_csv = angles_right;
+        r.gait_json = out;
+        run_report(r, report);
     });
 }
 

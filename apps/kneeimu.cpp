@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
     register_info(app);
     register_gait(app);
     register_stream(app);
+    register_report(app);
     register_batch(app);
     try {
         app.parse(argc, argv);

@@ -1,0 +1,326 @@
+// The report stage: one self-contained HTML page, SVG figures, numbers equal to gait.json, and
+// errors for bad input with no output left behind.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/html_report.hpp"
+#include "report/html_model.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct Result {
+    int status;
+    std::string out;
+};
+
+Result run(const std::string& args) {
+    const std::string cmd = std::string(KNEEIMU_CLI) + " " + args + " 2>&1";
+    Result r{0, {}};
+    FILE* p = popen(cmd.c_str(), "r");
+    char buf[4096];
+    while (std::size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
+    const int st = pclose(p);
+    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return r;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+void spit(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
+
+std::size_t count(const std::string& s, const std::string& what) {
+    std::size_t n = 0;
+    for (auto k = s.find(what); k != std::string::npos; k = s.find(what, k + 1)) ++n;
+    return n;
+}
+
+// Minimal XML well-formedness: declaration, balanced and properly nested tags, quoted attributes,
+// no stray '<' or '&'.
+::testing::AssertionResult well_formed_xml(const std::string& x) {
+    std::vector<std::string> stack;
+    std::size_t k = 0, roots = 0;
+    if (x.rfind("<?xml", 0) == 0) k = x.find("?>") + 2;
+    while (k < x.size()) {
+        const std::size_t lt = x.find('<', k);
+        const std::string text = x.substr(k, lt == std::string::npos ? std::string::npos : lt - k);
+        for (std::size_t a = text.find('&'); a != std::string::npos; a = text.find('&', a + 1)) {
+            static const std::regex ent("^&(amp|lt|gt|quot|apos|#[0-9]+|#x[0-9a-fA-F]+);");
+            if (!std::regex_search(text.substr(a, 12), ent)) return ::testing::AssertionFailure() << "bare & near " << a;
+        }
+        if (lt == std::string::npos) break;
+        const std::size_t gt = x.find('>', lt);
+        if (gt == std::string::npos) return ::testing::AssertionFailure() << "unterminated tag at " << lt;
+        std::string tag = x.substr(lt + 1, gt - lt - 1);
+        if (tag.find('<') != std::string::npos) return ::testing::AssertionFailure() << "'<' inside tag at " << lt;
+        if (count(tag, "\"") % 2) return ::testing::AssertionFailure() << "unbalanced quotes: <" << tag << ">";
+        if (tag[0] == '/') {
+            const std::string name = tag.substr(1);
+            if (stack.empty() || stack.back() != name)
+                return ::testing::AssertionFailure() << "</" << name << "> closes " << (stack.empty() ? "nothing" : stack.back());
+            stack.pop_back();
+        } else if (tag.back() != '/') {
+            const std::string name = tag.substr(0, tag.find_first_of(" \n\t"));
+            if (stack.empty()) ++roots;
+            stack.push_back(name);
+        } else if (stack.empty()) {
+            ++roots;
+        }
+        k = gt + 1;
+    }
+    if (!stack.empty()) return ::testing::AssertionFailure() << "<" << stack.back() << "> not closed";
+    if (roots != 1) return ::testing::AssertionFailure() << roots << " root elements";
+    return ::testing::AssertionSuccess();
+}
+
+json at(const json& root, const std::string& path) {
+    const json* j = &root;
+    std::stringstream ss(path);
+    std::string k;
+    while (std::getline(ss, k, '.')) {
+        if (j->is_array()) {
+            const auto i = std::stoul(k);
+            if (i >= j->size()) return nullptr;
+            j = &(*j)[i];
+        } else if (j->is_object() && j->contains(k)) {
+            j = &(*j)[k];
+        } else {
+            return nullptr;
+        }
+    }
+    return *j;
+}
+
+std::string unescape(std::string s) {
+    for (const auto& [a, b] : std::vector<std::pair<std::string, std::string>>{{"&quot;", "\""}, {"&lt;", "<"}, {"&gt;", ">"}, {"&#39;", "'"}, {"&amp;", "&"}})
+        for (auto k = s.find(a); k != std::string::npos; k = s.find(a, k + b.size())) s.replace(k, a.size(), b);
+    return s;
+}
+
+// One simulated trial through the whole command line, shared by the tests.
+class Report : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        dir_ = fs::temp_directory_path() / ("kneeimu_report_" + std::to_string(::getpid()));
+        fs::create_directories(dir_);
+        const auto r = run("demo -o " + dir_.string());
+        ASSERT_EQ(r.status, 0) << r.out;
+        // Both knees (the same leg twice: the structure is what is tested).
+        const auto g = run("gait --angles " + p("angles.csv") + " --angles-right " + p("angles.csv") + " -o " +
+                           p("gait2.json") + " --report " + p("both.html"));
+        ASSERT_EQ(g.status, 0) << g.out;
+        // A sit-to-stand trial (same mounting as the demo's calibration).
+        for (const std::string& args :
+             {"simulate --motion sit-to-stand --duration 25 --mounting random --mounting-seed 7 -o " + p("sts"),
+              "angle --calibration " + p("calibration.json") + " --thigh " + p("sts_thigh.txt") + " --shank " +
+                  p("sts_shank.txt") + " -o " + p("sts.csv"),
+              "gait --angles " + p("sts.csv") + " -o " + p("sts.json") + " --report " + p("sts.html")}) {
+            const auto r = run(args);
+            ASSERT_EQ(r.status, 0) << args << "\n" << r.out;
+        }
+    }
+    static void TearDownTestSuite() { fs::remove_all(dir_); }
+    static std::string p(const std::string& n) { return (dir_ / n).string(); }
+    static fs::path dir_;
+};
+fs::path Report::dir_;
+
+TEST_F(Report, DemoWritesTheReportAndFigures) {
+    for (const char* f : {"report.html", "report_angle.svg", "report_cycle.svg", "gait.json"})
+        EXPECT_TRUE(fs::exists(p(f))) << f;
+}
+
+TEST_F(Report, HtmlIsSelfContained) {
+    const std::string h = slurp(p("report.html"));
+    static const std::regex remote(R"re((src|href)\s*=\s*["']?\s*(https?:)?//)re", std::regex::icase);
+    EXPECT_FALSE(std::regex_search(h, remote)) << "a remote src/href";
+    EXPECT_EQ(count(h, "<script src"), 0u);
+    EXPECT_EQ(count(h, "rel=\"stylesheet\""), 0u);
+    EXPECT_EQ(count(h, "@import"), 0u);
+    // uPlot inlined, byte for byte (apart from the </ escape).
+    const std::string js(kneeimu::detail::uplot_js());
+    ASSERT_GT(js.size(), 20000u);
+    EXPECT_NE(h.find(js.substr(0, 2000)), std::string::npos);
+    EXPECT_NE(h.find(js.substr(js.size() - 2000)), std::string::npos);
+    EXPECT_NE(h.find(std::string(kneeimu::detail::uplot_css()).substr(0, 200)), std::string::npos);
+    EXPECT_NE(h.find("@media print"), std::string::npos);
+    EXPECT_NE(h.find("Kadaba"), std::string::npos);
+    EXPECT_NE(h.find("J Orthop Res 1990"), std::string::npos);
+    for (const char* id : {"id=\"chart-angle\"", "id=\"chart-cycle-knee\"", "id=\"calibration\"", "id=\"gait\""})
+        EXPECT_NE(h.find(id), std::string::npos) << id;
+    EXPECT_EQ(count(h, "</html>"), 1u);
+}
+
+// Every number with a data-key equals gait.json: the value exactly, the text as formatted.
+std::map<std::string, int> expect_numbers_equal(const std::string& h, const json& g, std::size_t& n) {
+    static const std::regex cell(R"re(data-key="([^"]+)" data-value="([^"]*)" data-decimals="([0-9]+)">([^<]*)<)re");
+    std::map<std::string, int> seen;
+    for (std::sregex_iterator it(h.begin(), h.end(), cell), end; it != end; ++it) {
+        const std::string key = (*it)[1], value = unescape((*it)[2]), text = unescape((*it)[4]);
+        const int dec = std::stoi((*it)[3]);
+        const json v = at(g, key);
+        EXPECT_EQ(json::parse(value), v) << key;
+        if (v.is_number()) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%.*f", dec, v.get<double>());
+            EXPECT_EQ(text, buf) << key;
+        }
+        ++seen[key];
+        ++n;
+    }
+    return seen;
+}
+
+TEST_F(Report, NumbersShownEqualGaitJson) {
+    std::size_t n = 0;
+    auto seen = expect_numbers_equal(slurp(p("report.html")), json::parse(slurp(p("gait.json"))), n);
+    EXPECT_GT(n, 40u);
+    for (const char* k : {"stride_count", "cadence_steps_per_min", "stride_time_s.mean", "peak_swing_flexion_deg.sd",
+                          "strides.0.stance_percent"})
+        EXPECT_EQ(seen[k], 1) << k;
+}
+
+TEST_F(Report, BothKneesSideBySideWithSymmetry) {
+    const std::string h = slurp(p("both.html"));
+    EXPECT_NE(h.find("id=\"chart-cycle-left\""), std::string::npos);
+    EXPECT_NE(h.find("id=\"chart-cycle-right\""), std::string::npos);
+    EXPECT_NE(h.find("data-key=\"symmetry_index_percent.stride_time\""), std::string::npos);
+    EXPECT_NE(h.find("data-key=\"right.peak_swing_flexion_deg.mean\""), std::string::npos);
+    const std::string svg = slurp(p("both_cycle.svg"));
+    EXPECT_TRUE(well_formed_xml(svg));
+    EXPECT_EQ(count(svg, "class=\"mean\""), 2u);
+}
+
+TEST_F(Report, SitToStandHasItsOwnSection) {
+    const std::string h = slurp(p("sts.html"));
+    const json g = json::parse(slurp(p("sts.json")));
+    ASSERT_GE(g["sit_to_stand"]["repetition_count"].get<int>(), 3);
+    EXPECT_NE(h.find("id=\"sit-to-stand\""), std::string::npos);
+    std::size_t n = 0;
+    auto seen = expect_numbers_equal(h, g, n);
+    EXPECT_EQ(seen["sit_to_stand.repetition_count"], 1);
+    EXPECT_EQ(seen["sit_to_stand.repetitions.0.duration_s"], 1);
+    EXPECT_TRUE(well_formed_xml(slurp(p("sts_cycle.svg"))));  // no strides: says so
+    EXPECT_NE(slurp(p("sts_cycle.svg")).find("no accepted strides"), std::string::npos);
+}
+
+TEST_F(Report, SvgFiguresAreWellFormedWithTheirSeries) {
+    const std::string a = slurp(p("report_angle.svg")), c = slurp(p("report_cycle.svg"));
+    EXPECT_TRUE(well_formed_xml(a));
+    EXPECT_TRUE(well_formed_xml(c));
+    for (const char* s : {"id=\"fused\"", "id=\"gyr-only\"", "id=\"acc-only\"", "class=\"flag-repaired\"", "class=\"flag-gyro-only\""})
+        EXPECT_NE(a.find(s), std::string::npos) << s;
+    // The demo has 1 % packet loss: repaired gaps are marked.
+    EXPECT_GT(count(a, "<rect x="), 10u);
+    const json g = json::parse(slurp(p("gait.json")));
+    for (const char* s : {"class=\"mean\"", "class=\"sd-band\"", "class=\"normative-band\"", "class=\"normative-mean\""})
+        EXPECT_EQ(count(c, s), 1u) << s;
+    EXPECT_EQ(count(c, "class=\"stride\""), g["strides"].size());
+    EXPECT_GT(g["strides"].size(), 10u);
+}
+
+TEST_F(Report, NormativeBandFollowsTheNormalPattern) {
+    using kneeimu::normative_at;
+    EXPECT_LE(normative_at(0).mean_deg, 5);
+    EXPECT_GE(normative_at(12).mean_deg, 15);
+    EXPECT_LE(normative_at(40).mean_deg, 5);
+    EXPECT_NEAR(normative_at(60).mean_deg, 37.5, 2.5);
+    double peak = 0, at_pct = 0;
+    for (int i = 0; i <= 100; ++i)
+        if (normative_at(i).mean_deg > peak) peak = normative_at(i).mean_deg, at_pct = i;
+    EXPECT_GE(peak, 60);
+    EXPECT_LE(peak, 65);
+    EXPECT_GE(at_pct, 70);
+    EXPECT_LE(at_pct, 75);
+}
+
+// Bad inputs: an error naming the file and the reason, and no output (an existing one untouched).
+TEST_F(Report, BadInputsGiveErrorsAndNoOutput) {
+    const fs::path bad = dir_ / "bad";
+    fs::create_directories(bad);
+    const std::string out = (bad / "r.html").string();
+    auto expect_error = [&](const kneeimu::ReportInputs& in, const std::string& where, const std::string& what) {
+        try {
+            kneeimu::write_report(in, out);
+            ADD_FAILURE() << "no error for " << where;
+        } catch (const kneeimu::Error& e) {
+            EXPECT_NE(e.where().find(where), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+        }
+        EXPECT_FALSE(fs::exists(out));
+        EXPECT_FALSE(fs::exists(bad / "r_angle.svg"));
+        EXPECT_FALSE(fs::exists(bad / "r_cycle.svg"));
+        for (const auto& e : fs::directory_iterator(bad))
+            EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+    };
+    const std::string angles = p("angles.csv"), gait = p("gait.json");
+    expect_error({.angles_csv = (bad / "none.csv").string()}, "none.csv", "cannot open");
+    spit(bad / "nonum.csv", "time_s,knee_flexion_deg,flags\n0.00,1.0,0\n0.01,abc,0\n");
+    expect_error({.angles_csv = (bad / "nonum.csv").string()}, "nonum.csv:3", "not a number");
+    spit(bad / "nocol.csv", "time,angle\n0,1\n1,2\n");
+    expect_error({.angles_csv = (bad / "nocol.csv").string()}, "nocol.csv", "missing column 'time_s'");
+    spit(bad / "back.csv", "time_s,knee_flexion_deg\n0.02,1\n0.01,2\n");
+    expect_error({.angles_csv = (bad / "back.csv").string()}, "back.csv:3", "does not increase");
+    spit(bad / "trunc.json", slurp(gait).substr(0, 500));
+    expect_error({.angles_csv = angles, .gait_json = (bad / "trunc.json").string()}, "trunc.json", "not valid JSON");
+    spit(bad / "other.json", "{\"a\": 1}");
+    expect_error({.angles_csv = angles, .gait_json = (bad / "other.json").string()}, "other.json", "not a kneeimu gait file");
+    json g = json::parse(slurp(gait));
+    g["mean_curve_deg"] = json::array({1, 2, 3});
+    spit(bad / "short.json", g.dump());
+    expect_error({.angles_csv = angles, .gait_json = (bad / "short.json").string()}, "short.json", "101 points");
+    expect_error({.angles_csv = angles, .gait_json = gait, .calibration_json = (bad / "none.json").string()}, "none.json",
+                 "cannot open");
+    // An existing report stays as it was.
+    spit(out, "old");
+    EXPECT_THROW(kneeimu::write_report({.angles_csv = (bad / "nonum.csv").string()}, out), kneeimu::Error);
+    EXPECT_EQ(slurp(out), "old");
+    fs::remove(out);
+}
+
+TEST_F(Report, CommandLineErrorsExitOneWithoutOutput) {
+    const fs::path bad = dir_ / "cli";
+    fs::create_directories(bad);
+    spit(bad / "nonum.csv", "time_s,knee_flexion_deg\n0.00,1.0\n0.01,x\n");
+    const std::string out = (bad / "r.html").string();
+    auto r = run("report --angles " + (bad / "nonum.csv").string() + " -o " + out);
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("kneeimu: error: " + (bad / "nonum.csv").string() + ":3:"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(out));
+    r = run("report --angles " + p("angles.csv") + " --gait " + (bad / "missing.json").string() + " -o " + out);
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("missing.json"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(out));
+    // The output never overwrites an input.
+    r = run("report --angles " + p("angles.csv") + " -o " + p("angles.csv"));
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(slurp(p("angles.csv")).find("time_s"), std::string::npos);
+    // angle --report: the same report from the angles just written.
+    r = run("angle --calibration " + p("calibration.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
+            p("walk_shank.txt") + " -o " + (bad / "a.csv").string() + " --report " + (bad / "a.html").string());
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(fs::exists(bad / "a.html"));
+    EXPECT_TRUE(fs::exists(bad / "a_angle.svg"));
+    EXPECT_FALSE(fs::exists(bad / "a_cycle.svg"));
+    EXPECT_NE(slurp(bad / "a.html").find("id=\"calibration\""), std::string::npos);
+}
+
+}  // namespace
