@@ -1,5 +1,6 @@
 // kneeimu info: what a sensor file holds (format, devices, rate, channels, samples, time span,
 // lost packets, bad values), as text or JSON (like ffprobe).
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -85,7 +86,7 @@ void register_info(CLI::App& app) {
         ro.acc_unit = in.acc_unit;
         ro.time_unit = in.time_unit;
         std::vector<std::string> json_files;
-        std::string first_error;
+        std::optional<Error> first_error;
         std::size_t n_errors = 0;
         for (const auto& f : files) {
             try {
@@ -93,10 +94,10 @@ void register_info(CLI::App& app) {
                 if (json) json_files.push_back(to_json(s));
                 else print_text(s);
             } catch (const Error& e) {
-                if (first_error.empty()) first_error = e.what();
+                if (!first_error) first_error = e;
                 ++n_errors;
                 if (json) json_files.push_back(fmt::format("{{\"path\": {}, \"error\": {}}}", json_str(f), json_str(e.what())));
-                else fmt::print(stderr, "kneeimu: error: {}\n", e.what());
+                else if (files.size() > 1) fmt::print(stderr, "kneeimu: error: {}\n", e.what());
             }
         }
         if (json) {
@@ -104,6 +105,9 @@ void register_info(CLI::App& app) {
             for (std::size_t i = 0; i < json_files.size(); ++i) fmt::print("{}\n  {}", i ? "," : "", json_files[i]);
             fmt::print("\n]}}\n");
         }
+        // One file: its error is the one line on stderr (naming the file); several: one line per
+        // unreadable file above, then this summary.
+        if (n_errors > 0 && files.size() == 1) throw *first_error;
         if (n_errors > 0) throw Error("", fmt::format("{} of {} file(s) could not be read", n_errors, files.size()));
     });
 }

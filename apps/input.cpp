@@ -48,15 +48,32 @@ void add_input_options(CLI::App* cmd, InputOptions& in) {
     cmd->add_flag("--split", in.split, "Split at longer gaps instead of failing");
 }
 
+namespace {
+// The outputs checked so far in this run: resolve_inputs checks the files it resolves from
+// --recording/--mapping (and the mapping file) against them too, since the callers of
+// check_output only know the --thigh/--shank/--calibration paths.
+std::vector<std::string> g_checked_outputs;
+
+bool same_file(const std::string& out, const std::string& in) {
+    std::error_code ec;
+    if (in.empty() || !fs::exists(in, ec)) return false;
+    if (fs::weakly_canonical(in, ec) == fs::weakly_canonical(out, ec)) return true;
+    return fs::exists(out, ec) && fs::equivalent(out, in, ec);  // a hard link
+}
+
+void check_outputs_against(const std::vector<std::string>& inputs) {
+    for (const auto& out : g_checked_outputs)
+        for (const auto& in : inputs)
+            if (same_file(out, in)) throw Error(out, "the output would overwrite the input file " + in);
+}
+}  // namespace
+
 // An output must never overwrite an input.
 void check_output(const std::string& out, const std::vector<std::string>& inputs) {
-    std::error_code ec;
-    const auto o = fs::weakly_canonical(out, ec);
     for (const auto& in : inputs) {
-        if (!in.empty() && fs::exists(in) && fs::weakly_canonical(in, ec) == o) {
-            throw Error(out, "the output would overwrite the input file " + in);
-        }
+        if (same_file(out, in)) throw Error(out, "the output would overwrite the input file " + in);
     }
+    g_checked_outputs.push_back(out);
 }
 
 namespace {
@@ -149,11 +166,14 @@ std::pair<std::pair<std::string, std::string>, std::pair<std::string, std::strin
         throw Error("", "no input: give --thigh FILE --shank FILE, or --recording PREFIX --thigh-id ID --shank-id ID, "
                         "or --mapping FILE");
     if (files) {
+        check_outputs_against({in.thigh, in.shank});
         if (in.thigh.empty() || in.shank.empty())
             throw Error("", fmt::format("--{} is missing: give both --thigh and --shank", in.thigh.empty() ? "thigh" : "shank"));
         return {{in.thigh, in.thigh_id}, {in.shank, in.shank_id}};
     }
     std::string recording = in.recording, thigh_id = in.thigh_id, shank_id = in.shank_id;
+    const std::string where = in.mapping.empty() ? "--recording" : in.mapping;  // errors name the mapping file
+    check_outputs_against({in.mapping, in.recording});
     if (!in.mapping.empty()) {
         if (!thigh_id.empty() || !shank_id.empty())
             throw Error(in.mapping, "give the device ids either in the mapping file or with --thigh-id/--shank-id, not both");
@@ -170,10 +190,11 @@ std::pair<std::pair<std::string, std::string>, std::pair<std::string, std::strin
             throw Error(in.mapping, "no recording: add recording=PREFIX to the mapping file or give --recording");
     }
     if (thigh_id.empty() || shank_id.empty())
-        throw Error("--recording", fmt::format("--{}-id is missing: name the thigh and the shank device",
-                                               thigh_id.empty() ? "thigh" : "shank"));
+        throw Error(where, fmt::format("--{}-id is missing: name the thigh and the shank device",
+                                       thigh_id.empty() ? "thigh" : "shank"));
     if (upper(thigh_id) == upper(shank_id))
-        throw Error("--recording", fmt::format("thigh and shank are the same device {}", thigh_id));
+        throw Error(where, fmt::format("thigh and shank are the same device {}", thigh_id));
+    check_outputs_against({recording});
     // One multi-device file (.mtb, APDM .csv/.h5): pick the devices inside it.
     if (fs::is_regular_file(recording)) return {{recording, thigh_id}, {recording, shank_id}};
     const auto by_id = recording_files(recording);
@@ -191,7 +212,9 @@ std::pair<std::pair<std::string, std::string>, std::pair<std::string, std::strin
                                                it->second.size(), it->second.front()));
         return it->second.front();
     };
-    return {{file_of(thigh_id, "thigh"), ""}, {file_of(shank_id, "shank"), ""}};
+    const std::string thigh_file = file_of(thigh_id, "thigh"), shank_file = file_of(shank_id, "shank");
+    check_outputs_against({thigh_file, shank_file});
+    return {{thigh_file, ""}, {shank_file, ""}};
 }
 
 std::vector<AlignedSegment> read_pair(const InputOptions& in) {

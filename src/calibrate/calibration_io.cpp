@@ -1,5 +1,6 @@
 // calibration.json: the calibration and its quality, reused for any number of trials.
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 
@@ -85,7 +86,23 @@ void save_calibration(const std::string& path, const Calibration& c) {
     detail::write_atomically(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
 }
 
+namespace {
+Calibration load_calibration_json(const std::string& path);
+}  // namespace
+
 Calibration load_calibration(const std::string& path) {
+    try {
+        return load_calibration_json(path);
+    } catch (const json::exception& e) {  // a number out of range (1e400), a field of the wrong type, ...
+        throw Error(path, fmt::format("malformed calibration file: {}", e.what()));
+    }
+}
+
+namespace {
+Calibration load_calibration_json(const std::string& path) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec))  // an ifstream opens a directory, then throws on reading
+        throw Error(path, "is a directory, not a calibration file");
     std::ifstream in(path);
     if (!in) throw Error(path, "cannot open calibration file");
     json j;
@@ -98,12 +115,20 @@ Calibration load_calibration(const std::string& path) {
         throw Error(path, "not a kneeimu calibration file (no \"format\": \"kneeimu-calibration\")");
     }
     Calibration c;
-    c.j_thigh = get_vec(j, "j_thigh", path).normalized();
-    c.j_shank = get_vec(j, "j_shank", path).normalized();
+    auto axis = [&](const char* key) {
+        const Eigen::Vector3d v = get_vec(j, key, path);
+        if (!std::isfinite(v.norm()) || !(v.norm() > 1e-9))
+            throw Error(path, fmt::format("field '{}' is not a direction (length {})", key, v.norm()));
+        return Eigen::Vector3d(v.normalized());
+    };
+    c.j_thigh = axis("j_thigh");
+    c.j_shank = axis("j_shank");
     c.o_thigh_m = get_vec(j, "o_thigh_m", path);
     c.o_shank_m = get_vec(j, "o_shank_m", path);
     c.zero_offset_rad = get_num(j, "zero_offset_deg", path) * M_PI / 180.0;
     c.rate_hz = get_num(j, "rate_hz", path);
+    if (!(c.rate_hz >= 0))  // 0: not known
+        throw Error(path, fmt::format("field 'rate_hz' is negative ({})", c.rate_hz));
     if (j.contains("sources") && j["sources"].is_array()) {
         for (const auto& s : j["sources"]) {
             if (s.is_string()) c.sources.push_back(s.get<std::string>());
@@ -140,5 +165,6 @@ Calibration load_calibration(const std::string& path) {
     }
     return c;
 }
+}  // namespace
 
 }  // namespace kneeimu

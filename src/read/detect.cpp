@@ -254,6 +254,19 @@ std::vector<ImuRecording> read_imu_all(const std::string& path, const ReadOption
     return out;
 }
 
+// Declared in read.hpp since issue 7 but never defined (a link error for any caller).
+std::vector<ImuRecording> read_xsens_mtb(const std::string& path, const ReadOptions& options) {
+    const ImuFormat found = detect_format(path);
+    if (found != ImuFormat::xsens_mtb)
+        throw Error(path, fmt::format("expected {}, found {} (from the file's content)",
+                                      format_name(ImuFormat::xsens_mtb), format_name(found)));
+    auto m = detail::read_mtb_devices(path, options);
+    detail::check_units(path, ImuFormat::xsens_mtb, m, options);
+    std::vector<ImuRecording> out;
+    for (auto& d : m.devices) out.push_back(std::move(d.rec));
+    return out;
+}
+
 FileSummary probe_imu(const std::string& path, const ReadOptions& options) {
     const ImuFormat f = detail::effective_format(path, options);
     if (f == ImuFormat::xsens_mtb) return detail::probe_mtb(path, options);

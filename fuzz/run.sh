@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Runs the libFuzzer targets one after another (one job at a time, nice'd).
+# Usage: fuzz/run.sh [BUILD_DIR] [SECONDS_PER_TARGET] [TARGET...]
+#   BUILD_DIR defaults to build-fuzz, SECONDS to 600, TARGETS to all of them.
+# Seeds: fuzz/seeds/<target>/ (small hand-written files, committed) plus, copied at run time into
+# BUILD_DIR/corpus/<target>/, real files from ../shared/data (never committed). Findings go to
+# BUILD_DIR/findings/<target>/ (crash-*, timeout-*, oom-*); logs to BUILD_DIR/fuzz-<target>.log.
+set -uo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build="${1:-$here/build-fuzz}"; secs="${2:-600}"; shift 2 2>/dev/null || shift $#
+targets=("$@"); ((${#targets[@]})) || targets=(fuzz_xsens_text fuzz_read_imu fuzz_mtb fuzz_calibrate_angle fuzz_apdm_h5)
+shared="${KNEEIMU_SHARED_DIR:-$here/../shared}/data"
+
+seed() {  # seed TARGET FILE... : copies (the first 64 KiB of) each file into the corpus
+    local t="$1"; shift
+    for f in "$@"; do [ -f "$f" ] && head -c 16384 "$f" > "$build/corpus/$t/shared-$(basename "$f")"; done
+}
+for t in "${targets[@]}"; do
+    mkdir -p "$build/corpus/$t" "$build/findings/$t"
+    [ -d "$here/fuzz/seeds/$t" ] && cp "$here/fuzz/seeds/$t"/* "$build/corpus/$t/" 2>/dev/null
+    case "$t" in
+        fuzz_xsens_text) seed "$t" "$shared"/xsens-formats/*.txt "$shared"/neura-walk-left/*.txt ;;
+        fuzz_read_imu)
+            # the first byte of an input selects name/options (see fuzz_read_imu.cpp): prefix 0x00
+            for f in "$shared"/apdm/*.csv "$shared"/seel-prosthesis-gyro/*.csv "$shared"/xsens-formats/MT2022_ACC_00B42D4B.txt; do
+                [ -f "$f" ] && { printf '\0'; head -c 16384 "$f"; } > "$build/corpus/$t/shared-$(basename "$f")"
+            done ;;
+        fuzz_mtb) seed "$t" "$shared"/xsens-formats/trial031/*.mtb ;;
+        fuzz_apdm_h5) ;;
+        fuzz_calibrate_angle) ;;
+    esac
+    echo "fuzz: $t for ${secs}s ($(ls "$build/corpus/$t" | wc -l) seeds)"
+    ( cd "$build/findings/$t" && nice -n 10 "$build/fuzz/$t" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 \
+        -max_len=16384 -print_final_stats=1 "$build/corpus/$t" ) > "$build/fuzz-$t.log" 2>&1
+    echo "fuzz: $t exit $? ; $(grep -E '^(#[0-9]+.*DONE|stat::number_of_executed_units|stat::peak_rss)' "$build/fuzz-$t.log" | tr '\n' ' ')"
+done
