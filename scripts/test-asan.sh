@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer, in build-asan (issue 8).
+# Not yet in .ci/run: its time on CI was not measured (see the issue note).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh build
+# Second configure + build + ctest with -fsanitize=address,undefined (cmake/sanitize.cmake) for every
+# target, the kneeimu CLI included, so the tests that run the CLI run the sanitized binary too.
+# g++ (already installed by scripts/setup.sh) provides libasan/libubsan. RelWithDebInfo: optimised
+# enough to stay within CI's time, with line numbers in the reports. No benchmarks (not run by ctest).
+# UBSan findings abort (-fno-sanitize-recover); ASan exits 86 so a report is never taken for a
+# user-error exit 1 (tests/test_bad_input.cpp checks that too). No test is excluded.
+export ASAN_OPTIONS="exitcode=86:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+jobs=$(( $(nproc) < 2 ? $(nproc) : 2 ))
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKNEEIMU_SANITIZE=address,undefined \
+      -DKNEEIMU_BUILD_BENCH=OFF >/dev/null
+cmake --build build-asan -j"$jobs"
+ctest --test-dir build-asan --output-on-failure -j"$jobs"
