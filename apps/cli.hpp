@@ -10,6 +10,7 @@
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
+#include "kneeimu/html_report.hpp"
 #include "kneeimu/report.hpp"
 
 namespace kneeimu::cli {
@@ -49,6 +50,9 @@ struct AngleRun {
 };
 AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const KneeAngleParams& params,
                    const std::string& out);
+
+// report (cmd_report.cpp): writes the report and prints what it wrote.
+ReportFiles run_report(const ReportInputs& in, const std::string& out);
 
 // Registration: each adds its subcommand with a callback that does the work.
 void register_simulate(CLI::App& app);

@@ -15,8 +15,6 @@
 #include "kneeimu/mot.hpp"
 
 namespace kneeimu::cli {
-// Defined in cmd_report.cpp: writes the report and prints what it wrote.
-ReportFiles run_report(const ReportInputs& in, const std::string& out);
 
 namespace {
 KneeSide g_mot_side = KneeSide::right;  // --side: the .mot column (knee_angle_r / knee_angle_l)

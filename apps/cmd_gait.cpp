@@ -16,8 +16,6 @@
 namespace fs = std::filesystem;
 
 namespace kneeimu::cli {
-// Defined in cmd_report.cpp: writes the report and prints what it wrote.
-ReportFiles run_report(const ReportInputs& in, const std::string& out);
 namespace {
 
 // gait.json -> gait_strides.csv beside it.
