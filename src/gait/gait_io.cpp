@@ -12,30 +12,13 @@
 
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
+#include "read/text_util.hpp"
 #include "util/atomic_write.hpp"
 
 namespace kneeimu {
 namespace {
 
 constexpr double kRad = std::numbers::pi / 180.0;
-
-std::vector<std::string_view> split(std::string_view line) {
-    std::vector<std::string_view> f;
-    std::size_t a = 0;
-    while (true) {
-        const std::size_t b = line.find(',', a);
-        f.push_back(line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a));
-        if (b == std::string_view::npos) break;
-        a = b + 1;
-    }
-    return f;
-}
-
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-    while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-    return s;
-}
 
 }  // namespace
 
@@ -49,10 +32,10 @@ std::vector<GaitInput> read_angles_csv(const std::string& path) {
     std::vector<std::string> names;
     while (std::getline(f, line)) {
         ++lineno;
-        std::string_view l = trim(line);
+        std::string_view l = detail::trim(line);
         if (lineno == 1 && l.starts_with("\xEF\xBB\xBF")) l.remove_prefix(3);
         if (l.empty()) continue;
-        for (auto n : split(l)) names.emplace_back(trim(n));
+        for (auto n : detail::split(l, ',')) names.emplace_back(detail::trim(n));
         break;
     }
     if (names.empty()) throw Error(path, "empty file (expected an angles.csv header)");
@@ -70,13 +53,13 @@ std::vector<GaitInput> read_angles_csv(const std::string& path) {
     std::vector<std::uint8_t> flags;
     while (std::getline(f, line)) {
         ++lineno;
-        const std::string_view l = trim(line);
+        const std::string_view l = detail::trim(line);
         if (l.empty()) continue;
-        const auto fields = split(l);
+        const auto fields = detail::split(l, ',');
         if (fields.size() != names.size())
             throw Error(where(), fmt::format("{} fields, the header has {}", fields.size(), names.size()));
         auto number = [&](int c) {
-            const std::string_view s = trim(fields[static_cast<std::size_t>(c)]);
+            const std::string_view s = detail::trim(fields[static_cast<std::size_t>(c)]);
             double v = 0;
             const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
             if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size())

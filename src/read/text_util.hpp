@@ -86,6 +86,13 @@ inline void split(std::string_view line, char delim, std::vector<std::string_vie
     }
 }
 
+/// The same, as a new vector (for callers outside a hot loop).
+inline std::vector<std::string_view> split(std::string_view line, char delim) {
+    std::vector<std::string_view> out;
+    split(line, delim, out);
+    return out;
+}
+
 /// The most frequent of tab, ';', ',' in `header`, else a single space.
 inline char detect_delimiter(std::string_view header) {
     const std::array<char, 3> candidates{'\t', ';', ','};

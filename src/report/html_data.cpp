@@ -9,6 +9,7 @@
 
 #include "html_model.hpp"
 #include "kneeimu/error.hpp"
+#include "read/text_util.hpp"
 #include "kneeimu/gait.hpp"
 
 namespace kneeimu {
@@ -48,27 +49,6 @@ NormativePoint normative_at(double percent) {
 }
 
 namespace detail {
-namespace {
-
-std::vector<std::string_view> split(std::string_view line) {
-    std::vector<std::string_view> f;
-    std::size_t a = 0;
-    while (true) {
-        const std::size_t b = line.find(',', a);
-        f.push_back(line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a));
-        if (b == std::string_view::npos) break;
-        a = b + 1;
-    }
-    return f;
-}
-
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-    while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-    return s;
-}
-
-}  // namespace
 
 AngleData read_report_angles(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
@@ -84,7 +64,7 @@ AngleData read_report_angles(const std::string& path) {
         std::string_view l = trim(line);
         if (lineno == 1 && l.starts_with("\xEF\xBB\xBF")) l.remove_prefix(3);
         if (l.empty()) continue;
-        for (auto n : split(l)) names.emplace_back(trim(n));
+        for (auto n : detail::split(l, ',')) names.emplace_back(trim(n));
         break;
     }
     if (names.empty()) throw Error(path, "empty file (expected an angles.csv header)");
@@ -107,7 +87,7 @@ AngleData read_report_angles(const std::string& path) {
         ++lineno;
         const std::string_view l = trim(line);
         if (l.empty()) continue;
-        const auto fields = split(l);
+        const auto fields = detail::split(l, ',');
         if (fields.size() != names.size())
             throw Error(where(), fmt::format("{} fields, the header has {}", fields.size(), names.size()));
         auto number = [&](int c, bool may_be_empty) {
