@@ -2,6 +2,7 @@
 // subcommand (each in its own cmd_*.cpp).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/html_report.hpp"
+#include "kneeimu/read.hpp"
 #include "kneeimu/report.hpp"
 
 namespace kneeimu::cli {
@@ -33,6 +35,14 @@ void add_input_options(CLI::App* cmd, InputOptions& in);
 /// Reads both files and aligns them (read -> align).
 std::vector<AlignedSegment> read_pair(const InputOptions& in);
 
+/// Both inputs as row sources (Xsens text exports stream in bounded memory) and the align
+/// options: for AlignStream.
+struct PairSources {
+    std::unique_ptr<ImuRowSource> thigh, shank;
+    AlignOptions align;
+};
+PairSources open_pair(const InputOptions& in);
+
 /// Throws kneeimu::Error when `out` names one of `inputs`: an output never overwrites an input.
 void check_output(const std::string& out, const std::vector<std::string>& inputs);
 
@@ -48,8 +58,10 @@ struct AngleRun {
     std::vector<AlignedSegment> segments;
     std::vector<AngleTrack> tracks;
 };
+/// Streams read -> align -> angle -> angles.csv chunk by chunk (AlignStream), in bounded memory;
+/// `keep` (or a .mot output) also keeps the segments and angles in the result.
 AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const KneeAngleParams& params,
-                   const std::string& out);
+                   const std::string& out, bool keep = false);
 
 // report (cmd_report.cpp): writes the report and prints what it wrote.
 ReportFiles run_report(const ReportInputs& in, const std::string& out);

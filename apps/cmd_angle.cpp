@@ -21,30 +21,67 @@ KneeSide g_mot_side = KneeSide::right;  // --side: the .mot column (knee_angle_r
 }  // namespace
 
 AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const KneeAngleParams& params,
-                   const std::string& out) {
+                   const std::string& out, bool keep) {
     check_output(out, {in.thigh, in.shank, cal_path});
     const Calibration cal = load_calibration(cal_path);
-    AngleRun run;
-    run.segments = read_pair(in);
-    if (cal.rate_hz > 0 && std::abs(run.segments.front().rate_hz - cal.rate_hz) > 0.01 * cal.rate_hz) {
+    const bool mot = out.size() >= 4 && out.compare(out.size() - 4, 4, ".mot") == 0;
+    keep = keep || mot;  // the .mot writer needs the whole trial
+    PairSources src = open_pair(in);
+    AlignStream stream(*src.thigh, *src.shank, src.align);
+    if (cal.rate_hz > 0 && std::abs(stream.rate_hz() - cal.rate_hz) > 0.01 * cal.rate_hz) {
         fmt::print(stderr, "kneeimu: note: trial at {:.1f} Hz, calibration recorded at {:.1f} Hz\n",
-                   run.segments.front().rate_hz, cal.rate_hz);
+                   stream.rate_hz(), cal.rate_hz);
     }
-    for (const auto& seg : run.segments) run.tracks.push_back({&seg, estimate_angles(seg, cal, params)});
-    if (out.size() >= 4 && out.compare(out.size() - 4, 4, ".mot") == 0)
-        write_angles_mot(out, run.tracks, g_mot_side);  // OpenSim, flexion negative
-    else
-        write_angles_csv(out, run.tracks);
-    std::size_t n = 0, lost = 0, bad = 0, acc_undef = 0;
-    for (const auto& t : run.tracks) {
-        n += t.angles.size();
-        lost += count_flag(*t.segment, kFlagLostPacket);
-        bad += count_flag(*t.segment, kFlagBadValue);
-        for (const auto& a : t.angles) acc_undef += (a.flags & kFlagAccUndefined) ? 1 : 0;
+    KneeAngleEstimator est(cal, stream.rate_hz(), params);
+    AngleRun run;
+    std::vector<std::vector<KneeAngleSample>> kept_angles;
+    std::size_t n = 0, lost = 0, bad = 0, acc_undef = 0, segments = 0;
+    std::vector<AlignedChunk> chunks;
+    std::vector<KneeAngleSample> angles;
+    // One chunk per call: read -> align -> angle, rows appended to `rows` (may be null).
+    auto step = [&](std::string* rows) {
+        if (!stream.next(chunks)) return false;
+        for (const auto& ch : chunks) {
+            if (!ch.continues) {
+                est.reset();  // a new segment starts afresh, as estimate_angles does
+                ++segments;
+            }
+            estimate_angles(ch.segment, est, angles);
+            n += angles.size();
+            lost += count_flag(ch.segment, kFlagLostPacket);
+            bad += count_flag(ch.segment, kFlagBadValue);
+            for (const auto& a : angles) acc_undef += (a.flags & kFlagAccUndefined) ? 1 : 0;
+            if (rows) append_angles_csv_rows(*rows, ch.segment, angles);
+            if (!keep) continue;
+            if (!ch.continues || run.segments.empty()) {
+                run.segments.push_back(ch.segment);
+                kept_angles.push_back(angles);
+            } else {
+                auto& s = run.segments.back();
+                const auto& c = ch.segment;
+                auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
+                cat(s.thigh_acc_m_s2, c.thigh_acc_m_s2);
+                cat(s.thigh_gyr_rad_s, c.thigh_gyr_rad_s);
+                cat(s.shank_acc_m_s2, c.shank_acc_m_s2);
+                cat(s.shank_gyr_rad_s, c.shank_gyr_rad_s);
+                cat(s.flags, c.flags);
+                cat(kept_angles.back(), angles);
+            }
+        }
+        return true;
+    };
+    if (mot) {
+        while (step(nullptr)) {
+        }
+    } else {
+        write_angles_csv_streamed(out, [&](std::string& rows) { return step(&rows); });
     }
+    for (std::size_t i = 0; i < run.segments.size(); ++i)
+        run.tracks.push_back({&run.segments[i], std::move(kept_angles[i])});
+    if (mot) write_angles_mot(out, run.tracks, g_mot_side);  // OpenSim, flexion negative
     fmt::print("angles written to {}: {} samples in {} segment(s); {} lost packets and {} bad values "
                "interpolated; {} samples gyroscope-only\n",
-               out, n, run.tracks.size(), lost, bad, acc_undef);
+               out, n, segments, lost, bad, acc_undef);
     return run;
 }
 

@@ -78,7 +78,7 @@ void run_demo(const std::string& dir) {
     tin.shank = trial_prefix + "_shank.txt";
     fmt::print("3. kneeimu angle --calibration {0}/calibration.json --thigh {1} --shank {2} -o {0}/angles.csv\n",
                dir, tin.thigh, tin.shank);
-    const AngleRun run = run_angle(tin, dir + "/calibration.json", {}, dir + "/angles.csv");
+    const AngleRun run = run_angle(tin, dir + "/calibration.json", {}, dir + "/angles.csv", true);
     fmt::print("   knee flexion RMSE against the simulated truth: {:.2f} deg (whole trial), {:.2f} deg "
                "(walking, after 4 s)\n",
                rmse_deg(run, trial.truth, 0.0), rmse_deg(run, trial.truth, 4.0));

@@ -230,6 +230,19 @@ std::vector<AlignedSegment> read_pair(const InputOptions& in) {
     return align(thigh, shank, ao);
 }
 
+PairSources open_pair(const InputOptions& in) {
+    const auto [thigh_in, shank_in] = resolve_inputs(in);
+    ReadOptions ro = read_options(in);
+    PairSources p;
+    ro.device = thigh_in.second;
+    p.thigh = open_imu_rows(thigh_in.first, ro);
+    ro.device = shank_in.second;
+    p.shank = open_imu_rows(shank_in.first, ro);
+    p.align.max_gap_s = in.max_gap_s;
+    p.align.split = in.split;
+    return p;
+}
+
 std::size_t count_flag(const AlignedSegment& s, std::uint8_t f) {
     std::size_t n = 0;
     for (auto x : s.flags) n += (x & f) ? 1 : 0;

@@ -18,4 +18,4 @@ add_dependencies(bench_stream kneeimu_cli)
 # Large input (issue 8): time and peak RSS of read -> align -> calibrate -> angle on a generated
 # 24-hour recording (run by hand: build/bench/bench_large [--hours H]; ~1.1 GB of temp files).
 add_executable(bench_large bench_large.cpp)
-target_link_libraries(bench_large PRIVATE kneeimu::angle kneeimu::simulate fmt::fmt)
+target_link_libraries(bench_large PRIVATE kneeimu::kneeimu fmt::fmt)

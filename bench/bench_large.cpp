@@ -1,14 +1,19 @@
 // Large input (issue 8): time and peak memory of the whole pipeline on a long recording.
 //
-//   bench_large [--hours H] [--rate HZ] [--dir DIR] [--keep]
+//   bench_large [--hours H] [--rate HZ] [--dir DIR] [--keep] [--in-memory]
 //
 // Writes a thigh and a shank Xsens text export of H hours (default 24 h at 100 Hz: 8.64 M samples
 // per sensor, ~0.55 GB each) into DIR (default: a new folder under the temp directory): the
 // simulator's calibration motion for the first 2 minutes, then its walking trial repeated. The
 // files are written row by row (no recording of that length is held in memory while writing).
-// Then: read_imu both -> align -> calibrate on the first 2 minutes -> estimate_angles for all,
-// printing after each stage the wall time and the peak resident set size (getrusage ru_maxrss),
-// and the peak in bytes per sample of one sensor.
+// Then, as `kneeimu calibrate` + `kneeimu angle` + `kneeimu gait` do it:
+//   1. calibrate on the first 2 minutes, read through XsensTextReader + AlignStream (streamed);
+//   2. XsensTextReader x 2 -> AlignStream -> KneeAngleEstimator -> angles.csv, chunk by chunk:
+//      bounded memory, whatever the length (the figure to read: peak RSS after this stage);
+//   3. gait: read_angles_csv + analyse_gait (in memory: grows with the recording).
+// With --in-memory, afterwards also the whole-recording path (read_imu both -> align ->
+// estimate_angles), to compare. After each stage: wall time and peak resident set size
+// (getrusage ru_maxrss, which never decreases), and the peak in bytes per sample of one sensor.
 #include <sys/resource.h>
 
 #include <chrono>
@@ -22,6 +27,8 @@
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
+#include "kneeimu/gait.hpp"
+#include "kneeimu/report.hpp"
 #include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
 
@@ -92,15 +99,16 @@ void write_pair(const std::string& thigh, const std::string& shank, double hours
 int main(int argc, char** argv) {
     double hours = 24.0, rate = 100.0;
     std::string dir;
-    bool keep = false;
+    bool keep = false, in_memory = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--hours" && i + 1 < argc) hours = std::atof(argv[++i]);
         else if (a == "--rate" && i + 1 < argc) rate = std::atof(argv[++i]);
         else if (a == "--dir" && i + 1 < argc) dir = argv[++i];
         else if (a == "--keep") keep = true;
+        else if (a == "--in-memory") in_memory = true;
         else {
-            fmt::print(stderr, "usage: bench_large [--hours H] [--rate HZ] [--dir DIR] [--keep]\n");
+            fmt::print(stderr, "usage: bench_large [--hours H] [--rate HZ] [--dir DIR] [--keep] [--in-memory]\n");
             return 2;
         }
     }
@@ -121,34 +129,61 @@ int main(int argc, char** argv) {
     if (!fs::exists(thigh) || !fs::exists(shank)) write_pair(thigh, shank, hours, rate);
     fmt::print("files: {:.1f} MB + {:.1f} MB\n", fs::file_size(thigh) / 1048576.0, fs::file_size(shank) / 1048576.0);
     lap("write (streamed)", 0);
-    std::vector<AlignedSegment> segs;
+    // 1. Calibration from the first 2 minutes, streamed: only that much is ever read.
+    Calibration cal;
+    {
+        XsensTextReader t(thigh), s(shank);
+        AlignStream stream(t, s, {}, static_cast<std::size_t>(120 * rate));
+        std::vector<AlignedChunk> chunks;
+        stream.next(chunks);
+        cal = calibrate(chunks.front().segment, {}, {thigh, shank});
+    }
+    lap("calibrate (first 2 min)", 0);
+    // 2. The angle, streamed into angles.csv.
+    const std::string angles_csv = dir + "/angles.csv";
     std::size_t n = 0;
     {
-        const ImuRecording t = read_imu(thigh);
-        n = t.size();
-        lap("read thigh", n);
-        const ImuRecording s = read_imu(shank);
-        lap("read shank", n);
-        segs = align(t, s);
-        lap("align", n);
+        XsensTextReader t(thigh), s(shank);
+        AlignStream stream(t, s);
+        KneeAngleEstimator est(cal, stream.rate_hz());
+        std::vector<AlignedChunk> chunks;
+        std::vector<KneeAngleSample> angles;
+        write_angles_csv_streamed(angles_csv, [&](std::string& rows) {
+            if (!stream.next(chunks)) return false;
+            for (const auto& ch : chunks) {
+                if (!ch.continues) est.reset();
+                estimate_angles(ch.segment, est, angles);
+                append_angles_csv_rows(rows, ch.segment, angles);
+                n += angles.size();
+            }
+            return true;
+        });
     }
-    const AlignedSegment& seg = segs.front();
-    fmt::print("aligned: {} samples ({:.1f} h) in {} segment(s)\n", seg.size(), seg.size() / rate / 3600.0, segs.size());
-    AlignedSegment head;
-    head.rate_hz = seg.rate_hz;
-    const std::size_t m = std::min<std::size_t>(seg.size(), static_cast<std::size_t>(120 * rate));
-    head.thigh_acc_m_s2.assign(seg.thigh_acc_m_s2.begin(), seg.thigh_acc_m_s2.begin() + m);
-    head.thigh_gyr_rad_s.assign(seg.thigh_gyr_rad_s.begin(), seg.thigh_gyr_rad_s.begin() + m);
-    head.shank_acc_m_s2.assign(seg.shank_acc_m_s2.begin(), seg.shank_acc_m_s2.begin() + m);
-    head.shank_gyr_rad_s.assign(seg.shank_gyr_rad_s.begin(), seg.shank_gyr_rad_s.begin() + m);
-    head.flags.assign(seg.flags.begin(), seg.flags.begin() + m);
-    const Calibration cal = calibrate(head, {}, {thigh, shank});
-    lap("calibrate (first 2 min)", n);
-    const auto angles = estimate_angles(seg, cal);
-    lap("estimate_angles (all)", n);
-    fmt::print("angles: {} samples; last {:.2f} deg\n", angles.size(), angles.back().fused_rad * 57.29577951308232);
-    fmt::print("peak RSS {:.1f} MB for {} samples per sensor: {:.0f} bytes per sample\n", peak_rss_mb(), n,
-               peak_rss_mb() * 1048576.0 / n);
+    lap("read+align+angle+write (streamed)", n);
+    fmt::print("angles.csv: {} rows, {:.1f} MB\n", n, fs::file_size(angles_csv) / 1048576.0);
+    // 3. Gait on the whole angles.csv.
+    {
+        const auto tracks = read_angles_csv(angles_csv);
+        lap("read angles.csv", n);
+        const GaitSide side = analyse_gait(tracks);
+        lap("gait", n);
+        fmt::print("gait: {} strides, cadence {:.1f} steps/min\n", side.strides.size(), side.cadence_steps_per_min);
+    }
+    fs::remove(angles_csv);
+    if (in_memory) {
+        std::vector<AlignedSegment> segs;
+        {
+            const ImuRecording t = read_imu(thigh);
+            lap("in memory: read thigh", n);
+            const ImuRecording s = read_imu(shank);
+            lap("in memory: read shank", n);
+            segs = align(t, s);
+            lap("in memory: align", n);
+        }
+        const auto angles = estimate_angles(segs.front(), cal);
+        lap("in memory: estimate_angles", n);
+    }
+    fmt::print("peak RSS {:.1f} MB for {} samples per sensor\n", peak_rss_mb(), n);
     if (!keep) {
         fs::remove(thigh);
         fs::remove(shank);

@@ -13,3 +13,8 @@ foreach(t IN LISTS KNEEIMU_FUZZ_TARGETS)
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
+
+# The seed of fuzz_apdm_h5 (a valid Opal .h5), written by fuzz/run.sh at run time.
+add_executable(make_h5_seed make_h5_seed.cpp)
+target_include_directories(make_h5_seed PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_link_libraries(make_h5_seed PRIVATE ${HDF5_C_LIBRARIES})

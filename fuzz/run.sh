@@ -26,7 +26,9 @@ for t in "${targets[@]}"; do
                 [ -f "$f" ] && { printf '\0'; head -c 16384 "$f"; } > "$build/corpus/$t/shared-$(basename "$f")"
             done ;;
         fuzz_mtb) seed "$t" "$shared"/xsens-formats/trial031/*.mtb ;;
-        fuzz_apdm_h5) ;;
+        fuzz_apdm_h5)
+            # a valid two-sensor Opal file, so inputs get past libhdf5's signature check
+            "$build/fuzz/make_h5_seed" "$build/corpus/$t/opal_2sensors.h5" ;;
         fuzz_calibrate_angle) ;;
     esac
     echo "fuzz: $t for ${secs}s ($(ls "$build/corpus/$t" | wc -l) seeds)"

@@ -57,4 +57,45 @@ struct AlignedSegment {
 std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
                                   const AlignOptions& options = {});
 
+/// A part of the aligned recording handed out by AlignStream.
+struct AlignedChunk {
+    AlignedSegment segment;
+    /// The segment continues the previous chunk's last segment without a gap: estimate on with
+    /// the same state (t0_s is one sample period after its last sample).
+    bool continues = false;
+};
+
+/// align() over two row sources in chunks of bounded size, so that a recording of any length is
+/// aligned in bounded memory, with the same grid, repairs, flags, errors and times as align() on
+/// the whole recordings. How: rows before the common start are dropped as they are read; a chunk
+/// is cut at a packet counter near chunk_samples where both sensors have a finite sample, and
+/// that sample ends one chunk and starts the next (handed out once), so no interpolation spans a
+/// cut; each chunk is aligned by align(). Memory: about chunk_samples rows per sensor, more only
+/// where no counter near the cut has finite samples of both (then the chunk grows to the next).
+class AlignStream {
+public:
+    AlignStream(ImuRowSource& thigh, ImuRowSource& shank, const AlignOptions& options = {},
+                std::size_t chunk_samples = 16384);
+    /// The next chunk's segments (one; more with options.split), in time order; false at the end.
+    /// Throws kneeimu::Error as align() does (a too long gap, no common packets, ...).
+    bool next(std::vector<AlignedChunk>& out);
+    double rate_hz() const { return rate_hz_; }
+
+private:
+    bool read_row(int sensor);
+    ImuRowSource* src_[2];
+    AlignOptions options_;
+    std::size_t chunk_;
+    double rate_hz_ = 0.0;
+    ImuRecording buf_[2];       // rows not yet handed out (thigh, shank), shank on its own scale
+    bool eof_[2] = {false, false};
+    bool started_ = false, done_ = false;
+    std::int64_t shift_ = 0;    // shank counter + shift_ = thigh counter
+    std::int64_t lo_ = 0;       // first common counter (thigh scale): time 0
+    std::int64_t cut_ = 0;      // counter of the last chunk's last sample (thigh scale)
+    bool have_cut_ = false;
+    bool cut_output_ = false;   // that sample was handed out (ended a segment)
+    ImuRecording first_[2];     // first and last row seen of each sensor (for align()'s messages)
+};
+
 }  // namespace kneeimu

@@ -86,4 +86,8 @@ private:
 std::vector<KneeAngleSample> estimate_angles(const AlignedSegment& seg, const Calibration& calibration,
                                              const KneeAngleParams& params = {});
 
+/// The same with the caller's estimator, which keeps its state: the chunks of a streamed
+/// recording (AlignStream) continue where the last one ended. `out` is overwritten.
+void estimate_angles(const AlignedSegment& seg, KneeAngleEstimator& estimator, std::vector<KneeAngleSample>& out);
+
 }  // namespace kneeimu

@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,26 @@ struct XsensReadOptions {
 /// - device_id: the `DeviceId:` header line, else `_XXXXXXXX.txt` (8 hex digits) in the file
 ///   name, else empty.
 ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& options = {});
+
+/// The same reader one row at a time, in bounded memory: a 1 MiB block buffer and one line,
+/// whatever the file's size (read_xsens_text is built on it). The rate, device id and header
+/// checks are done by the constructor; the rate from SampleTimeFine comes from the first 65536
+/// data rows (read ahead once, then re-read). A line longer than 1 MiB is an error.
+class XsensTextReader final : public ImuRowSource {
+public:
+    explicit XsensTextReader(const std::string& path, const XsensReadOptions& options = {});
+    ~XsensTextReader() override;
+    XsensTextReader(const XsensTextReader&) = delete;
+    XsensTextReader& operator=(const XsensTextReader&) = delete;
+    bool next(ImuRow& row) override;
+    const std::string& source() const override;
+    const std::string& device_id() const override;
+    double rate_hz() const override;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
 
 /// Writes `rec` as an MT Manager 4.x style text export (tab-delimited, `// Update Rate:` header,
 /// zero-padded wrapping PacketCounter, SampleTimeFine in 10 kHz ticks). Atomic: written to a
@@ -91,6 +112,11 @@ ImuRecording read_imu(const std::string& path, const ReadOptions& options = {});
 /// Reads `path` as `format`; if its content is another format, the error names both
 /// ("expected apdm-csv, found xsens-mtb").
 ImuRecording read_imu_as(const std::string& path, ImuFormat format, const ReadOptions& options = {});
+
+/// One IMU of `path` as rows, for the streaming path: Xsens text exports stream in bounded
+/// memory (XsensTextReader); the other formats are read whole (read_imu) and handed out row by
+/// row. Same options, checks and errors as read_imu.
+std::unique_ptr<ImuRowSource> open_imu_rows(const std::string& path, const ReadOptions& options = {});
 
 /// Every device in `path` (one for single-sensor formats).
 std::vector<ImuRecording> read_imu_all(const std::string& path, const ReadOptions& options = {});

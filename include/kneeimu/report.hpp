@@ -1,6 +1,7 @@
 // Write stage: results to files a researcher can load.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -19,5 +20,18 @@ struct AngleTrack {
 /// one row per aligned sample; time from the trial's first sample; degrees, flexion positive;
 /// acc_only_deg empty where undefined; flags = SampleFlag bits. Atomic.
 void write_angles_csv(const std::string& path, const std::vector<AngleTrack>& tracks);
+
+/// angles.csv's header line (with its newline), and its rows for samples [begin, end) of
+/// `segment` (end clamped to angles.size()) appended to `out`: the pieces write_angles_csv is made of, for writers that
+/// stream (the `angle` command writes chunk by chunk).
+inline constexpr const char* kAnglesCsvHeader =
+    "time_s,knee_flexion_deg,gyr_only_deg,acc_only_deg,shank_rate_deg_s,flags\n";
+void append_angles_csv_rows(std::string& out, const AlignedSegment& segment, const std::vector<KneeAngleSample>& angles,
+                            std::size_t begin = 0, std::size_t end = static_cast<std::size_t>(-1));
+
+/// angles.csv written as it is produced, atomically (temporary file, then rename; removed on any
+/// error): after the header, `produce` is called with an empty buffer to append rows to (e.g.
+/// with append_angles_csv_rows), the buffer is written, and so on until `produce` returns false.
+void write_angles_csv_streamed(const std::string& path, const std::function<bool(std::string& rows)>& produce);
 
 }  // namespace kneeimu

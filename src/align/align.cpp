@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "align/align_internal.hpp"
 #include "kneeimu/error.hpp"
 
 namespace kneeimu {
@@ -201,19 +202,24 @@ void fill_sensor(const SensorGrid& g, std::int64_t lo, std::int64_t a, std::int6
 
 }  // namespace
 
-std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
-                                  const AlignOptions& options) {
-    check_recording(thigh, "thigh");
-    check_recording(shank, "shank");
-    if (!std::isfinite(options.max_gap_s) || options.max_gap_s < 0.0)
-        throw Error("", fmt::format("invalid maximum gap {} s: give a duration >= 0", options.max_gap_s));
-
+namespace detail {
+double common_rate(const ImuRecording& thigh, const ImuRecording& shank) {
     const double rt = thigh.rate_hz, rs = shank.rate_hz;
     if (std::abs(rt - rs) > 0.005 * std::min(rt, rs))
         throw Error(thigh.source, fmt::format("sample rate {:g} Hz differs from {:g} Hz of {} by more than 0.5%: "
                                               "thigh and shank must be recorded together at one rate",
                                               rt, rs, shank.source));
-    const double rate = 0.5 * (rt + rs);
+    return 0.5 * (rt + rs);
+}
+
+std::vector<AlignedSegment> align_segments(const ImuRecording& thigh, const ImuRecording& shank,
+                                           const AlignOptions& options, bool allow_empty) {
+    check_recording(thigh, "thigh");
+    check_recording(shank, "shank");
+    if (!std::isfinite(options.max_gap_s) || options.max_gap_s < 0.0)
+        throw Error("", fmt::format("invalid maximum gap {} s: give a duration >= 0", options.max_gap_s));
+
+    const double rate = common_rate(thigh, shank);
 
     // Counters restart from the file's first uint16 value when read, so two sensors that started on
     // different sides of a 65535 -> 0 wrap differ by a multiple of 65536: undo that.
@@ -284,11 +290,18 @@ std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording&
         fill_sensor(gs, lo, a, b, seg.shank_acc_m_s2, seg.shank_gyr_rad_s, seg.flags);
         out.push_back(std::move(seg));
     }
-    if (out.empty())
+    if (out.empty() && !allow_empty)
         throw Error(thigh.source, fmt::format("after splitting at the gaps longer than {:g} s, no part of at least "
                                               "2 samples is left in common with {}",
                                               options.max_gap_s, shank.source));
     return out;
+}
+
+}  // namespace detail
+
+std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
+                                  const AlignOptions& options) {
+    return detail::align_segments(thigh, shank, options, false);
 }
 
 }  // namespace kneeimu

@@ -106,12 +106,17 @@ std::vector<KneeAngleSample> estimate_angles(const AlignedSegment& seg, const Ca
                                              const KneeAngleParams& params) {
     KneeAngleEstimator est(calibration, seg.rate_hz, params);
     std::vector<KneeAngleSample> out;
+    estimate_angles(seg, est, out);
+    return out;
+}
+
+void estimate_angles(const AlignedSegment& seg, KneeAngleEstimator& estimator, std::vector<KneeAngleSample>& out) {
+    out.clear();
     out.reserve(seg.size());
     for (std::size_t k = 0; k < seg.size(); ++k) {
-        out.push_back(est.update(seg.thigh_acc_m_s2[k], seg.thigh_gyr_rad_s[k], seg.shank_acc_m_s2[k],
-                                 seg.shank_gyr_rad_s[k], seg.flags[k]));
+        out.push_back(estimator.update(seg.thigh_acc_m_s2[k], seg.thigh_gyr_rad_s[k], seg.shank_acc_m_s2[k],
+                                       seg.shank_gyr_rad_s[k], seg.flags[k]));
     }
-    return out;
 }
 
 }  // namespace kneeimu

@@ -245,6 +245,20 @@ ImuRecording read_imu_as(const std::string& path, ImuFormat format, const ReadOp
     return detail::pick(path, format, detail::read_devices(path, format, options), options);
 }
 
+std::unique_ptr<ImuRowSource> open_imu_rows(const std::string& path, const ReadOptions& options) {
+    const ImuFormat f = detail::effective_format(path, options);
+    if (f != ImuFormat::xsens_text) return std::make_unique<RecordingRows>(read_imu(path, options));
+    XsensReadOptions xo;
+    xo.rate_hz = options.rate_hz;
+    auto reader = std::make_unique<XsensTextReader>(path, xo);
+    // The unit and device checks of read_imu, on a recording without rows.
+    detail::MultiRead m;
+    m.devices.emplace_back();
+    m.devices.back().rec.device_id = reader->device_id();
+    (void)detail::pick(path, f, std::move(m), options);
+    return reader;
+}
+
 std::vector<ImuRecording> read_imu_all(const std::string& path, const ReadOptions& options) {
     const ImuFormat f = detail::effective_format(path, options);
     auto m = detail::read_devices(path, f, options);

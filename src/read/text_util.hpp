@@ -17,6 +17,7 @@
 #include <vector>
 
 #include <fast_float/fast_float.h>
+#include <fmt/format.h>
 
 #include "kneeimu/error.hpp"
 
@@ -120,6 +121,90 @@ inline std::string read_whole_file(const std::string& path, const char* what = "
     if (in.bad()) throw Error(path, "read error");
     return data;
 }
+
+/// Checks that `path` is a readable regular file, with the messages read_whole_file gives.
+inline void check_readable_file(const std::string& path, const char* what) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    if (!fs::exists(path, ec)) throw Error(path, "no such file");
+    if (fs::is_directory(path, ec)) throw Error(path, std::string("is a directory, not ") + what);
+}
+
+/// A text file line by line in bounded memory: a 1 MiB block buffer, never the whole file
+/// (a streaming reader's memory does not grow with the file). CRLF accepted, a UTF-8 BOM at the
+/// start removed. A line longer than max_line_bytes is an error (binary garbage, one huge line).
+class LineReader {
+public:
+    static constexpr std::size_t kBlockBytes = std::size_t{1} << 20;
+    LineReader(const std::string& path, const char* what, std::size_t max_line_bytes = kBlockBytes)
+        : path_(path), max_line_(max_line_bytes) {
+        check_readable_file(path, what);
+        in_.open(path, std::ios::binary);
+        if (!in_) throw Error(path, "cannot open for reading");
+        buf_.reserve(kBlockBytes + max_line_);
+    }
+    /// The next line (without its end of line) and its 1-based number; false at the end.
+    /// The view is valid until the next call.
+    bool next(std::string_view& line, std::size_t& line_no) {
+        while (true) {
+            const std::size_t eol = buf_.find('\n', pos_);
+            if (eol != std::string::npos || eof_) {
+                if (eol == std::string::npos && pos_ >= buf_.size()) return false;
+                const std::size_t end = eol == std::string::npos ? buf_.size() : eol;
+                line = std::string_view(buf_).substr(pos_, end - pos_);
+                if (line.size() > max_line_) too_long();
+                pos_ = end + 1;
+                if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+                if (line_no_ == 0 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);
+                line_no = ++line_no_;
+                return true;
+            }
+            if (buf_.size() - pos_ > max_line_) too_long();
+            fill();
+        }
+    }
+    /// Offset of the next line from the start of the file [bytes]: where to seek() back to.
+    std::uint64_t offset() const { return consumed_ + std::min(pos_, buf_.size()); }
+    std::size_t lines_read() const { return line_no_; }
+    /// Continues reading at byte `offset`, the start of line `lines_before` + 1.
+    void seek(std::uint64_t offset, std::size_t lines_before) {
+        in_.clear();
+        in_.seekg(static_cast<std::streamoff>(offset));
+        if (!in_) throw Error(path_, "cannot seek (the file changed while it was read?)");
+        buf_.clear();
+        pos_ = 0;
+        eof_ = false;
+        consumed_ = offset;
+        line_no_ = lines_before;
+    }
+
+private:
+    void fill() {
+        buf_.erase(0, pos_);
+        consumed_ += pos_;
+        pos_ = 0;
+        const std::size_t have = buf_.size();
+        buf_.resize(have + kBlockBytes);
+        in_.read(buf_.data() + have, static_cast<std::streamsize>(kBlockBytes));
+        const auto got = static_cast<std::size_t>(in_.gcount());
+        buf_.resize(have + got);
+        if (in_.bad()) throw Error(path_, "read error");
+        if (got == 0 || in_.eof()) eof_ = true;
+    }
+    [[noreturn]] void too_long() const {
+        throw Error(path_ + ":" + std::to_string(line_no_ + 1),
+                    fmt::format("line longer than {} bytes: not a text export (binary data?)", max_line_));
+    }
+
+    std::string path_;
+    std::size_t max_line_;
+    std::ifstream in_;
+    std::string buf_;
+    std::size_t pos_ = 0;        // start of the next line in buf_
+    bool eof_ = false;
+    std::uint64_t consumed_ = 0; // file offset of buf_[0]
+    std::size_t line_no_ = 0;
+};
 
 /// Splits text into lines (CRLF accepted, UTF-8 BOM removed); keeps blank lines so that
 /// index + 1 is the line number.

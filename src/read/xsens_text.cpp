@@ -32,7 +32,6 @@ using detail::iequals;
 using detail::is_missing_value;
 using detail::kNaN;
 using detail::parse_double;
-using detail::read_whole_file;
 using detail::split;
 using detail::trim;
 
@@ -62,25 +61,18 @@ std::string format_rate(double hz) { return fmt::format("{:g} Hz", hz); }
 
 }  // namespace
 
-ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& options) {
-    if (!(options.rate_hz >= 0.0) || !std::isfinite(options.rate_hz) || options.rate_hz > kMaxRateHz)
-        throw Error(path, fmt::format("invalid --rate {}: give a sample rate in (0, {:g}] Hz",
-                                      options.rate_hz, kMaxRateHz));
+// Prescan for the rate from SampleTimeFine: this many data rows at most (bounded memory; for
+// longer files the rate comes from their first 65536 rows, ~11 min at 100 Hz).
+constexpr std::size_t kRatePrescanRows = 65536;
 
-    const std::string data = read_whole_file(path);
-    if (data.empty()) throw Error(path, "empty file");
-    std::string_view text(data);
-    if (text.size() >= 3 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // UTF-8 BOM
-
-    ImuRecording rec;
-    rec.source = path;
+struct XsensTextReader::Impl {
+    std::string path;
+    XsensReadOptions options;
+    detail::LineReader lines;
 
     std::optional<double> header_rate;
     std::size_t header_rate_line = 0;
     std::string header_device_id;
-
-    // Header state
-    bool have_header = false;
     std::size_t header_line_no = 0;
     char delim = '\t';
     std::size_t n_header_fields = 0;
@@ -89,25 +81,31 @@ ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& op
     std::array<Column, 3> gyr_cols{Column{"Gyr_X"}, Column{"Gyr_Y"}, Column{"Gyr_Z"}};
     std::size_t needed_fields = 0;  // 1 + largest index of a needed column
 
-    // SampleTimeFine of each row (nullopt when blank/NaN)
-    std::vector<std::optional<std::uint32_t>> stf;
-
+    struct RowState {
+        std::size_t rows = 0;
+        std::int64_t counter = 0;
+        std::uint32_t prev_raw_counter = 0;
+        std::size_t prev_counter_line = 0;
+    } state;
     std::vector<std::string_view> fields;
-    std::int64_t counter = 0;
-    std::uint32_t prev_raw_counter = 0;
-    std::size_t prev_counter_line = 0;
+    double rate_hz = 0.0;
+    std::string device_id;
 
+    Impl(const std::string& p, const XsensReadOptions& o) : path(p), options(o), lines(p, "an Xsens text export") {}
+
+    // The `//` lines and the column header; false at the end of the file before a header.
+    void read_header();
+    // One data line into `row` (and its SampleTimeFine); false for a blank line.
+    bool parse_row(std::string_view line, std::size_t line_no, RowState& st, ImuRow& row,
+                   std::optional<std::uint32_t>& stf);
+    void determine_rate();
+};
+
+void XsensTextReader::Impl::read_header() {
+    std::string_view line;
     std::size_t line_no = 0;
-    std::size_t pos = 0;
-    while (pos < text.size()) {
-        std::size_t eol = text.find('\n', pos);
-        if (eol == std::string_view::npos) eol = text.size();
-        std::string_view line = text.substr(pos, eol - pos);
-        pos = eol + 1;
-        ++line_no;
-        if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    while (lines.next(line, line_no)) {
         const auto where = [&] { return path + ":" + std::to_string(line_no); };
-
         if (trim(line).empty()) continue;  // blank lines anywhere are ignored
         if (line.substr(0, 2) == "//") {
             std::string_view body = trim(line.substr(2));
@@ -123,151 +121,157 @@ ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& op
             }
             continue;
         }
-
-        if (!have_header) {
-            have_header = true;
-            header_line_no = line_no;
-            delim = detect_delimiter(line);
-            split(line, delim, fields);
-            n_header_fields = fields.size();
-            auto find = [&](Column& c) {
-                for (std::size_t i = 0; i < fields.size(); ++i) {
-                    if (trim(fields[i]) == c.name) {
-                        if (c.index >= 0)
-                            throw Error(where(), fmt::format("column {} appears twice in the header", c.name));
-                        c.index = static_cast<std::ptrdiff_t>(i);
-                    }
-                }
-            };
-            find(counter_col);
-            find(stf_col);
-            for (auto& c : acc_cols) find(c);
-            for (auto& c : gyr_cols) find(c);
-            if (counter_col.index < 0 && stf_col.index < 0 &&
-                std::all_of(acc_cols.begin(), acc_cols.end(), [](const Column& c) { return c.index < 0; }) &&
-                std::all_of(gyr_cols.begin(), gyr_cols.end(), [](const Column& c) { return c.index < 0; }))
-                throw Error(where(), fmt::format("'{}' is not an Xsens column header (no PacketCounter, Acc_X, "
-                                                 "Gyr_X, ... column): not an MT Manager text export",
-                                                 line.substr(0, 60)));
-            auto check_group = [&](std::array<Column, 3>& cols, const char* what, const char* option) {
-                const bool none = std::all_of(cols.begin(), cols.end(), [](const Column& c) { return c.index < 0; });
-                if (none)
-                    throw Error(path, fmt::format("no {} columns ({}, {}, {}): kneeimu needs acceleration and "
-                                                  "angular rate; re-export from MT Manager with '{}' enabled",
-                                                  what, cols[0].name, cols[1].name, cols[2].name, option));
-                for (const auto& c : cols)
-                    if (c.index < 0) throw Error(where(), fmt::format("header has no column {}", c.name));
-            };
-            check_group(gyr_cols, "gyroscope", "Rate of Turn");
-            check_group(acc_cols, "accelerometer", "Acceleration");
-            for (const Column* c : {&counter_col, &stf_col, &acc_cols[0], &acc_cols[1], &acc_cols[2], &gyr_cols[0],
-                                    &gyr_cols[1], &gyr_cols[2]})
-                if (c->index >= 0) needed_fields = std::max(needed_fields, static_cast<std::size_t>(c->index) + 1);
-            continue;
-        }
-
-        // Data row
+        header_line_no = line_no;
+        delim = detect_delimiter(line);
         split(line, delim, fields);
-        if (fields.size() < needed_fields) {
-            std::string missing;
-            for (const Column* c : {&counter_col, &stf_col, &acc_cols[0], &acc_cols[1], &acc_cols[2], &gyr_cols[0],
-                                    &gyr_cols[1], &gyr_cols[2]})
-                if (c->index >= static_cast<std::ptrdiff_t>(fields.size())) {
-                    missing = c->name;
-                    break;
+        n_header_fields = fields.size();
+        auto find = [&](Column& c) {
+            for (std::size_t i = 0; i < fields.size(); ++i) {
+                if (trim(fields[i]) == c.name) {
+                    if (c.index >= 0) throw Error(where(), fmt::format("column {} appears twice in the header", c.name));
+                    c.index = static_cast<std::ptrdiff_t>(i);
                 }
-            throw Error(where(), fmt::format("row has {} fields but the header (line {}) has {}: column {} is missing",
-                                           fields.size(), header_line_no, n_header_fields, missing));
-        }
-        const bool decimal_comma = delim != ',';
-        auto value = [&](const Column& c) -> double {
-            const std::string_view f = trim(fields[static_cast<std::size_t>(c.index)]);
-            if (is_missing_value(f)) return kNaN;
-            const auto v = parse_double(f, decimal_comma);
-            if (!v) throw Error(where(), fmt::format("column {}: cannot read '{}' as a number", c.name, f));
-            return std::isfinite(*v) ? *v : kNaN;  // an overflowing literal is as unusable as Inf
-        };
-
-        if (counter_col.index >= 0) {
-            const std::string_view f = trim(fields[static_cast<std::size_t>(counter_col.index)]);
-            std::uint32_t raw = 0;
-            const auto r = std::from_chars(f.data(), f.data() + f.size(), raw);
-            if (f.empty() || r.ec != std::errc() || r.ptr != f.data() + f.size())
-                throw Error(where(), fmt::format("column PacketCounter: cannot read '{}' as a packet counter", f));
-            if (raw > 65535)
-                throw Error(where(), fmt::format("PacketCounter {} is out of range 0..65535", raw));
-            if (rec.counter.empty()) {
-                counter = raw;
-            } else {
-                const std::int64_t delta = (static_cast<std::int64_t>(raw) - prev_raw_counter + 65536) % 65536;
-                if (delta == 0)
-                    throw Error(where(), fmt::format("PacketCounter {} repeats the counter of line {}: the file "
-                                                   "has duplicated rows or is not one sensor's recording",
-                                                   f, prev_counter_line));
-                counter += delta;
             }
-            prev_raw_counter = raw;
-            prev_counter_line = line_no;
+        };
+        find(counter_col);
+        find(stf_col);
+        for (auto& c : acc_cols) find(c);
+        for (auto& c : gyr_cols) find(c);
+        if (counter_col.index < 0 && stf_col.index < 0 &&
+            std::all_of(acc_cols.begin(), acc_cols.end(), [](const Column& c) { return c.index < 0; }) &&
+            std::all_of(gyr_cols.begin(), gyr_cols.end(), [](const Column& c) { return c.index < 0; }))
+            throw Error(where(), fmt::format("'{}' is not an Xsens column header (no PacketCounter, Acc_X, "
+                                             "Gyr_X, ... column): not an MT Manager text export",
+                                             line.substr(0, 60)));
+        auto check_group = [&](std::array<Column, 3>& cols, const char* what, const char* option) {
+            const bool none = std::all_of(cols.begin(), cols.end(), [](const Column& c) { return c.index < 0; });
+            if (none)
+                throw Error(path, fmt::format("no {} columns ({}, {}, {}): kneeimu needs acceleration and "
+                                              "angular rate; re-export from MT Manager with '{}' enabled",
+                                              what, cols[0].name, cols[1].name, cols[2].name, option));
+            for (const auto& c : cols)
+                if (c.index < 0) throw Error(where(), fmt::format("header has no column {}", c.name));
+        };
+        check_group(gyr_cols, "gyroscope", "Rate of Turn");
+        check_group(acc_cols, "accelerometer", "Acceleration");
+        for (const Column* c : {&counter_col, &stf_col, &acc_cols[0], &acc_cols[1], &acc_cols[2], &gyr_cols[0],
+                                &gyr_cols[1], &gyr_cols[2]})
+            if (c->index >= 0) needed_fields = std::max(needed_fields, static_cast<std::size_t>(c->index) + 1);
+        return;
+    }
+    throw Error(path, lines.lines_read() == 0
+                          ? std::string("empty file")
+                          : std::string("no header line (PacketCounter, Acc_X, ...): not an Xsens MT Manager text export"));
+}
+
+bool XsensTextReader::Impl::parse_row(std::string_view line, std::size_t line_no, RowState& st, ImuRow& row,
+                                      std::optional<std::uint32_t>& stf) {
+    // `//` lines after the header are comments (MT Manager writes none there).
+    if (trim(line).empty() || line.substr(0, 2) == "//") return false;
+    const auto where = [&] { return path + ":" + std::to_string(line_no); };
+    split(line, delim, fields);
+    if (fields.size() < needed_fields) {
+        std::string missing;
+        for (const Column* c : {&counter_col, &stf_col, &acc_cols[0], &acc_cols[1], &acc_cols[2], &gyr_cols[0],
+                                &gyr_cols[1], &gyr_cols[2]})
+            if (c->index >= static_cast<std::ptrdiff_t>(fields.size())) {
+                missing = c->name;
+                break;
+            }
+        throw Error(where(), fmt::format("row has {} fields but the header (line {}) has {}: column {} is missing",
+                                       fields.size(), header_line_no, n_header_fields, missing));
+    }
+    const bool decimal_comma = delim != ',';
+    auto value = [&](const Column& c) -> double {
+        const std::string_view f = trim(fields[static_cast<std::size_t>(c.index)]);
+        if (is_missing_value(f)) return kNaN;
+        const auto v = parse_double(f, decimal_comma);
+        if (!v) throw Error(where(), fmt::format("column {}: cannot read '{}' as a number", c.name, f));
+        return std::isfinite(*v) ? *v : kNaN;  // an overflowing literal is as unusable as Inf
+    };
+
+    if (counter_col.index >= 0) {
+        const std::string_view f = trim(fields[static_cast<std::size_t>(counter_col.index)]);
+        std::uint32_t raw = 0;
+        const auto r = std::from_chars(f.data(), f.data() + f.size(), raw);
+        if (f.empty() || r.ec != std::errc() || r.ptr != f.data() + f.size())
+            throw Error(where(), fmt::format("column PacketCounter: cannot read '{}' as a packet counter", f));
+        if (raw > 65535) throw Error(where(), fmt::format("PacketCounter {} is out of range 0..65535", raw));
+        if (st.rows == 0) {
+            st.counter = raw;
         } else {
-            counter = static_cast<std::int64_t>(rec.counter.size());
+            const std::int64_t delta = (static_cast<std::int64_t>(raw) - st.prev_raw_counter + 65536) % 65536;
+            if (delta == 0)
+                throw Error(where(), fmt::format("PacketCounter {} repeats the counter of line {}: the file "
+                                               "has duplicated rows or is not one sensor's recording",
+                                               f, st.prev_counter_line));
+            st.counter += delta;
         }
-
-        if (stf_col.index >= 0) {
-            const double t = value(stf_col);
-            if (std::isfinite(t) && t >= 0.0 && t <= 4294967295.0 && t == std::floor(t))
-                stf.emplace_back(static_cast<std::uint32_t>(t));
-            else if (std::isnan(t))
-                stf.emplace_back(std::nullopt);
-            else
-                throw Error(where(), fmt::format("column SampleTimeFine: '{}' is not a 32-bit tick count",
-                                               trim(fields[static_cast<std::size_t>(stf_col.index)])));
-        }
-
-        Eigen::Vector3d acc, gyr;
-        for (int k = 0; k < 3; ++k) {
-            acc[k] = value(acc_cols[static_cast<std::size_t>(k)]);
-            gyr[k] = value(gyr_cols[static_cast<std::size_t>(k)]);
-        }
-        rec.counter.push_back(counter);
-        rec.acc_m_s2.push_back(acc);
-        rec.gyr_rad_s.push_back(gyr);
-        rec.line.push_back(line_no);
+        st.prev_raw_counter = raw;
+        st.prev_counter_line = line_no;
+    } else {
+        st.counter = static_cast<std::int64_t>(st.rows);
     }
 
-    if (!have_header)
-        throw Error(path, "no header line (PacketCounter, Acc_X, ...): not an Xsens MT Manager text export");
-    if (rec.counter.empty())
-        throw Error(path, fmt::format("no data rows after the header (line {})", header_line_no));
+    stf.reset();
+    if (stf_col.index >= 0) {
+        const double t = value(stf_col);
+        if (std::isfinite(t) && t >= 0.0 && t <= 4294967295.0 && t == std::floor(t))
+            stf = static_cast<std::uint32_t>(t);
+        else if (!std::isnan(t))
+            throw Error(where(), fmt::format("column SampleTimeFine: '{}' is not a 32-bit tick count",
+                                           trim(fields[static_cast<std::size_t>(stf_col.index)])));
+    }
+    for (int k = 0; k < 3; ++k) {
+        row.acc_m_s2[k] = value(acc_cols[static_cast<std::size_t>(k)]);
+        row.gyr_rad_s[k] = value(gyr_cols[static_cast<std::size_t>(k)]);
+    }
+    row.counter = st.counter;
+    row.line = line_no;
+    ++st.rows;
+    return true;
+}
+
+void XsensTextReader::Impl::determine_rate() {
+    // Reads ahead (the first rows, or only the first one when the header states the rate), then
+    // seeks back: the rows are parsed again by next(), with the same checks.
+    const std::uint64_t data_offset = lines.offset();
+    const std::size_t lines_before = lines.lines_read();
+    const bool want_stf = !header_rate && stf_col.index >= 0;
+    const std::size_t limit = want_stf ? kRatePrescanRows : 1;
+    RowState st;
+    ImuRow row;
+    std::optional<std::uint32_t> stf;
+    std::vector<std::pair<std::uint32_t, std::int64_t>> stamps;  // (SampleTimeFine, counter)
+    std::string_view line;
+    std::size_t line_no = 0;
+    while (st.rows < limit && lines.next(line, line_no))
+        if (parse_row(line, line_no, st, row, stf) && stf) stamps.emplace_back(*stf, row.counter);
+    if (st.rows == 0) throw Error(path, fmt::format("no data rows after the header (line {})", header_line_no));
+    lines.seek(data_offset, lines_before);
 
     // Rate from SampleTimeFine: median ticks per packet, then the mean over the packets near it.
     std::optional<double> stf_rate;
-    if (!stf.empty()) {
-        std::vector<std::pair<double, double>> steps;  // (ticks, packets)
-        std::optional<std::size_t> prev;
-        for (std::size_t i = 0; i < stf.size(); ++i) {
-            if (!stf[i]) continue;
-            if (prev) {
-                const std::uint32_t dt = *stf[i] - *stf[*prev];  // uint32 wrap
-                const std::int64_t dc = rec.counter[i] - rec.counter[*prev];
-                if (dt > 0 && dc > 0) steps.emplace_back(static_cast<double>(dt), static_cast<double>(dc));
+    std::vector<std::pair<double, double>> steps;  // (ticks, packets)
+    for (std::size_t i = 1; i < stamps.size(); ++i) {
+        const std::uint32_t dt = stamps[i].first - stamps[i - 1].first;  // uint32 wrap
+        const std::int64_t dc = stamps[i].second - stamps[i - 1].second;
+        if (dt > 0 && dc > 0) steps.emplace_back(static_cast<double>(dt), static_cast<double>(dc));
+    }
+    if (!steps.empty()) {
+        std::vector<double> per_packet;
+        per_packet.reserve(steps.size());
+        for (const auto& [dt, dc] : steps) per_packet.push_back(dt / dc);
+        auto mid = per_packet.begin() + static_cast<std::ptrdiff_t>(per_packet.size() / 2);
+        std::nth_element(per_packet.begin(), mid, per_packet.end());
+        const double median = *mid;
+        double ticks = 0.0, packets = 0.0;
+        for (const auto& [dt, dc] : steps)
+            if (std::abs(dt / dc - median) <= 0.05 * median) {
+                ticks += dt;
+                packets += dc;
             }
-            prev = i;
-        }
-        if (!steps.empty()) {
-            std::vector<double> per_packet;
-            per_packet.reserve(steps.size());
-            for (const auto& [dt, dc] : steps) per_packet.push_back(dt / dc);
-            auto mid = per_packet.begin() + static_cast<std::ptrdiff_t>(per_packet.size() / 2);
-            std::nth_element(per_packet.begin(), mid, per_packet.end());
-            const double median = *mid;
-            double ticks = 0.0, packets = 0.0;
-            for (const auto& [dt, dc] : steps)
-                if (std::abs(dt / dc - median) <= 0.05 * median) {
-                    ticks += dt;
-                    packets += dc;
-                }
-            stf_rate = kTicksPerSecond * packets / ticks;
-        }
+        stf_rate = kTicksPerSecond * packets / ticks;
     }
 
     const std::optional<double> file_rate = header_rate ? header_rate : stf_rate;
@@ -281,15 +285,53 @@ ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& op
             throw Error(rate_where, fmt::format("the file states {} (from {}) but --rate gives {}; drop --rate "
                                                 "or check that this is the right file",
                                                 format_rate(*file_rate), rate_origin, format_rate(options.rate_hz)));
-        rec.rate_hz = *file_rate;
+        rate_hz = *file_rate;
     } else if (options.rate_hz > 0.0) {
-        rec.rate_hz = options.rate_hz;
+        rate_hz = options.rate_hz;
     } else {
         throw Error(path, "sample rate unknown: the file has no '// Update Rate' line and no SampleTimeFine; "
                           "give it with --rate HZ");
     }
+}
 
-    rec.device_id = !header_device_id.empty() ? header_device_id : file_name_device_id(path);
+XsensTextReader::XsensTextReader(const std::string& path, const XsensReadOptions& options) {
+    if (!(options.rate_hz >= 0.0) || !std::isfinite(options.rate_hz) || options.rate_hz > kMaxRateHz)
+        throw Error(path, fmt::format("invalid --rate {}: give a sample rate in (0, {:g}] Hz",
+                                      options.rate_hz, kMaxRateHz));
+    impl_ = std::make_unique<Impl>(path, options);
+    impl_->read_header();
+    impl_->determine_rate();
+    impl_->device_id = !impl_->header_device_id.empty() ? impl_->header_device_id : file_name_device_id(path);
+}
+
+XsensTextReader::~XsensTextReader() = default;
+
+bool XsensTextReader::next(ImuRow& row) {
+    std::string_view line;
+    std::size_t line_no = 0;
+    std::optional<std::uint32_t> stf;
+    while (impl_->lines.next(line, line_no))
+        if (impl_->parse_row(line, line_no, impl_->state, row, stf)) return true;
+    return false;
+}
+
+const std::string& XsensTextReader::source() const { return impl_->path; }
+const std::string& XsensTextReader::device_id() const { return impl_->device_id; }
+double XsensTextReader::rate_hz() const { return impl_->rate_hz; }
+
+ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& options) {
+    XsensTextReader reader(path, options);
+    ImuRecording rec;
+    rec.source = path;
+    rec.rate_hz = reader.rate_hz();
+    rec.device_id = reader.device_id();
+    ImuRow row;
+    while (reader.next(row)) {
+        rec.counter.push_back(row.counter);
+        rec.acc_m_s2.push_back(row.acc_m_s2);
+        rec.gyr_rad_s.push_back(row.gyr_rad_s);
+        rec.line.push_back(row.line);
+    }
     return rec;
 }
 

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -9,24 +10,44 @@
 
 namespace kneeimu {
 
-void write_angles_csv(const std::string& path, const std::vector<AngleTrack>& tracks) {
+void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
+                            const std::vector<KneeAngleSample>& angles, std::size_t begin, std::size_t end) {
     constexpr double deg = 180.0 / std::numbers::pi;
+    end = std::min(end, angles.size());
+    for (std::size_t k = begin; k < end; ++k) {
+        const auto& a = angles[k];
+        fmt::format_to(std::back_inserter(buf), "{:.4f},{:.4f},{:.4f},", segment.time_s(k), a.fused_rad * deg,
+                       a.gyr_rad * deg);
+        if (std::isfinite(a.acc_rad)) fmt::format_to(std::back_inserter(buf), "{:.4f}", a.acc_rad * deg);
+        fmt::format_to(std::back_inserter(buf), ",{:.3f},{}\n", a.shank_rate_rad_s * deg, a.flags);
+    }
+}
+
+void write_angles_csv(const std::string& path, const std::vector<AngleTrack>& tracks) {
     detail::write_atomically(path, [&](std::ostream& out) {
-        std::string buf = "time_s,knee_flexion_deg,gyr_only_deg,acc_only_deg,shank_rate_deg_s,flags\n";
+        out << kAnglesCsvHeader;
+        constexpr std::size_t kRows = 16384;  // written in pieces: the text is never held whole
+        std::string buf;
         for (const auto& t : tracks) {
-            for (std::size_t k = 0; k < t.angles.size(); ++k) {
-                const auto& a = t.angles[k];
-                fmt::format_to(std::back_inserter(buf), "{:.4f},{:.4f},{:.4f},", t.segment->time_s(k),
-                               a.fused_rad * deg, a.gyr_rad * deg);
-                if (std::isfinite(a.acc_rad)) fmt::format_to(std::back_inserter(buf), "{:.4f}", a.acc_rad * deg);
-                fmt::format_to(std::back_inserter(buf), ",{:.3f},{}\n", a.shank_rate_rad_s * deg, a.flags);
-                if (buf.size() > (1u << 20)) {
-                    out << buf;
-                    buf.clear();
-                }
+            for (std::size_t k = 0; k < t.angles.size(); k += kRows) {
+                buf.clear();
+                append_angles_csv_rows(buf, *t.segment, t.angles, k, k + kRows);
+                out << buf;
             }
         }
-        out << buf;
+    });
+}
+
+void write_angles_csv_streamed(const std::string& path, const std::function<bool(std::string& rows)>& produce) {
+    detail::write_atomically(path, [&](std::ostream& out) {
+        out << kAnglesCsvHeader;
+        std::string buf;
+        bool more = true;
+        while (more) {
+            buf.clear();
+            more = produce(buf);
+            out << buf;
+        }
     });
 }
 
