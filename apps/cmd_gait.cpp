@@ -30,6 +30,12 @@ void print_side(const char* name, const GaitSide& s) {
                name, s.strides.size(), s.bout_count, s.excluded.size(), s.cadence_steps_per_min,
                s.stride_time_s.mean, s.stance_percent.mean, s.peak_swing_flexion_deg.mean,
                s.sit_to_stand.repetitions.size());
+    if (s.strides.size() != static_cast<std::size_t>(s.level_stride_count))
+        fmt::print("{}summaries over the {} level strides; {} stair-ascent, {} stair-descent stride(s)\n", name,
+                   s.level_stride_count, s.stair_ascent.stride_count, s.stair_descent.stride_count);
+    for (const auto& b : s.stair_bouts)
+        fmt::print("{}{} {:.2f}-{:.2f} s: {} strides, peak flexion {:.1f} deg\n", name, to_string(b.type), b.start_s,
+                   b.end_s, b.stride_count, b.peak_flexion_deg);
 }
 
 }  // namespace
@@ -50,6 +56,16 @@ void register_gait(CLI::App& app) {
         ->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_option("--min-stride", p.min_stride_s, "Shortest plausible stride [s]")->capture_default_str();
     cmd->add_option("--max-stride", p.max_stride_s, "Longest plausible stride [s]")->capture_default_str();
+    cmd->add_option("--stair-ascent-contact", p.stair_ascent_min_contact_deg,
+                    "Stair ascent: least knee flexion at initial contact [deg]")->capture_default_str();
+    cmd->add_option("--stair-ascent-extension", p.stair_ascent_min_extension_deg,
+                    "Stair ascent: least extension from contact to the stance minimum [deg]")->capture_default_str();
+    cmd->add_option("--stair-descent-contact", p.stair_descent_max_contact_deg,
+                    "Stair descent: knee flexion at initial contact below this [deg]")->capture_default_str();
+    cmd->add_option("--stair-descent-flexion", p.stair_descent_min_loaded_flexion_deg,
+                    "Stair descent: least flexion over 30-50 % of the stride above contact [deg]")->capture_default_str();
+    cmd->add_option("--min-stair-bout-strides", p.min_stair_bout_strides, "Consecutive stair strides a stair bout needs")
+        ->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_option("--window", p.trend_window_s, "Window of walk_over_time [s]")
         ->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_option("--polarity", polarity, "Sign of the mid-swing peak: auto | positive | negative")

@@ -20,6 +20,7 @@ SimMotion parse_motion(const std::string& s) {
     if (s == "walking") return SimMotion::Walking;
     if (s == "sit-to-stand") return SimMotion::SitToStand;
     if (s == "static-hold") return SimMotion::StaticHold;
+    if (s == "stairs") return SimMotion::Stairs;
     throw Error("--motion", "unknown motion '" + s + "'");
 }
 
@@ -37,7 +38,7 @@ void register_simulate(CLI::App& app) {
     auto* sim = app.add_subcommand("simulate", "Write a simulated thigh+shank recording and its truth");
     static SimConfig sc;
     static std::string motion = "walking", mounting = "upright", prefix;
-    sim->add_option("--motion", motion, "calibration | walking | sit-to-stand | static-hold")->capture_default_str();
+    sim->add_option("--motion", motion, "calibration | walking | sit-to-stand | static-hold | stairs")->capture_default_str();
     sim->add_option("--duration", sc.duration_s, "Length [s]")->capture_default_str()->check(CLI::PositiveNumber);
     sim->add_option("--rate", sc.rate_hz, "Sample rate [Hz]")->capture_default_str()->check(CLI::Range(1.0, 2000.0));
     sim->add_option("--mounting", mounting, "upright | upside-down | random")->capture_default_str();
@@ -50,6 +51,8 @@ void register_simulate(CLI::App& app) {
     sim->add_option("--gyr-bias", sc.gyr_bias_rad_s, "Gyroscope bias std [rad/s]")->capture_default_str();
     sim->add_option("--acc-noise", sc.acc_noise_m_s2, "Accelerometer noise [m/s^2]")->capture_default_str();
     sim->add_option("--start-flexion", sc.start_flexion_deg, "Walking: flexion while standing at the start [deg]")
+        ->capture_default_str();
+    sim->add_option("--stride-time", sc.stride_time_s, "Walking, stairs: duration of one gait cycle [s]")
         ->capture_default_str();
     sim->add_option("--hold-flexion", sc.hold_flexion_deg, "Static hold: flexion held [deg]")->capture_default_str();
     sim->add_option("-o,--output", prefix, "Output prefix: PREFIX_thigh.txt, PREFIX_shank.txt, PREFIX_truth.*")

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer, in build-asan (issue 8).
-# Not yet in .ci/run: its time on CI was not measured (see the issue note).
+# .ci/run runs it after scripts/test.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh build

@@ -9,6 +9,8 @@
 #include <numeric>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "kneeimu/angle.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
@@ -147,8 +149,11 @@ TEST_P(SimWalking, StridesEventsCadencePeakSwingAgainstTruth) {
                 "stance %.1f %%, max peak-swing error %.2f deg, mean curve peak %.1f deg\n",
                 p.name, side.strides.size(), 1000 * max_lag, side.cadence_steps_per_min, truth_cadence,
                 side.stance_percent.mean, max_peak_err, mean_peak);
-    // Nothing there to call a sit-to-stand.
+    // Nothing there to call a sit-to-stand, nor a stair stride.
     EXPECT_TRUE(side.sit_to_stand.repetitions.empty());
+    EXPECT_TRUE(side.stair_bouts.empty());
+    for (const auto& s : side.strides) EXPECT_EQ(s.activity, StrideActivity::Level) << p.name << " stride at " << s.start_s;
+    EXPECT_EQ(side.level_stride_count, static_cast<int>(side.strides.size()));
     ASSERT_EQ(side.walk_over_time.size(), 1u);
     EXPECT_EQ(side.walk_over_time[0].stride_count, static_cast<int>(side.strides.size()));
 }
@@ -346,6 +351,181 @@ TEST_F(AnglesCsv, CommandLine) {
     EXPECT_FALSE(fs::exists(dir / "g2.json"));
 }
 
+// --- stairs -----------------------------------------------------------------------------------
+
+// The simulated stair course (4 level, 6 ascent, 4 level, 6 descent, level strides): every
+// truth stride (transitions included) is found with the truth's activity; one ascent and one descent bout
+// within 0.1 stride of the truth's, peak flexion within 3 deg of the truth's over the bout.
+struct StairCase {
+    double stride_s;
+    SimMounting mounting;
+    std::uint64_t seed;
+    const char* name;
+};
+class SimStairs : public ::testing::TestWithParam<StairCase> {};
+
+TEST_P(SimStairs, StridesClassifiedAndBoutsAgainstTruth) {
+    const auto& p = GetParam();
+    SimConfig c = sim_config(SimMotion::Stairs, 2.0 + 26 * p.stride_s, p.mounting, p.seed, 60 + p.seed);
+    c.stride_time_s = p.stride_s;
+    const Trial t = run_trial(c, calibration_for(p.mounting, p.seed));
+    const GaitSide side = analyse_gait({t.in});
+    const auto& truth = t.sim.truth.strides;
+    ASSERT_GE(truth.size(), 22u);
+    EXPECT_EQ(side.bout_count, 1) << p.name;
+
+    auto to_gait = [](SimActivity a) {
+        return a == SimActivity::StairAscent ? StrideActivity::StairAscent
+               : a == SimActivity::StairDescent ? StrideActivity::StairDescent : StrideActivity::Level;
+    };
+    // Each truth stride (with half a stride of data after it), the transitions included, is found
+    // with its activity.
+    const double end_s = t.in.time_s.back();
+    int checked = 0, wrong = 0;
+    for (const auto& ts : truth) {
+        if (ts.end_s > end_s - 0.5 * p.stride_s) continue;
+        const Stride* found = nullptr;
+        for (const auto& s : side.strides)
+            if (std::abs(s.start_s - ts.start_s) < 0.1 * p.stride_s && std::abs(s.end_s - ts.end_s) < 0.1 * p.stride_s) found = &s;
+        ASSERT_NE(found, nullptr) << p.name << ": no stride for the truth's " << to_string(ts.activity) << " stride at "
+                                  << ts.start_s << " s";
+        ++checked;
+        wrong += found->activity != to_gait(ts.activity);
+        EXPECT_EQ(to_string(found->activity), std::string(to_string(ts.activity)))
+            << p.name << " stride at " << ts.start_s << " s: contact " << found->flexion_initial_contact_deg
+            << " deg, stance min " << found->stance_min_flexion_deg << " deg, loaded " << found->loaded_window_flexion_deg << " deg";
+    }
+    EXPECT_GE(checked, 18);
+
+    // Truth bouts: the runs of one stair activity in the truth's strides.
+    struct Run { StrideActivity type; double start_s, end_s; };
+    std::vector<Run> runs;
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+        if (truth[i].activity == SimActivity::Level) continue;
+        if (i == 0 || truth[i - 1].activity != truth[i].activity) runs.push_back({to_gait(truth[i].activity), truth[i].start_s, 0.0});
+        runs.back().end_s = truth[i].end_s;
+    }
+    ASSERT_EQ(runs.size(), 2u);
+    ASSERT_EQ(side.stair_bouts.size(), 2u) << p.name;
+    double max_peak_err = 0, max_time_err = 0;
+    for (std::size_t i = 0; i < 2; ++i) {
+        const auto& b = side.stair_bouts[i];
+        const auto& r = runs[i];
+        EXPECT_EQ(b.type, r.type) << p.name << " bout " << i;
+        // The bout is the truth's flight: the simulator's first stair stride lands with the stair
+        // pattern (late swing blends into it), so only the heel strikes' own error remains,
+        // bounded as in the stride matching above (0.1 stride).
+        EXPECT_NEAR(b.start_s, r.start_s, 0.1 * p.stride_s) << p.name << " bout " << i;
+        EXPECT_NEAR(b.end_s, r.end_s, 0.1 * p.stride_s) << p.name << " bout " << i;
+        max_time_err = std::max({max_time_err, std::abs(b.start_s - r.start_s), std::abs(b.end_s - r.end_s)});
+        double truth_peak = -1e9;
+        for (double tt = r.start_s; tt <= r.end_s; tt += 0.002) truth_peak = std::max(truth_peak, truth_flexion_deg(t.sim.truth, tt));
+        EXPECT_NEAR(b.peak_flexion_deg, truth_peak, 3.0) << p.name << " bout " << i;
+        max_peak_err = std::max(max_peak_err, std::abs(b.peak_flexion_deg - truth_peak));
+        EXPECT_GE(b.stride_count, 5);
+        EXPECT_LE(b.stride_count, 7);
+        std::printf("[ figures  ] %s: %s bout %.2f-%.2f s (truth %.2f-%.2f s), %d strides, peak flexion %.1f deg "
+                    "(truth %.1f), peak swing %.1f +- %.1f deg\n",
+                    p.name, to_string(b.type), b.start_s, b.end_s, r.start_s, r.end_s, b.stride_count, b.peak_flexion_deg,
+                    truth_peak, b.peak_swing_flexion_deg.mean, b.peak_swing_flexion_deg.sd);
+    }
+    // The clinical summaries are over the level strides: the level curve (peak ~62.5 deg), not
+    // the stairs' (~95 deg).
+    EXPECT_EQ(side.level_stride_count + side.stair_ascent.stride_count + side.stair_descent.stride_count,
+              static_cast<int>(side.strides.size()));
+    ASSERT_EQ(side.mean_curve_deg.size(), 101u);
+    const double level_peak = *std::max_element(side.mean_curve_deg.begin(), side.mean_curve_deg.end());
+    EXPECT_NEAR(level_peak, 62.5, 3.0) << p.name;
+    EXPECT_NEAR(side.cadence_steps_per_min, 120.0 / p.stride_s, 0.01 * 120.0 / p.stride_s) << p.name;
+    ASSERT_EQ(side.stair_ascent.mean_curve_deg.size(), 101u);
+    ASSERT_EQ(side.stair_descent.mean_curve_deg.size(), 101u);
+    EXPECT_NEAR(side.stair_ascent.flexion_initial_contact_deg.mean, 57.5, 6.0) << p.name;
+    EXPECT_LT(side.stair_descent.flexion_initial_contact_deg.mean, 20.0) << p.name;
+    std::printf("[ figures  ] %s: %d of %d strides misclassified; %d level, %d ascent, %d descent strides; "
+                "bout start/end error max %.2f s; peak flexion error max %.2f deg\n",
+                p.name, wrong, checked, side.level_stride_count, side.stair_ascent.stride_count,
+                side.stair_descent.stride_count, max_time_err, max_peak_err);
+}
+
+INSTANTIATE_TEST_SUITE_P(Stairs, SimStairs,
+                         ::testing::Values(StairCase{1.1, SimMounting::Random, 5, "stairs_1_10_random_5"},
+                                           StairCase{1.3, SimMounting::UpsideDown, 2, "stairs_1_30_upside_down"}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+// A crouch-like gait (the level knee curve shifted by a constant flexion: lands flexed but does
+// not extend under load, nor flex under load) is level, whatever the offset.
+TEST(GaitStairs, CrouchGaitIsNoStairGait) {
+    const Trial t = run_trial(sim_config(SimMotion::Walking, 30.0, SimMounting::Upright, 1, 9), calibration_for(SimMounting::Upright, 1));
+    for (double offset_deg : {15.0, 30.0, 40.0, 50.0}) {
+        GaitInput in = t.in;
+        for (auto& f : in.knee_flexion_rad) f += offset_deg / kDeg;
+        const GaitSide side = analyse_gait({in});
+        ASSERT_GE(side.strides.size(), 20u) << offset_deg;
+        for (const auto& s : side.strides) EXPECT_EQ(s.activity, StrideActivity::Level) << offset_deg << " deg, stride at " << s.start_s;
+        EXPECT_TRUE(side.stair_bouts.empty()) << offset_deg;
+        if (offset_deg == 40.0) EXPECT_GE(side.flexion_initial_contact_deg.mean, 40.0) << "the ascent contact threshold is passed";
+    }
+}
+
+// The rule itself, on hand-made strides: each threshold decides where it says.
+TEST(GaitStairs, ClassifyStrideThresholds) {
+    GaitParams p;
+    Stride s;
+    s.flexion_initial_contact_deg = 40.0;
+    s.stance_min_flexion_deg = 20.0;
+    s.loaded_window_flexion_deg = 45.0;
+    EXPECT_EQ(classify_stride(s, p), StrideActivity::StairAscent);
+    s.stance_min_flexion_deg = 20.1;
+    EXPECT_EQ(classify_stride(s, p), StrideActivity::Level);
+    s.flexion_initial_contact_deg = 30.0;
+    s.stance_min_flexion_deg = 5.0;  // extends by 25 deg, but contact below 40 deg: no ascent
+    s.loaded_window_flexion_deg = 49.75;
+    EXPECT_EQ(classify_stride(s, p), StrideActivity::Level);
+    s.loaded_window_flexion_deg = 50.0;
+    EXPECT_EQ(classify_stride(s, p), StrideActivity::StairDescent);
+    s.flexion_initial_contact_deg = 40.0;  // landing flexed is no descent
+    s.stance_min_flexion_deg = 30.0;
+    s.loaded_window_flexion_deg = 70.0;
+    EXPECT_EQ(classify_stride(s, p), StrideActivity::Level);
+    s.flexion_initial_contact_deg = 30.0;
+    s.loaded_window_flexion_deg = 50.0;
+    EXPECT_EQ(classify_stride(s, p), StrideActivity::StairDescent);
+    p.stair_descent_min_loaded_flexion_deg = 25.0;
+    EXPECT_EQ(classify_stride(s, p), StrideActivity::Level);
+}
+
+// gait.json and the strides CSV carry the stairs: stair_bouts, per-activity counts, each stride's activity.
+TEST_F(AnglesCsv, StairsInGaitJsonAndStridesCsv) {
+    SimConfig c = sim_config(SimMotion::Stairs, 30.0, SimMounting::Upright, 1, 3);
+    const Trial t = run_trial(c, calibration_for(SimMounting::Upright, 1));
+    const GaitSide side = analyse_gait({t.in});
+    ASSERT_EQ(side.stair_bouts.size(), 2u);
+    const std::string g = (dir / "gait.json").string(), csv = (dir / "strides.csv").string();
+    write_gait_json(g, side);
+    write_gait_strides_csv(csv, side);
+    std::ifstream js(g);
+    const auto j = nlohmann::json::parse(js);
+    ASSERT_EQ(j["stair_bouts"].size(), 2u);
+    EXPECT_EQ(j["stair_bouts"][0]["type"], "stair_ascent");
+    EXPECT_EQ(j["stair_bouts"][1]["type"], "stair_descent");
+    for (const char* k : {"start_s", "end_s", "stride_count", "peak_flexion_deg", "peak_swing_flexion_deg"})
+        EXPECT_TRUE(j["stair_bouts"][0].contains(k)) << k;
+    EXPECT_EQ(j["stride_count_by_activity"]["stair_ascent"].get<int>(), side.stair_ascent.stride_count);
+    EXPECT_EQ(j["stride_count_by_activity"]["level"].get<int>(), side.level_stride_count);
+    EXPECT_EQ(j["stair_activities"]["stair_descent"]["mean_curve_deg"].size(), 101u);
+    int ascents = 0;
+    for (const auto& st : j["strides"]) ascents += st["activity"] == "stair_ascent";
+    EXPECT_EQ(ascents, side.stair_ascent.stride_count);
+    EXPECT_EQ(j["parameters"]["stair_ascent_min_contact_deg"].get<double>(), 40.0);
+    std::ifstream cf(csv);
+    std::string header, line;
+    std::getline(cf, header);
+    EXPECT_TRUE(header.ends_with(",excluded_reason,activity")) << header;
+    int rows_ascent = 0;
+    while (std::getline(cf, line)) rows_ascent += line.ends_with(",stair_ascent");
+    EXPECT_EQ(rows_ascent, side.stair_ascent.stride_count);
+}
+
 // --- real data --------------------------------------------------------------------------------
 
 // Starts of the runs of 1 in the reference's left_foot_stationary column [s] (frame 1-based).
@@ -443,6 +623,15 @@ TEST(GaitRealData, NeuraWalkLeftStridesAndMeanCurve) {
                 "cadence %.1f steps/min, stance %.1f %%\n",
                 imu_peak, vicon_peak, imu_peak - vicon_peak, side.cadence_steps_per_min, side.stance_percent.mean);
     EXPECT_NEAR(imu_peak, vicon_peak, 5.0) << "depends on the real-data calibration (being improved)";
+    // Level walking: no stride is a stair stride.
+    for (const auto& s : side.strides) {
+        std::printf("[ figures  ] neura-walk-left stride at %.2f s: contact %.1f deg, stance min %.1f deg, "
+                    "30-50 %% mean %.1f deg -> %s\n",
+                    s.start_s, s.flexion_initial_contact_deg, s.stance_min_flexion_deg, s.loaded_window_flexion_deg,
+                    to_string(s.activity));
+        EXPECT_EQ(s.activity, StrideActivity::Level) << "stride at " << s.start_s;
+    }
+    EXPECT_TRUE(side.stair_bouts.empty());
 }
 
 }  // namespace

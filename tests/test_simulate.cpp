@@ -58,6 +58,7 @@ std::string name(SimMotion m) {
     case SimMotion::Walking: return "Walking";
     case SimMotion::SitToStand: return "SitToStand";
     case SimMotion::StaticHold: return "StaticHold";
+    case SimMotion::Stairs: return "Stairs";
     }
     return "?";
 }
@@ -422,6 +423,120 @@ TEST(Simulate, WalkingCanStartFlexedAndBlendsSmoothly) {
         const double d2 = (tr.knee_flexion_rad[k + 1] - 2 * tr.knee_flexion_rad[k] + tr.knee_flexion_rad[k - 1]) * 1e4;
         ASSERT_LT(std::abs(d2), 300.0) << "rad/s^2 at " << tr.time_s[k];
     }
+}
+
+// The stair course: the stated sequence of strides in the truth, a stair-gait knee curve in each
+// non-transition stride, smooth throughout, kinematically consistent over the whole course.
+TEST(Simulate, StairsCourseTruthAndKneeCurves) {
+    // 2 kHz: the stair curves are faster than level walking's; at 1 kHz the 5-point derivative
+    // of the truth angle itself errs by up to 2e-6 rad/s in swing.
+    const double stride = 1.1, rate = 2000.0;
+    SimConfig c = noise_free(SimMotion::Stairs, SimMounting::Random, 32.0, rate);
+    c.stride_time_s = stride;
+    const SimResult sim = simulate(c);
+    const auto& tr = sim.truth;
+    // Heel strikes every stride from the end of the start ramp (stride 2); strides between them.
+    const auto& hs = tr.heel_strike_s;
+    ASSERT_GE(hs.size(), 26u);
+    EXPECT_NEAR(hs.front(), 2.0 + 2 * stride, 1e-9);
+    for (std::size_t i = 1; i < hs.size(); ++i) EXPECT_NEAR(hs[i] - hs[i - 1], stride, 1e-9);
+    ASSERT_EQ(tr.strides.size(), hs.size() - 1);
+    // Stride k (from the first after standing) is level for k < 4, ascent 4-9, level 10-13,
+    // descent 14-19, level after; the truth list starts with stride 2.
+    using kneeimu::SimActivity;
+    for (std::size_t i = 0; i < tr.strides.size(); ++i) {
+        const int k = static_cast<int>(i) + 2;
+        const SimActivity want = k < 4 ? SimActivity::Level : k < 10 ? SimActivity::StairAscent : k < 14 ? SimActivity::Level
+                                 : k < 20 ? SimActivity::StairDescent : SimActivity::Level;
+        EXPECT_EQ(tr.strides[i].activity, want) << k;
+        EXPECT_EQ(tr.strides[i].transition, k == 3 || k == 9 || k == 13 || k == 19) << k;
+        EXPECT_DOUBLE_EQ(tr.strides[i].start_s, hs[i]);
+        EXPECT_DOUBLE_EQ(tr.strides[i].end_s, hs[i + 1]);
+    }
+    // The knee curve of each non-transition stride (Riener 2002, Protopapadaki 2007).
+    for (const auto& st : tr.strides) {
+        if (st.transition) continue;
+        SCOPED_TRACE(st.start_s);
+        double ic = 0, peak = -1e9, stance_min = 1e9, loaded = 0;
+        int n_loaded = 0;
+        for (std::size_t k = 0; k < tr.time_s.size(); ++k) {
+            const double t = tr.time_s[k], deg = tr.knee_flexion_rad[k] / kDeg;
+            if (t < st.start_s || t >= st.end_s) continue;
+            const double ph = (t - st.start_s) / stride;
+            if (ph < 0.001) ic = deg;
+            peak = std::max(peak, deg);
+            if (ph > 0.15 && ph < 0.55) stance_min = std::min(stance_min, deg);
+            if (ph >= 0.3 && ph <= 0.5) loaded += deg, ++n_loaded;
+        }
+        loaded /= n_loaded;
+        if (st.activity == SimActivity::StairAscent) {
+            EXPECT_NEAR(ic, 57.5, 3.0);
+            EXPECT_LT(stance_min, 14.0);
+            EXPECT_GT(peak, 89.0);
+            EXPECT_LT(peak, 96.0);
+        } else if (st.activity == SimActivity::StairDescent) {
+            EXPECT_NEAR(ic, 10.0, 3.0);
+            EXPECT_GT(loaded, 30.0) << "flexes under load";
+            EXPECT_GT(peak, 94.0);
+            EXPECT_LT(peak, 101.0);
+        } else {
+            EXPECT_NEAR(ic, 5.0, 4.0);
+            EXPECT_GT(peak, 55.0);
+            EXPECT_LT(peak, 70.0);
+        }
+    }
+    // Smooth (C1 and more): the second difference of the angle stays bounded across the blends.
+    double d2_max = 0;
+    for (std::size_t k = 1; k + 1 < tr.time_s.size(); ++k)
+        d2_max = std::max(d2_max, std::abs(tr.knee_flexion_rad[k + 1] - 2 * tr.knee_flexion_rad[k] + tr.knee_flexion_rad[k - 1]) * rate * rate);
+    EXPECT_LT(d2_max, 400.0) << "rad/s^2";
+    // The flexion-rate identity over the whole course (transitions included).
+    double worst = 0;
+    for (std::size_t k = 2; k + 2 < tr.time_s.size(); ++k) {
+        const double truth_rate = derivative(tr.knee_flexion_rad, k, 1.0 / rate);
+        worst = std::max(worst, std::abs(truth_rate - (sim.thigh.gyr_rad_s[k].dot(tr.j_thigh) - sim.shank.gyr_rad_s[k].dot(tr.j_shank))));
+    }
+    EXPECT_LT(worst, 1e-6) << "rad/s";
+    // The hip climbs 2 x 0.17 m per ascent stride and goes 0.56 m forward (level: 1.2 m/s): the
+    // thigh sensor's world acceleration (truth orientation times the accelerometer, minus
+    // gravity) integrated twice from the still start, compared between the same phase of two
+    // non-transition strides (same posture).
+    std::vector<Vector3d> pos(tr.time_s.size(), Vector3d::Zero());
+    {
+        Vector3d v = Vector3d::Zero(), a_prev = tr.thigh_orientation[0] * sim.thigh.acc_m_s2[0] - Vector3d(0, 0, kG);
+        const double dt = 1.0 / rate;
+        for (std::size_t k = 1; k < tr.time_s.size(); ++k) {
+            const Vector3d a = tr.thigh_orientation[k] * sim.thigh.acc_m_s2[k] - Vector3d(0, 0, kG);
+            const Vector3d v_next = v + 0.5 * (a_prev + a) * dt;
+            pos[k] = pos[k - 1] + 0.5 * (v + v_next) * dt;
+            v = v_next;
+            a_prev = a;
+        }
+    }
+    auto at_stride = [&](int k) { return pos[static_cast<std::size_t>(std::lround((2.0 + k * stride + 0.5 * stride) * rate))]; };
+    const Vector3d up = at_stride(9) - at_stride(5), down = at_stride(19) - at_stride(15), level = at_stride(13) - at_stride(11);
+    EXPECT_NEAR(up.z(), 4 * 0.34, 0.01);
+    EXPECT_NEAR(up.x(), 4 * 0.56, 0.01);
+    EXPECT_NEAR(down.z(), -4 * 0.34, 0.01);
+    EXPECT_NEAR(down.x(), 4 * 0.56, 0.01);
+    EXPECT_NEAR(level.z(), 0.0, 0.01);
+    EXPECT_NEAR(level.x(), 2 * 1.2 * stride, 0.01);
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::temp_directory_path() / ("kneeimu_sim_stairs_" + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+    fs::create_directories(dir);
+    kneeimu::write_simulation(sim, (dir / "stairs").string());
+    std::ifstream in(dir / "stairs_truth.json");
+    const auto j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["motion"].get<std::string>(), "stairs");
+    ASSERT_EQ(j["strides"].size(), tr.strides.size());
+    for (std::size_t i = 0; i < tr.strides.size(); ++i) {
+        EXPECT_EQ(j["strides"][i]["start_s"].get<double>(), tr.strides[i].start_s);
+        EXPECT_EQ(j["strides"][i]["end_s"].get<double>(), tr.strides[i].end_s);
+        EXPECT_EQ(j["strides"][i]["activity"].get<std::string>(), kneeimu::to_string(tr.strides[i].activity));
+        EXPECT_EQ(j["strides"][i]["transition"].get<bool>(), tr.strides[i].transition);
+    }
+    EXPECT_EQ(j["heel_strike_s"].get<std::vector<double>>(), hs);
+    fs::remove_all(dir);
 }
 
 TEST(Simulate, SitToStandStartsSeatedAndStandsUp) {

@@ -86,6 +86,24 @@ struct GaitParams {
     double loading_response_percent = 20.0;
     /// Length of the windows of walk_over_time (six-minute-walk style trend) [s].
     double trend_window_s = 60.0;
+
+    // Stair strides from the knee pattern (analysis; docs/gait.md "Stairs"). Level walking
+    // contacts the ground nearly straight (0-5 deg) and flexes only ~15-20 deg under load;
+    // stair ascent lands flexed (~55-60 deg) and extends under load; stair descent lands
+    // nearly straight and flexes under load as the body lowers (Riener 2002, Protopapadaki 2007).
+    /// Ascent: flexion at initial contact at least this [deg] ...
+    double stair_ascent_min_contact_deg = 40.0;
+    /// ... and the stance minimum at least this below the contact flexion (extends under load) [deg].
+    double stair_ascent_min_extension_deg = 20.0;
+    /// Descent: flexion at initial contact below this [deg] ...
+    double stair_descent_max_contact_deg = 40.0;
+    /// ... and the mean flexion over the loaded window at least this above the contact flexion [deg].
+    double stair_descent_min_loaded_flexion_deg = 20.0;
+    /// The loaded window of the descent rule: from .. to this share of the stride [% of stride].
+    double stair_descent_window_start_percent = 30.0;
+    double stair_descent_window_end_percent = 50.0;
+    /// A stair bout: at least this many consecutive strides of one stair class [strides].
+    int min_stair_bout_strides = 2;
 };
 
 enum class GaitEventType : std::uint8_t { ToeOff, MidSwing, HeelStrike };
@@ -183,6 +201,14 @@ SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& para
 /// params.polarity == Auto the polarity is first resolved from the data.
 std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams& params = {});
 
+struct MeanSd {
+    double mean = 0.0, sd = 0.0;  ///< SD with n-1; 0 for a single value; NaN for none
+};
+
+/// What a stride's knee pattern says the leg did (GaitParams stair_* rules).
+enum class StrideActivity : std::uint8_t { Level, StairAscent, StairDescent };
+const char* to_string(StrideActivity a);  ///< "level", "stair_ascent", "stair_descent"
+
 /// One stride: heel strike to the next heel strike of the same leg. Angles in degrees, flexion
 /// positive; times in seconds from the trial's first sample; "percent" = % of the stride.
 struct Stride {
@@ -198,17 +224,34 @@ struct Stride {
     double peak_swing_flexion_deg = 0.0;     ///< max from toe-off to the end
     double peak_swing_time_percent = 0.0;    ///< time of that max [% of stride]
     double range_of_motion_deg = 0.0;        ///< max - min over the stride
+    /// Mean flexion over stair_descent_window_{start,end}_percent of the stride [deg].
+    double loaded_window_flexion_deg = 0.0;
+    StrideActivity activity = StrideActivity::Level;
     std::vector<double> curve_deg;           ///< 101 points, 0..100 % of the stride
+};
+
+/// A stair bout: at least min_stair_bout_strides consecutive accepted strides (each ending where
+/// the next starts, within one walking bout) of one stair activity.
+struct StairBout {
+    StrideActivity type = StrideActivity::StairAscent;
+    int bout = 0;                    ///< the walking bout it lies in
+    double start_s = 0.0, end_s = 0.0;  ///< first stride's start, last stride's end [s]
+    int stride_count = 0;
+    double peak_flexion_deg = 0.0;   ///< max knee flexion from start_s to end_s [deg]
+    MeanSd peak_swing_flexion_deg;   ///< over the bout's strides [deg]
+};
+
+/// The strides of one activity, summarised.
+struct ActivitySummary {
+    int stride_count = 0;
+    MeanSd stride_time_s, flexion_initial_contact_deg, peak_swing_flexion_deg, range_of_motion_deg;
+    std::vector<double> mean_curve_deg, sd_curve_deg;  ///< 101 points each; empty without strides
 };
 
 struct ExcludedStride {
     int bout = 0;
     double start_s = 0.0, end_s = 0.0;
     std::string reason;
-};
-
-struct MeanSd {
-    double mean = 0.0, sd = 0.0;  ///< SD with n-1; 0 for a single value; NaN for none
 };
 
 struct SitToStandRep {
@@ -250,6 +293,10 @@ struct WalkWindow {
     double mean_peak_swing_flexion_deg = 0.0;
 };
 
+/// One leg's gait. The trial summaries (cadence, the MeanSd fields, the mean curve, symmetry,
+/// walk_over_time) are over the level strides only, so stairs do not distort the clinical gait
+/// numbers; `strides` holds every accepted stride with its activity; stair strides are summarised
+/// in `stair_bouts`, `stair_ascent` and `stair_descent`.
 struct GaitSide {
     std::string source;
     SwingPolarity polarity = SwingPolarity::Positive;
@@ -264,7 +311,19 @@ struct GaitSide {
     std::vector<double> mean_curve_deg, sd_curve_deg;  ///< 101 points each; empty without strides
     SitToStandResult sit_to_stand;
     std::vector<WalkWindow> walk_over_time;
+    int level_stride_count = 0;
+    ActivitySummary stair_ascent, stair_descent;
+    std::vector<StairBout> stair_bouts;
 };
+
+/// The activity a stride's knee pattern shows (needs its flexion_initial_contact_deg,
+/// stance_min_flexion_deg and loaded_window_flexion_deg):
+/// ascent  if contact >= stair_ascent_min_contact_deg and
+///            stance_min <= contact - stair_ascent_min_extension_deg;
+/// descent if contact <  stair_descent_max_contact_deg and
+///            loaded_window >= contact + stair_descent_min_loaded_flexion_deg;
+/// otherwise level.
+StrideActivity classify_stride(const Stride& s, const GaitParams& params = {});
 
 /// Strides, their parameters and the summaries from detected events and the knee angle.
 GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& params = {},

@@ -31,6 +31,27 @@ enum class SimMotion {
     Walking,      ///< 2 s still standing, then steady straight walking
     SitToStand,   ///< repeated sit-to-stand from a chair (starts seated)
     StaticHold,   ///< a long hold at hold_flexion_deg (with slight sway)
+    /// A stair course: 2 s still standing, then strides of stride_time_s each: 4 level-walking
+    /// strides (the first two are Walking's start ramp), 6 stair-ascent strides, 4 level, 6
+    /// stair-descent, then level to the end. Before a change of activity, the knee and thigh
+    /// curves blend into the next stride's over the last 30 % of the stride (late swing: the leg
+    /// reaches the step, so the first stair stride lands flexed, as on real stairs; C1 and
+    /// smoother). A stair stride (two steps of 0.17 m) raises or lowers the hip by 0.34 m and
+    /// moves it 0.56 m forward (level: 1.2 m/s); the hip velocity blends from the previous
+    /// stride's over the first 30 % of a stride.
+    Stairs,
+};
+
+enum class SimActivity : std::uint8_t { Level, StairAscent, StairDescent };
+const char* to_string(SimActivity a);  ///< "level", "stair_ascent", "stair_descent"
+
+/// One simulated stride: heel strike to the next heel strike of the simulated leg.
+struct SimStride {
+    double start_s = 0.0, end_s = 0.0;  ///< [s]
+    SimActivity activity = SimActivity::Level;
+    /// The next stride has another activity: this stride's last 30 % (its late swing) blends
+    /// into that one's curves.
+    bool transition = false;
 };
 
 struct SimConfig {
@@ -47,9 +68,9 @@ struct SimConfig {
     double gyr_bias_walk_rad_s2 = 1e-4;     ///< bias random walk, std per axis per sqrt(s) [rad/s/sqrt(s)]
     double acc_noise_m_s2 = 0.05;           ///< white accelerometer noise, std per axis [m/s^2]
     double packet_loss = 0.0;               ///< probability that a packet of a sensor is lost [0..1]
-    double start_flexion_deg = 0.0;         ///< Walking: knee flexion while standing at the start [deg]
+    double start_flexion_deg = 0.0;         ///< Walking, Stairs: knee flexion while standing at the start [deg]
     double hold_flexion_deg = 55.0;         ///< StaticHold: knee flexion held [deg]
-    double stride_time_s = 1.1;             ///< Walking: duration of one gait cycle [s]
+    double stride_time_s = 1.1;             ///< Walking, Stairs: duration of one gait cycle [s]
     /// Calibration: scale of the thigh's rotation and the hip's travel (0 = the thigh stays still
     /// while the shank swings) [-].
     double thigh_motion_scale = 1.0;
@@ -66,7 +87,9 @@ struct SimTruth {
     Eigen::Vector3d o_thigh_m, o_shank_m;  ///< joint centre to sensor [m]
     std::vector<double> time_s;            ///< time of every sample from the first [s]
     std::vector<double> knee_flexion_rad;  ///< true knee flexion at every sample [rad]
-    std::vector<double> heel_strike_s;     ///< Walking: true initial contacts [s]
+    std::vector<double> heel_strike_s;     ///< Walking, Stairs: true initial contacts [s]
+    /// Stairs (and Walking, all level): every stride between consecutive heel_strike_s.
+    std::vector<SimStride> strides;
     std::vector<double> stand_up_s;        ///< SitToStand: times each stand-up starts [s]
     /// Mounting rotations: segment frame from sensor frame (M1, M2) [-]. The hinge axis is the
     /// segments' y axis, so j_thigh = -M1^T e_y, j_shank = -M2^T e_y.

@@ -84,9 +84,83 @@ void stride_angles(const GaitInput& in, const GaitParams& p, Stride& s) {
         if (in.knee_flexion_rad[k] * kDeg > pk) pk = in.knee_flexion_rad[k] * kDeg, pk_t = in.time_s[k];
     s.peak_swing_flexion_deg = pk;
     s.peak_swing_time_percent = 100.0 * (pk_t - s.start_s) / s.stride_time_s;
+    // Loaded window of the descent rule: mean of the normalised curve's points in it.
+    const auto i0 = static_cast<std::size_t>(std::clamp(std::lround(p.stair_descent_window_start_percent), 0L, 100L));
+    const auto i1 = static_cast<std::size_t>(std::clamp(std::lround(p.stair_descent_window_end_percent), 0L, 100L));
+    double sum = 0;
+    for (std::size_t i = i0; i <= std::max(i0, i1); ++i) sum += s.curve_deg[i];
+    s.loaded_window_flexion_deg = sum / static_cast<double>(std::max(i0, i1) - i0 + 1);
+    s.activity = classify_stride(s, p);
+}
+
+// Stair bouts of the strides [first, strides.size()) of one track: runs of consecutive strides
+// (each starting at the heel strike ending the previous one, same walking bout) of one stair
+// activity.
+void find_stair_bouts(const GaitInput& in, const GaitParams& p, const std::vector<Stride>& strides, std::size_t first,
+                      std::vector<StairBout>& out) {
+    std::size_t a = first;
+    while (a < strides.size()) {
+        std::size_t b = a + 1;
+        while (b < strides.size() && strides[b].activity == strides[a].activity && strides[b].bout == strides[a].bout &&
+               strides[b].start_s == strides[b - 1].end_s)
+            ++b;
+        const int n = static_cast<int>(b - a);
+        if (strides[a].activity != StrideActivity::Level && n >= p.min_stair_bout_strides) {
+            StairBout sb;
+            sb.type = strides[a].activity;
+            sb.bout = strides[a].bout;
+            sb.start_s = strides[a].start_s;
+            sb.end_s = strides[b - 1].end_s;
+            sb.stride_count = n;
+            auto [ia, ib] = index_range(in, sb.start_s, sb.end_s);
+            sb.peak_flexion_deg = std::max(flexion_at_deg(in, sb.start_s), flexion_at_deg(in, sb.end_s));
+            for (std::size_t k = ia; k < ib; ++k) sb.peak_flexion_deg = std::max(sb.peak_flexion_deg, in.knee_flexion_rad[k] * kDeg);
+            std::vector<double> pk;
+            for (std::size_t i = a; i < b; ++i) pk.push_back(strides[i].peak_swing_flexion_deg);
+            sb.peak_swing_flexion_deg = mean_sd(pk);
+            out.push_back(sb);
+        }
+        a = b;
+    }
+}
+
+// Mean and SD at each of the 101 points of the strides' curves; empty without strides.
+void mean_curve(const std::vector<const Stride*>& strides, std::vector<double>& mean, std::vector<double>& sd) {
+    mean.clear();
+    sd.clear();
+    if (strides.empty()) return;
+    mean.assign(101, 0.0);
+    sd.assign(101, 0.0);
+    for (std::size_t i = 0; i <= 100; ++i) {
+        std::vector<double> v;
+        for (const auto* s : strides) v.push_back(s->curve_deg[i]);
+        const MeanSd m = mean_sd(v);
+        mean[i] = m.mean;
+        sd[i] = m.sd;
+    }
 }
 
 }  // namespace
+
+const char* to_string(StrideActivity a) {
+    switch (a) {
+    case StrideActivity::Level: return "level";
+    case StrideActivity::StairAscent: return "stair_ascent";
+    case StrideActivity::StairDescent: return "stair_descent";
+    }
+    return "?";
+}
+
+StrideActivity classify_stride(const Stride& s, const GaitParams& p) {
+    const double ic = s.flexion_initial_contact_deg;
+    // Ascent lands flexed on the higher step and extends under load.
+    if (ic >= p.stair_ascent_min_contact_deg && s.stance_min_flexion_deg <= ic - p.stair_ascent_min_extension_deg)
+        return StrideActivity::StairAscent;
+    // Descent lands nearly straight and flexes under load (the body lowers onto the step below).
+    if (ic < p.stair_descent_max_contact_deg && s.loaded_window_flexion_deg >= ic + p.stair_descent_min_loaded_flexion_deg)
+        return StrideActivity::StairDescent;
+    return StrideActivity::Level;
+}
 
 GaitInput gait_input(const AlignedSegment& seg, const std::vector<KneeAngleSample>& angles) {
     if (angles.size() != seg.size()) throw Error("gait input", "angles and segment differ in length");
@@ -231,6 +305,7 @@ GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& pa
     int bout_offset = 0;
     std::vector<std::pair<double, double>> all_walking;
     for (const auto& in : tracks) {
+        const std::size_t first_stride = side.strides.size();
         const auto events = detect_gait_events(in, p);
         // Per bout, per swing.
         std::map<int, std::map<int, SwingEvents>> bouts;
@@ -282,6 +357,7 @@ GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& pa
                 start_swing = i;
             }
         }
+        find_stair_bouts(in, p, side.strides, first_stride, side.stair_bouts);
         const int bouts_here = bouts.empty() ? 0 : bouts.rbegin()->first - bout_offset + 1;
         side.bout_count += bouts_here;
         bout_offset += bouts_here;
@@ -298,43 +374,49 @@ GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& pa
         side.sit_to_stand.five_times_sit_to_stand_s =
             reps.size() >= 5 && std::isfinite(reps[4].end_s) ? reps[4].end_s - reps[0].start_s : kNaN;
     }
-    // Summaries.
-    auto collect = [&](auto member) {
-        std::vector<double> v;
-        for (const auto& s : side.strides) v.push_back(s.*member);
-        return mean_sd(v);
+    // Summaries: the clinical gait numbers over level strides only (stairs change every one of
+    // them); the stair strides by activity.
+    std::vector<const Stride*> level, ascent, descent;
+    for (const auto& s : side.strides)
+        (s.activity == StrideActivity::StairAscent ? ascent : s.activity == StrideActivity::StairDescent ? descent : level)
+            .push_back(&s);
+    side.level_stride_count = static_cast<int>(level.size());
+    auto collect = [](const std::vector<const Stride*>& v, auto member) {
+        std::vector<double> x;
+        for (const auto* s : v) x.push_back(s->*member);
+        return mean_sd(x);
     };
-    side.stride_time_s = collect(&Stride::stride_time_s);
-    side.stance_percent = collect(&Stride::stance_percent);
-    side.swing_percent = collect(&Stride::swing_percent);
-    side.flexion_initial_contact_deg = collect(&Stride::flexion_initial_contact_deg);
-    side.loading_response_peak_deg = collect(&Stride::loading_response_peak_deg);
-    side.stance_min_flexion_deg = collect(&Stride::stance_min_flexion_deg);
-    side.flexion_toe_off_deg = collect(&Stride::flexion_toe_off_deg);
-    side.peak_swing_flexion_deg = collect(&Stride::peak_swing_flexion_deg);
-    side.peak_swing_time_percent = collect(&Stride::peak_swing_time_percent);
-    side.range_of_motion_deg = collect(&Stride::range_of_motion_deg);
-    side.cadence_steps_per_min = side.strides.empty() ? kNaN : 2.0 * 60.0 / side.stride_time_s.mean;
-    if (!side.strides.empty()) {
-        side.mean_curve_deg.assign(101, 0.0);
-        side.sd_curve_deg.assign(101, 0.0);
-        for (std::size_t i = 0; i <= 100; ++i) {
-            std::vector<double> v;
-            for (const auto& s : side.strides) v.push_back(s.curve_deg[i]);
-            const MeanSd m = mean_sd(v);
-            side.mean_curve_deg[i] = m.mean;
-            side.sd_curve_deg[i] = m.sd;
-        }
-        // Trend: windows of trend_window_s from the first stride.
-        const double t0 = side.strides.front().start_s, w = p.trend_window_s;
-        const double t_end = side.strides.back().start_s;
+    side.stride_time_s = collect(level, &Stride::stride_time_s);
+    side.stance_percent = collect(level, &Stride::stance_percent);
+    side.swing_percent = collect(level, &Stride::swing_percent);
+    side.flexion_initial_contact_deg = collect(level, &Stride::flexion_initial_contact_deg);
+    side.loading_response_peak_deg = collect(level, &Stride::loading_response_peak_deg);
+    side.stance_min_flexion_deg = collect(level, &Stride::stance_min_flexion_deg);
+    side.flexion_toe_off_deg = collect(level, &Stride::flexion_toe_off_deg);
+    side.peak_swing_flexion_deg = collect(level, &Stride::peak_swing_flexion_deg);
+    side.peak_swing_time_percent = collect(level, &Stride::peak_swing_time_percent);
+    side.range_of_motion_deg = collect(level, &Stride::range_of_motion_deg);
+    side.cadence_steps_per_min = level.empty() ? kNaN : 2.0 * 60.0 / side.stride_time_s.mean;
+    mean_curve(level, side.mean_curve_deg, side.sd_curve_deg);
+    for (auto [sum, v] : {std::pair{&side.stair_ascent, &ascent}, std::pair{&side.stair_descent, &descent}}) {
+        sum->stride_count = static_cast<int>(v->size());
+        sum->stride_time_s = collect(*v, &Stride::stride_time_s);
+        sum->flexion_initial_contact_deg = collect(*v, &Stride::flexion_initial_contact_deg);
+        sum->peak_swing_flexion_deg = collect(*v, &Stride::peak_swing_flexion_deg);
+        sum->range_of_motion_deg = collect(*v, &Stride::range_of_motion_deg);
+        mean_curve(*v, sum->mean_curve_deg, sum->sd_curve_deg);
+    }
+    if (!level.empty()) {
+        // Trend: windows of trend_window_s from the first level stride.
+        const double t0 = level.front()->start_s, w = p.trend_window_s;
+        const double t_end = level.back()->start_s;
         for (int i = 0; t0 + i * w <= t_end; ++i) {
             WalkWindow win;
             win.start_s = t0 + i * w;
             win.end_s = win.start_s + w;
             std::vector<double> st, pk;
-            for (const auto& s : side.strides)
-                if (s.start_s >= win.start_s && s.start_s < win.end_s) st.push_back(s.stride_time_s), pk.push_back(s.peak_swing_flexion_deg);
+            for (const auto* s : level)
+                if (s->start_s >= win.start_s && s->start_s < win.end_s) st.push_back(s->stride_time_s), pk.push_back(s->peak_swing_flexion_deg);
             win.stride_count = static_cast<int>(st.size());
             win.cadence_steps_per_min = st.empty() ? kNaN : 120.0 / mean_sd(st).mean;
             win.mean_peak_swing_flexion_deg = pk.empty() ? kNaN : mean_sd(pk).mean;

@@ -149,7 +149,9 @@ ordered_json side_json(const GaitSide& s, const GaitParams& p) {
                            {"flexion_toe_off_deg", st.flexion_toe_off_deg},
                            {"peak_swing_flexion_deg", st.peak_swing_flexion_deg},
                            {"peak_swing_time_percent", st.peak_swing_time_percent},
-                           {"range_of_motion_deg", st.range_of_motion_deg}});
+                           {"range_of_motion_deg", st.range_of_motion_deg},
+                           {"loaded_window_flexion_deg", st.loaded_window_flexion_deg},
+                           {"activity", to_string(st.activity)}});
     }
     j["strides"] = strides;
     ordered_json ex = ordered_json::array();
@@ -198,7 +200,31 @@ ordered_json side_json(const GaitSide& s, const GaitParams& p) {
                         {"mean_peak_swing_flexion_deg", w.mean_peak_swing_flexion_deg}});
     wot["windows"] = wins;
     j["walk_over_time"] = wot;
-    j["stair_bouts"] = "not implemented";
+    // Stairs: per-activity counts and summaries, and the bouts.
+    j["stride_count_by_activity"] = {{"level", s.level_stride_count},
+                                     {"stair_ascent", s.stair_ascent.stride_count},
+                                     {"stair_descent", s.stair_descent.stride_count}};
+    ordered_json acts;
+    for (const auto& [name, a] : {std::pair{"stair_ascent", &s.stair_ascent}, std::pair{"stair_descent", &s.stair_descent}})
+        acts[name] = {{"stride_count", a->stride_count},
+                      {"stride_time_s", ms(a->stride_time_s)},
+                      {"flexion_initial_contact_deg", ms(a->flexion_initial_contact_deg)},
+                      {"peak_swing_flexion_deg", ms(a->peak_swing_flexion_deg)},
+                      {"range_of_motion_deg", ms(a->range_of_motion_deg)},
+                      {"mean_curve_deg", a->mean_curve_deg},
+                      {"sd_curve_deg", a->sd_curve_deg}};
+    j["stair_activities"] = acts;
+    ordered_json bouts = ordered_json::array();
+    for (const auto& b : s.stair_bouts)
+        bouts.push_back({{"type", to_string(b.type)},
+                         {"bout", b.bout},
+                         {"start_s", b.start_s},
+                         {"end_s", b.end_s},
+                         {"duration_s", b.end_s - b.start_s},
+                         {"stride_count", b.stride_count},
+                         {"peak_flexion_deg", b.peak_flexion_deg},
+                         {"peak_swing_flexion_deg", ms(b.peak_swing_flexion_deg)}});
+    j["stair_bouts"] = bouts;
     return j;
 }
 
@@ -221,7 +247,14 @@ void write_gait_json(const std::string& path, const GaitSide& side, const GaitSi
                        {"min_stance_percent", p.min_stance_percent},
                        {"max_stance_percent", p.max_stance_percent},
                        {"loading_response_percent", p.loading_response_percent},
-                       {"trend_window_s", p.trend_window_s}};
+                       {"trend_window_s", p.trend_window_s},
+                       {"stair_ascent_min_contact_deg", p.stair_ascent_min_contact_deg},
+                       {"stair_ascent_min_extension_deg", p.stair_ascent_min_extension_deg},
+                       {"stair_descent_max_contact_deg", p.stair_descent_max_contact_deg},
+                       {"stair_descent_min_loaded_flexion_deg", p.stair_descent_min_loaded_flexion_deg},
+                       {"stair_descent_window_start_percent", p.stair_descent_window_start_percent},
+                       {"stair_descent_window_end_percent", p.stair_descent_window_end_percent},
+                       {"min_stair_bout_strides", p.min_stair_bout_strides}};
     const ordered_json primary = side_json(side, p);
     for (const auto& [k, v] : primary.items()) j[k] = v;
     if (right) {
@@ -239,16 +272,17 @@ void write_gait_strides_csv(const std::string& path, const GaitSide& side, const
     detail::write_atomically(path, [&](std::ostream& out) {
         out << "side,bout,start_s,end_s,stride_time_s,toe_off_s,stance_percent,swing_percent,"
                "flexion_initial_contact_deg,loading_response_peak_deg,stance_min_flexion_deg,flexion_toe_off_deg,"
-               "peak_swing_flexion_deg,peak_swing_time_percent,range_of_motion_deg,excluded_reason\n";
+               "peak_swing_flexion_deg,peak_swing_time_percent,range_of_motion_deg,excluded_reason,activity\n";
         auto rows = [&](const GaitSide& s, const char* name) {
             for (const auto& st : s.strides)
-                out << fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},\n",
+                out << fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},,{}\n",
                                    name, st.bout, st.start_s, st.end_s, st.stride_time_s, st.toe_off_s,
                                    st.stance_percent, st.swing_percent, st.flexion_initial_contact_deg,
                                    st.loading_response_peak_deg, st.stance_min_flexion_deg, st.flexion_toe_off_deg,
-                                   st.peak_swing_flexion_deg, st.peak_swing_time_percent, st.range_of_motion_deg);
+                                   st.peak_swing_flexion_deg, st.peak_swing_time_percent, st.range_of_motion_deg,
+                                   to_string(st.activity));
             for (const auto& e : s.excluded)
-                out << fmt::format("{},{},{:.4f},{:.4f},{:.4f},,,,,,,,,,,{}\n", name, e.bout, e.start_s, e.end_s,
+                out << fmt::format("{},{},{:.4f},{:.4f},{:.4f},,,,,,,,,,,{},\n", name, e.bout, e.start_s, e.end_s,
                                    e.end_s - e.start_s, e.reason);
         };
         rows(side, right ? "left" : "primary");

@@ -185,6 +185,9 @@ std::vector<std::vector<double>> stride_curves(const AngleData& a, const nlohman
     for (double d : a.fused_deg) in.knee_flexion_rad.push_back(d * M_PI / 180.0);
     std::vector<std::vector<double>> out;
     for (const auto& st : side["strides"]) {
+        // The cycle figure is level walking (its mean curve is over level strides); stair strides
+        // are summarised in the stair-bout table.
+        if (st.contains("activity") && st["activity"] != "level") continue;
         const double s = st["start_s"].get<double>(), e = st["end_s"].get<double>();
         if (s < a.time_s.front() || e > a.time_s.back()) continue;  // not this angles file
         out.push_back(normalised_curve_deg(in, s, e));

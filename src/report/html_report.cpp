@@ -277,9 +277,33 @@ accepted strides with its &#177; 1 SD band, each stride faint behind it, and the
         }
         fmt::format_to(o, "<td>{}</td></tr>\n", r.typical);
     }
-    fmt::format_to(o, "</table>\n<p class=\"note\">Means and SDs (n&#8722;1) over the accepted strides, as in gait.json; "
+    fmt::format_to(o, "</table>\n<p class=\"note\">Means and SDs (n&#8722;1) over the accepted level-walking strides "
+                      "(stair strides are in the stair-bout table), as in gait.json; "
                       "definitions in docs/gait.md. Symmetry index = 100 &#183; (L &#8722; R) / (0.5 &#183; (L + R)). "
                       "Healthy-adult ranges: the normal pattern in Perry &amp; Burnfield 2010 (see the grey band).</p>\n");
+
+    // Stair bouts (gait.json stair_bouts; absent in files of older versions).
+    for (const auto& s : sides) {
+        const json& sb = at_path(*s.j, "stair_bouts");
+        if (!sb.is_array() || sb.empty()) continue;
+        const std::string side_label = s.name.empty() ? "" : (s.name == "left" ? " (left)" : " (right)");
+        fmt::format_to(o, "<h3>Stair bouts{}</h3>\n<table class=\"stairs\"><tr><th>type</th><th>from [s]</th><th>to [s]</th>"
+                          "<th>strides</th><th>peak flexion [deg]</th><th>peak swing flexion mean [deg]</th><th>SD [deg]</th></tr>\n",
+                       side_label);
+        for (std::size_t i = 0; i < sb.size(); ++i) {
+            const std::string k = fmt::format("stair_bouts.{}.", i);
+            const std::string type = sb[i].value("type", std::string());
+            fmt::format_to(o, "<tr><td data-key=\"{}{}type\">{}</td>{}{}{}{}{}{}</tr>\n", s.prefix, k,
+                           type == "stair_ascent" ? "ascent" : type == "stair_descent" ? "descent" : xml_escape(type),
+                           cell(*s.j, s.prefix, k + "start_s", 2), cell(*s.j, s.prefix, k + "end_s", 2),
+                           cell(*s.j, s.prefix, k + "stride_count", 0), cell(*s.j, s.prefix, k + "peak_flexion_deg", 1),
+                           cell(*s.j, s.prefix, k + "peak_swing_flexion_deg.mean", 1),
+                           cell(*s.j, s.prefix, k + "peak_swing_flexion_deg.sd", 1));
+        }
+        fmt::format_to(o, "</table>\n<p class=\"note\">Stair strides from the knee pattern: ascent lands flexed and "
+                          "extends under load, descent lands nearly straight and flexes under load (rule and thresholds: "
+                          "docs/gait.md).</p>\n");
+    }
 
     // Strides and exclusions.
     for (const auto& s : sides) {
@@ -287,17 +311,18 @@ accepted strides with its &#177; 1 SD band, each stride faint behind it, and the
         const json& st = (*s.j)["strides"];
         fmt::format_to(o, "<details><summary>Each accepted stride{} ({})</summary>\n<table class=\"strides\"><tr><th>#</th><th>bout</th>"
                           "<th>start [s]</th><th>stride [s]</th><th>stance [%]</th><th>IC [deg]</th><th>LR peak [deg]</th>"
-                          "<th>stance min [deg]</th><th>toe-off [deg]</th><th>peak swing [deg]</th><th>ROM [deg]</th></tr>\n",
+                          "<th>stance min [deg]</th><th>toe-off [deg]</th><th>peak swing [deg]</th><th>ROM [deg]</th><th>activity</th></tr>\n",
                        side_label, st.size());
         for (std::size_t i = 0; i < st.size(); ++i) {
             const std::string k = fmt::format("strides.{}.", i);
-            fmt::format_to(o, "<tr><td>{}</td>{}{}{}{}{}{}{}{}{}{}</tr>\n", i + 1, cell(*s.j, s.prefix, k + "bout", 0),
+            fmt::format_to(o, "<tr><td>{}</td>{}{}{}{}{}{}{}{}{}{}<td>{}</td></tr>\n", i + 1, cell(*s.j, s.prefix, k + "bout", 0),
                            cell(*s.j, s.prefix, k + "start_s", 2), cell(*s.j, s.prefix, k + "stride_time_s", 3),
                            cell(*s.j, s.prefix, k + "stance_percent", 1),
                            cell(*s.j, s.prefix, k + "flexion_initial_contact_deg", 1),
                            cell(*s.j, s.prefix, k + "loading_response_peak_deg", 1),
                            cell(*s.j, s.prefix, k + "stance_min_flexion_deg", 1), cell(*s.j, s.prefix, k + "flexion_toe_off_deg", 1),
-                           cell(*s.j, s.prefix, k + "peak_swing_flexion_deg", 1), cell(*s.j, s.prefix, k + "range_of_motion_deg", 1));
+                           cell(*s.j, s.prefix, k + "peak_swing_flexion_deg", 1), cell(*s.j, s.prefix, k + "range_of_motion_deg", 1),
+                           xml_escape(st[i].value("activity", std::string("level"))));
         }
         fmt::format_to(o, "</table></details>\n");
         const json& ex = (*s.j)["excluded_strides"];

@@ -255,15 +255,29 @@ private:
     std::array<std::vector<Sinusoid>, 3> hip_;
 };
 
+/// Normal gait knee flexion [deg] over the cycle (initial contact at phase 0).
+Fourier level_knee_curve() {
+    return periodic_curve({{0.00, 4.0}, {0.07, 12.0}, {0.15, 18.0}, {0.27, 11.0}, {0.40, 4.5},
+                           {0.50, 10.0}, {0.60, 38.0}, {0.66, 55.0}, {0.72, 62.5}, {0.80, 53.0},
+                           {0.90, 22.0}, {0.96, 6.0}},
+                          10);
+}
+
+/// Normal gait thigh (hip) flexion [deg]: 7.5 + 17.5 cos(w) + 2 sin(2w), w = 2 pi phase.
+Fourier level_hip_curve() {
+    Fourier f;
+    f.a0 = 7.5;
+    f.a = {17.5, 0.0};
+    f.b = {0.0, 2.0};
+    return f;
+}
+
 class WalkingMotion final : public Motion {
 public:
     WalkingMotion(Rng& rng, double stride_s, double start_flexion_rad)
         : stride_(stride_s), start_(start_flexion_rad) {
         // Normal gait knee flexion [deg] over the cycle (initial contact at 0).
-        knee_ = periodic_curve({{0.00, 4.0}, {0.07, 12.0}, {0.15, 18.0}, {0.27, 11.0}, {0.40, 4.5},
-                                {0.50, 10.0}, {0.60, 38.0}, {0.66, 55.0}, {0.72, 62.5}, {0.80, 53.0},
-                                {0.90, 22.0}, {0.96, 6.0}},
-                               10);
+        knee_ = level_knee_curve();
         // Slight stride-to-stride independent decoration: pelvis yaw/roll amplitudes and phases.
         yaw_amp_ = rng.uniform(3.0, 5.0) * kDeg;
         roll_amp_ = rng.uniform(2.0, 4.0) * kDeg;
@@ -276,7 +290,7 @@ public:
         const double ph = (t - kStill_s) / stride_;
         const double w = 2.0 * kPi * ph;
         const double knee_gait = knee_(ph) * kDeg;
-        const double flex_gait = (7.5 + 17.5 * std::cos(w) + 2.0 * std::sin(2.0 * w)) * kDeg;
+        const double flex_gait = (7.5 + 17.5 * std::cos(w) + 2.0 * std::sin(2.0 * w)) * kDeg;  // = level_hip_curve()
         const double abd_gait = roll_amp_ * std::sin(w + roll_phase_);
         const double rot_gait = yaw_amp_ * std::cos(w + yaw_phase_);
         const double z_still = kAnkleHeight + (kShankLength + kThighLength) * std::cos(0.5 * start_);
@@ -301,6 +315,139 @@ private:
     double stride_, start_;
     Fourier knee_;
     double yaw_amp_, roll_amp_, yaw_phase_, roll_phase_;
+};
+
+/// The stair course (simulate.hpp, SimMotion::Stairs). Curves per stride type, initial contact at
+/// phase 0, after the stair-gait kinematics of Riener, Rabuffetti & Frigo 2002 ("Stair ascent and
+/// descent at different inclinations", Gait & Posture 15(1)) and Protopapadaki et al. 2007
+/// ("Hip, knee, ankle kinematics and kinetics during stair ascent and descent in healthy young
+/// individuals", Clin Biomech 22(2)):
+/// - ascent: knee ~56 deg at contact (the foot lands on the higher step), extending under load
+///   to ~10 deg in mid/late stance, toe-off ~60-65 %, swing peak ~93 deg; hip ~60 deg at contact,
+///   ~5 deg in late stance.
+/// - descent: knee ~10 deg at contact, flexing under load through stance (the body lowers onto
+///   the step below) to ~80 deg near toe-off, swing peak ~97 deg; hip ~25 deg at contact.
+/// The hip knots are chosen with the knee's so that the shank (hip minus knee flexion) swings
+/// forward in late swing and is back at contact, as on level ground, so the shank-rate events
+/// keep their meaning.
+class StairsMotion final : public Motion {
+public:
+    static constexpr double kBlend = 0.3;          // share of a stride blending curves / velocity [-]
+    static constexpr double kLevelSpeed = 1.2;     // level walking, as WalkingMotion [m/s]
+    static constexpr double kStairForward = 0.56;  // hip forward per stair stride (2 treads of 0.28 m) [m]
+    static constexpr double kStairRise = 2 * 0.17; // hip rise per stair stride (2 risers of 0.17 m) [m]
+
+    static SimActivity activity_of(long k) {
+        if (k < 4) return SimActivity::Level;
+        if (k < 10) return SimActivity::StairAscent;
+        if (k < 14) return SimActivity::Level;
+        if (k < 20) return SimActivity::StairDescent;
+        return SimActivity::Level;
+    }
+
+    StairsMotion(Rng& rng, double stride_s, double start_flexion_rad, double duration_s)
+        : stride_(stride_s), start_(start_flexion_rad) {
+        knee_[0] = level_knee_curve();
+        hip_[0] = level_hip_curve();
+        knee_[1] = periodic_curve({{0.00, 56.0}, {0.10, 51.0}, {0.25, 32.0}, {0.40, 14.0}, {0.50, 10.0},
+                                   {0.58, 18.0}, {0.65, 42.0}, {0.72, 72.0}, {0.80, 92.0}, {0.88, 84.0},
+                                   {0.95, 64.0}},
+                                  10);
+        // Hip = knee + shank angle, the shank angle peaking at contact (5 deg) and falling through
+        // stance (-7 deg at 50 %), fastest near toe-off (~60 %), lowest (-40 deg) in mid-swing.
+        hip_[1] = periodic_curve({{0.00, 61.0}, {0.10, 51.0}, {0.25, 27.0}, {0.40, 8.0}, {0.50, 3.0},
+                                  {0.58, 0.0}, {0.65, 10.0}, {0.72, 32.0}, {0.80, 54.0}, {0.88, 66.0},
+                                  {0.95, 65.0}},
+                                 10);
+        knee_[2] = periodic_curve({{0.00, 10.0}, {0.10, 17.0}, {0.25, 25.0}, {0.40, 38.0}, {0.50, 52.0},
+                                   {0.60, 80.0}, {0.68, 96.0}, {0.76, 92.0}, {0.86, 55.0}, {0.94, 18.0}},
+                                  10);
+        hip_[2] = periodic_curve({{0.00, 25.0}, {0.12, 22.0}, {0.30, 18.0}, {0.45, 18.0}, {0.55, 22.0},
+                                  {0.65, 30.0}, {0.75, 38.0}, {0.87, 36.0}, {0.95, 28.0}},
+                                 10);
+        // The same decoration as WalkingMotion (same draws).
+        yaw_amp_ = rng.uniform(3.0, 5.0) * kDeg;
+        roll_amp_ = rng.uniform(2.0, 4.0) * kDeg;
+        yaw_phase_ = rng.uniform(-0.3, 0.3);
+        roll_phase_ = rng.uniform(-0.3, 0.3);
+        // Hip position at each stride start from stride 2 on (after the start ramp), integrating
+        // the blended velocity analytically.
+        const long strides = static_cast<long>(std::ceil(std::max(duration_s, 0.0) / stride_)) + 4;
+        x0_.assign(static_cast<std::size_t>(strides) + 1, 0.0);
+        z0_.assign(static_cast<std::size_t>(strides) + 1, 0.0);
+        x0_[2] = kLevelSpeed * stride_;  // the ramp's distance: 1.2 m/s * 2 strides * step_integral(1) = 1/2
+        for (long k = 0; k < strides; ++k) {
+            const auto i = static_cast<std::size_t>(k);
+            if (k >= 2) x0_[i + 1] = x0_[i] + advance(vx(activity_of(k - 1)), vx(activity_of(k)), stride_);
+            z0_[i + 1] = z0_[i] + advance(vz(activity_of(k - 1)), vz(activity_of(k)), stride_);
+        }
+    }
+
+    Pose at(double t) const override {
+        const double ramp_s = 2.0 * stride_;
+        const double u = (t - kStill_s) / ramp_s, s = step(u);
+        const double ph = (t - kStill_s) / stride_;
+        const double w = 2.0 * kPi * ph;
+        const long k = std::clamp(static_cast<long>(std::floor(ph)), 0L, static_cast<long>(x0_.size()) - 2);
+        const double tau = t - (kStill_s + static_cast<double>(k) * stride_);
+        const SimActivity prev = activity_of(k - 1), cur = activity_of(k), next = activity_of(k + 1);
+        // Curves: late swing blends into the next stride's (the foot reaches the step flexed).
+        const double b = step((tau - (1.0 - kBlend) * stride_) / (kBlend * stride_));
+        auto blend = [&](const std::array<Fourier, 3>& c) {
+            return ((1.0 - b) * c[index(cur)](ph) + b * c[index(next)](ph)) * kDeg;
+        };
+        const double knee_gait = blend(knee_), flex_gait = blend(hip_);
+        const double abd_gait = roll_amp_ * std::sin(w + roll_phase_);
+        const double rot_gait = yaw_amp_ * std::cos(w + yaw_phase_);
+        const double z_still = kAnkleHeight + (kShankLength + kThighLength) * std::cos(0.5 * start_);
+        const double z_gait = 0.94 - 0.025 * std::cos(2.0 * w - 4.0 * kPi * 0.05) +
+                              z0_[static_cast<std::size_t>(k)] + position(vz(prev), vz(cur), tau);
+        const double y_gait = 0.02 * std::sin(w);
+        const double theta = (1.0 - s) * start_ + s * knee_gait;
+        const double flex = (1.0 - s) * 0.5 * start_ + s * flex_gait;
+        const double x = k < 2 ? kLevelSpeed * ramp_s * step_integral(u)
+                               : x0_[static_cast<std::size_t>(k)] + position(vx(prev), vx(cur), tau);
+        const Vector3d hip(x, s * y_gait, (1.0 - s) * z_still + s * z_gait);
+        return {hip, thigh_rotation(flex, s * abd_gait, s * rot_gait), theta};
+    }
+
+    std::vector<double> heel_strikes(double duration_s) const {
+        std::vector<double> out;
+        for (int k = 2;; ++k) {
+            const double t = kStill_s + k * stride_;
+            if (t > duration_s + 1e-9) break;
+            out.push_back(t);
+        }
+        return out;
+    }
+
+    std::vector<SimStride> strides(double duration_s) const {
+        std::vector<SimStride> out;
+        const auto hs = heel_strikes(duration_s);
+        for (std::size_t i = 0; i + 1 < hs.size(); ++i) {
+            const long k = static_cast<long>(i) + 2;
+            out.push_back({hs[i], hs[i + 1], activity_of(k), activity_of(k + 1) != activity_of(k)});
+        }
+        return out;
+    }
+
+private:
+    static std::size_t index(SimActivity a) { return static_cast<std::size_t>(a); }
+    double vx(SimActivity a) const { return a == SimActivity::Level ? kLevelSpeed : kStairForward / stride_; }
+    double vz(SimActivity a) const {
+        return a == SimActivity::StairAscent ? kStairRise / stride_ : a == SimActivity::StairDescent ? -kStairRise / stride_ : 0.0;
+    }
+    // Distance tau into a stride whose velocity blends from v0 to v1 over its first kBlend [m].
+    double position(double v0, double v1, double tau) const {
+        const double tb = kBlend * stride_;
+        return v0 * tau + (v1 - v0) * tb * step_integral(tau / tb);
+    }
+    double advance(double v0, double v1, double len) const { return position(v0, v1, len); }
+
+    double stride_, start_;
+    std::array<Fourier, 3> knee_, hip_;  // by SimActivity
+    double yaw_amp_, roll_amp_, yaw_phase_, roll_phase_;
+    std::vector<double> x0_, z0_;  // hip x and height offset at each stride start [m]
 };
 
 class SitToStandMotion final : public Motion {
@@ -420,6 +567,7 @@ const char* motion_name(SimMotion m) {
     case SimMotion::Walking: return "walking";
     case SimMotion::SitToStand: return "sit_to_stand";
     case SimMotion::StaticHold: return "static_hold";
+    case SimMotion::Stairs: return "stairs";
     }
     return "?";
 }
@@ -431,6 +579,15 @@ Vector3d body_rate(const Matrix3d& before, const Matrix3d& after, double two_h) 
 }
 
 }  // namespace
+
+const char* to_string(SimActivity a) {
+    switch (a) {
+    case SimActivity::Level: return "level";
+    case SimActivity::StairAscent: return "stair_ascent";
+    case SimActivity::StairDescent: return "stair_descent";
+    }
+    return "?";
+}
 
 SimResult simulate(const SimConfig& config) {
     check_config(config);
@@ -449,6 +606,16 @@ SimResult simulate(const SimConfig& config) {
     case SimMotion::Walking: {
         auto w = std::make_unique<WalkingMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kDeg);
         truth.heel_strike_s = w->heel_strikes(static_cast<double>(n - 1) * dt);
+        for (std::size_t i = 0; i + 1 < truth.heel_strike_s.size(); ++i)
+            truth.strides.push_back({truth.heel_strike_s[i], truth.heel_strike_s[i + 1], SimActivity::Level, false});
+        motion = std::move(w);
+        break;
+    }
+    case SimMotion::Stairs: {
+        const double last_s = static_cast<double>(n - 1) * dt;
+        auto w = std::make_unique<StairsMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kDeg, last_s + 1.0);
+        truth.heel_strike_s = w->heel_strikes(last_s);
+        truth.strides = w->strides(last_s);
         motion = std::move(w);
         break;
     }
@@ -572,6 +739,11 @@ void write_simulation(const SimResult& sim, const std::string& prefix) {
     j["noise_seed"] = c.noise_seed;
     j["heel_strike_s"] = t.heel_strike_s;
     j["stand_up_s"] = t.stand_up_s;
+    nlohmann::json strides = nlohmann::json::array();
+    for (const auto& st : t.strides)
+        strides.push_back({{"start_s", st.start_s}, {"end_s", st.end_s}, {"activity", to_string(st.activity)},
+                           {"transition", st.transition}});
+    j["strides"] = strides;
     j["start_flexion_deg"] = c.start_flexion_deg;
     j["hold_flexion_deg"] = c.hold_flexion_deg;
     j["stride_time_s"] = c.stride_time_s;
