@@ -10,6 +10,8 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build-fuzz}"; secs="${2:-600}"; shift 2 2>/dev/null || shift $#
 targets=("$@"); ((${#targets[@]})) || targets=(fuzz_xsens_text fuzz_read_imu fuzz_mtb fuzz_calibrate_angle fuzz_apdm_h5)
 shared="${KNEEIMU_SHARED_DIR:-$here/../shared}/data"
+# libhdf5 leaks inside itself on some corrupted files (see the file): not findings of ours.
+export LSAN_OPTIONS="suppressions=$here/scripts/lsan.supp:print_suppressions=0"
 
 seed() {  # seed TARGET FILE... : copies (the first 64 KiB of) each file into the corpus
     local t="$1"; shift

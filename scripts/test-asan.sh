@@ -12,6 +12,7 @@ scripts/setup.sh build
 # user-error exit 1 (tests/test_bad_input.cpp checks that too). No test is excluded.
 export ASAN_OPTIONS="exitcode=86:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"  # libhdf5's own leaks
 jobs=$(( $(nproc) < 2 ? $(nproc) : 2 ))
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKNEEIMU_SANITIZE=address,undefined \
       -DKNEEIMU_BUILD_BENCH=OFF >/dev/null

@@ -11,6 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include "kneeimu/angle.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
@@ -312,6 +314,64 @@ TEST_F(AnglesCsv, RoundTripAndSplitAtGaps) {
     for (std::size_t k = 0; k < t.in.size(); k += 97) {
         EXPECT_NEAR(tracks[0].knee_flexion_rad[k], t.in.knee_flexion_rad[k], 1e-4 / kDeg);
         EXPECT_NEAR(tracks[1].shank_rate_rad_s[k], t.in.shank_rate_rad_s[k], 1e-3 / kDeg);
+    }
+}
+
+// Both knees: the right knee stiffer (the simulator's gait knee curve x 0.8), each leg with its own
+// mounting and calibration. The symmetry indices of gait.json against the ones the truth gives.
+TEST_F(AnglesCsv, TwoKneesSymmetryIndicesAgainstTruth) {
+    SimConfig lc = sim_config(SimMotion::Walking, 30.0, SimMounting::Random, 5, 11);
+    SimConfig rc = sim_config(SimMotion::Walking, 30.0, SimMounting::Random, 6, 12);
+    rc.knee_motion_scale = 0.8;
+    const Trial l = run_trial(lc, calibration_for(SimMounting::Random, 5));
+    const Trial r = run_trial(rc, calibration_for(SimMounting::Random, 6));
+    const GaitSide gl = analyse_gait({l.in}), gr = analyse_gait({r.in});
+    // Truth per leg: mean over its strides (heel strike to heel strike) of the peak and the range.
+    auto truth_of = [](const SimTruth& tr, double& peak, double& rom, double& stride) {
+        const auto& hs = tr.heel_strike_s;
+        double p = 0, m = 0;
+        for (std::size_t i = 0; i + 1 < hs.size(); ++i) {
+            double mx = -1e9, mn = 1e9;
+            for (std::size_t k = 0; k < tr.time_s.size(); ++k)
+                if (tr.time_s[k] >= hs[i] && tr.time_s[k] <= hs[i + 1]) {
+                    mx = std::max(mx, tr.knee_flexion_rad[k] * kDeg);
+                    mn = std::min(mn, tr.knee_flexion_rad[k] * kDeg);
+                }
+            p += mx;
+            m += mx - mn;
+        }
+        const double n = static_cast<double>(hs.size() - 1);
+        peak = p / n;
+        rom = m / n;
+        stride = (hs.back() - hs.front()) / n;
+    };
+    double lp, lr, ls, rp, rr, rs;
+    truth_of(l.sim.truth, lp, lr, ls);
+    truth_of(r.sim.truth, rp, rr, rs);
+    ASSERT_NEAR(rp / lp, 0.8, 0.02);  // the stiffer knee is there
+    const std::string g = (dir / "gait2.json").string();
+    write_gait_json(g, gl, &gr);
+    std::ifstream js(g);
+    const auto j = nlohmann::json::parse(js);
+    const auto& si = j.at("symmetry_index_percent");
+    const double want_peak = symmetry_index_percent(lp, rp), want_rom = symmetry_index_percent(lr, rr);
+    std::printf("[ figures  ] two knees: peak swing %.1f / %.1f deg (truth %.1f / %.1f), symmetry index %.2f %% "
+                "(truth %.2f %%); range of motion %.2f %% (truth %.2f %%); stride time %.2f %%\n",
+                gl.peak_swing_flexion_deg.mean, gr.peak_swing_flexion_deg.mean, lp, rp,
+                si.at("peak_swing_flexion").get<double>(), want_peak, si.at("range_of_motion").get<double>(), want_rom,
+                si.at("stride_time").get<double>());
+    EXPECT_GT(want_peak, 20.0);
+    EXPECT_NEAR(si.at("peak_swing_flexion").get<double>(), want_peak, 1.0);
+    EXPECT_NEAR(si.at("range_of_motion").get<double>(), want_rom, 1.5);
+    EXPECT_NEAR(si.at("stride_time").get<double>(), symmetry_index_percent(ls, rs), 0.5);
+    // Top level: the left leg. On each leg every complete truth stride is found, once (the truth
+    // lists heel strikes after the 2-stride start ramp; a ramp stride may be found before them).
+    for (const auto* leg : {&j, &j.at("right")}) {
+        const auto& tr = (leg == &j ? l : r).sim.truth.heel_strike_s;
+        int found = 0;
+        for (const auto& st : leg->at("strides"))
+            found += st.at("start_s").get<double>() > tr.front() - 0.05 ? 1 : 0;
+        EXPECT_EQ(found, static_cast<int>(tr.size()) - 1) << (leg == &j ? "left" : "right");
     }
 }
 

@@ -340,8 +340,8 @@ std::vector<double> normalised_curve_deg(const GaitInput& in, double start_s, do
 /// Symmetry index 100 * (L - R) / (0.5 * (L + R)) [%].
 double symmetry_index_percent(double left, double right);
 
-/// gait.json (atomic). `right` may be null; with both sides the JSON holds "left", "right" and
-/// "symmetry_index_percent".
+/// gait.json (atomic). `right` may be null; with both sides the top level holds `side` (the left
+/// leg), "right" the other and "symmetry_index_percent" compares them (docs/gait.md).
 void write_gait_json(const std::string& path, const GaitSide& side, const GaitSide* right = nullptr,
                      const GaitParams& params = {});
 /// Strides as CSV, one row per stride (accepted and excluded, with the reason) (atomic).

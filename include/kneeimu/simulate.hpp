@@ -74,7 +74,8 @@ struct SimConfig {
     /// Calibration: scale of the thigh's rotation and the hip's travel (0 = the thigh stays still
     /// while the shank swings) [-].
     double thigh_motion_scale = 1.0;
-    /// Calibration: scale of the knee's bending (0 = the leg moves as one rigid piece) [-].
+    /// Calibration: scale of the knee's bending (0 = the leg moves as one rigid piece); Walking:
+    /// scale of the gait knee curve (e.g. 0.8: a stiffer knee, peak swing 50 instead of 62.5 deg) [-].
     double knee_motion_scale = 1.0;
     std::uint16_t first_counter = 65000;    ///< PacketCounter of the first sample (tests wrap-around)
 };

@@ -84,16 +84,28 @@ std::vector<GaitInput> read_angles_csv(const std::string& path) {
         }
     }
     if (t.size() < 2) throw Error(path, fmt::format("{} data rows; at least 2 needed", t.size()));
-    std::vector<double> dt;
-    for (std::size_t k = 1; k < t.size(); ++k) dt.push_back(t[k] - t[k - 1]);
-    std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
-    const double period = dt[dt.size() / 2];
+    double period = 0.0;
+    {
+        std::vector<double> dt;
+        dt.reserve(t.size() - 1);
+        for (std::size_t k = 1; k < t.size(); ++k) dt.push_back(t[k] - t[k - 1]);
+        std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+        period = dt[dt.size() / 2];
+    }
     std::vector<GaitInput> tracks;
     std::size_t a = 0;
     for (std::size_t k = 1; k <= t.size(); ++k) {
         if (k < t.size() && t[k] - t[k - 1] <= 1.5 * period) continue;
         GaitInput in;
         in.rate_hz = 1.0 / period;
+        if (a == 0 && k == t.size()) {  // one track (the usual case): no copy of a long trial
+            in.time_s = std::move(t);
+            in.knee_flexion_rad = std::move(fl);
+            in.shank_rate_rad_s = std::move(rt);
+            in.flags = std::move(flags);
+            tracks.push_back(std::move(in));
+            break;
+        }
         in.time_s.assign(t.begin() + static_cast<std::ptrdiff_t>(a), t.begin() + static_cast<std::ptrdiff_t>(k));
         in.knee_flexion_rad.assign(fl.begin() + static_cast<std::ptrdiff_t>(a), fl.begin() + static_cast<std::ptrdiff_t>(k));
         in.shank_rate_rad_s.assign(rt.begin() + static_cast<std::ptrdiff_t>(a), rt.begin() + static_cast<std::ptrdiff_t>(k));

@@ -274,8 +274,8 @@ Fourier level_hip_curve() {
 
 class WalkingMotion final : public Motion {
 public:
-    WalkingMotion(Rng& rng, double stride_s, double start_flexion_rad)
-        : stride_(stride_s), start_(start_flexion_rad) {
+    WalkingMotion(Rng& rng, double stride_s, double start_flexion_rad, double knee_scale = 1.0)
+        : stride_(stride_s), start_(start_flexion_rad), knee_scale_(knee_scale) {
         // Normal gait knee flexion [deg] over the cycle (initial contact at 0).
         knee_ = level_knee_curve();
         // Slight stride-to-stride independent decoration: pelvis yaw/roll amplitudes and phases.
@@ -289,7 +289,7 @@ public:
         const double u = (t - kStill_s) / ramp_s, s = step(u);
         const double ph = (t - kStill_s) / stride_;
         const double w = 2.0 * kPi * ph;
-        const double knee_gait = knee_(ph) * kDeg;
+        const double knee_gait = knee_scale_ * knee_(ph) * kDeg;
         const double flex_gait = (7.5 + 17.5 * std::cos(w) + 2.0 * std::sin(2.0 * w)) * kDeg;  // = level_hip_curve()
         const double abd_gait = roll_amp_ * std::sin(w + roll_phase_);
         const double rot_gait = yaw_amp_ * std::cos(w + yaw_phase_);
@@ -312,7 +312,7 @@ public:
     }
 
 private:
-    double stride_, start_;
+    double stride_, start_, knee_scale_;
     Fourier knee_;
     double yaw_amp_, roll_amp_, yaw_phase_, roll_phase_;
 };
@@ -604,7 +604,8 @@ SimResult simulate(const SimConfig& config) {
         motion = std::make_unique<CalibrationMotion>(motion_rng, config.thigh_motion_scale, config.knee_motion_scale);
         break;
     case SimMotion::Walking: {
-        auto w = std::make_unique<WalkingMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kDeg);
+        auto w = std::make_unique<WalkingMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kDeg,
+                                                 config.knee_motion_scale);
         truth.heel_strike_s = w->heel_strikes(static_cast<double>(n - 1) * dt);
         for (std::size_t i = 0; i + 1 < truth.heel_strike_s.size(); ++i)
             truth.strides.push_back({truth.heel_strike_s[i], truth.heel_strike_s[i + 1], SimActivity::Level, false});
