@@ -15,7 +15,7 @@ target_link_libraries(bench_stream PRIVATE kneeimu::stream kneeimu::simulate ben
 target_compile_definitions(bench_stream PRIVATE KNEEIMU_CLI="$<TARGET_FILE:kneeimu_cli>")
 add_dependencies(bench_stream kneeimu_cli)
 
-# Large input (issue 8): time and peak RSS of read -> align -> calibrate -> angle on a generated
+# Large input (issue 8): time and peak RSS of the streamed calibrate -> angle path and of gait on a generated
 # 24-hour recording (run by hand: build/bench/bench_large [--hours H]; ~1.1 GB of temp files).
 add_executable(bench_large bench_large.cpp)
 target_link_libraries(bench_large PRIVATE kneeimu::kneeimu fmt::fmt)
