@@ -39,8 +39,16 @@ std::vector<double> read_doubles(hid_t group, const char* name, std::vector<hsiz
     if (rank < 1 || rank > 2) throw Error(where, fmt::format("dataset {} has rank {}, expected 1 or 2", name, rank));
     dims.assign(static_cast<std::size_t>(rank), 0);
     H5Sget_simple_extent_dims(sp.id, dims.data(), nullptr);
+    // A corrupted dataspace can claim any size: the values must fit in what the file stores
+    // (deflate expands a byte into at most ~130 doubles; 1024 leaves room), else it is no data.
     std::size_t n = 1;
-    for (auto d : dims) n *= static_cast<std::size_t>(d);
+    for (auto d : dims)
+        if (__builtin_mul_overflow(n, static_cast<std::size_t>(d), &n))
+            throw Error(where, fmt::format("dataset {} claims more values than can exist: corrupted file", name));
+    const hsize_t stored = H5Dget_storage_size(ds.id);
+    if (n > (std::size_t{1} << 16) && n / 1024 > stored)
+        throw Error(where, fmt::format("dataset {} claims {} values in {} bytes of storage: corrupted file", name, n,
+                                       static_cast<unsigned long long>(stored)));
     std::vector<double> v(n);
     if (n > 0 && H5Dread(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
         throw Error(where, fmt::format("cannot read dataset {} as numbers", name));
