@@ -57,15 +57,8 @@ AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const Kn
                 run.segments.push_back(ch.segment);
                 kept_angles.push_back(angles);
             } else {
-                auto& s = run.segments.back();
-                const auto& c = ch.segment;
-                auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
-                cat(s.thigh_acc_m_s2, c.thigh_acc_m_s2);
-                cat(s.thigh_gyr_rad_s, c.thigh_gyr_rad_s);
-                cat(s.shank_acc_m_s2, c.shank_acc_m_s2);
-                cat(s.shank_gyr_rad_s, c.shank_gyr_rad_s);
-                cat(s.flags, c.flags);
-                cat(kept_angles.back(), angles);
+                append_segment(run.segments.back(), ch.segment);
+                kept_angles.back().insert(kept_angles.back().end(), angles.begin(), angles.end());
             }
         }
         return true;

@@ -34,7 +34,10 @@ for t in "${targets[@]}"; do
         fuzz_calibrate_angle) ;;
     esac
     echo "fuzz: $t for ${secs}s ($(ls "$build/corpus/$t" | wc -l) seeds)"
-    ( cd "$build/findings/$t" && nice -n 10 "$build/fuzz/$t" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 \
+    # calibrate+angle: its slowest inputs take ~1-2 s of CPU under ASan (a Ceres fit on noise), which
+    # a loaded 2-core machine stretched past 10 s of wall time (a false "timeout" on 2026-12-16).
+    timeout=10; [ "$t" = fuzz_calibrate_angle ] && timeout=30
+    ( cd "$build/findings/$t" && nice -n 10 "$build/fuzz/$t" -max_total_time="$secs" -rss_limit_mb=2048 -timeout="$timeout" \
         -max_len=16384 -print_final_stats=1 "$build/corpus/$t" ) > "$build/fuzz-$t.log" 2>&1
     echo "fuzz: $t exit $? ; $(grep -E '^(#[0-9]+.*DONE|stat::number_of_executed_units|stat::peak_rss)' "$build/fuzz-$t.log" | tr '\n' ' ')"
 done

@@ -82,12 +82,7 @@ Outcome streamed(const ImuRecording& t, const ImuRecording& s, const AlignOption
                 const auto& b = ch.segment;
                 EXPECT_EQ(b.first_counter, a.first_counter + static_cast<std::int64_t>(a.size()));
                 EXPECT_NEAR(b.t0_s, a.time_s(a.size()), 1e-9);
-                auto cat = [](auto& x, const auto& y) { x.insert(x.end(), y.begin(), y.end()); };
-                cat(a.thigh_acc_m_s2, b.thigh_acc_m_s2);
-                cat(a.thigh_gyr_rad_s, b.thigh_gyr_rad_s);
-                cat(a.shank_acc_m_s2, b.shank_acc_m_s2);
-                cat(a.shank_gyr_rad_s, b.shank_gyr_rad_s);
-                cat(a.flags, b.flags);
+                append_segment(a, b);
             }
         }
     } catch (const Error& e) {

@@ -57,6 +57,10 @@ struct AlignedSegment {
 std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
                                   const AlignOptions& options = {});
 
+/// Appends `more` (which starts one sample period after `to` ends, e.g. an AlignedChunk that
+/// continues) to `to`.
+void append_segment(AlignedSegment& to, const AlignedSegment& more);
+
 /// A part of the aligned recording handed out by AlignStream.
 struct AlignedChunk {
     AlignedSegment segment;

@@ -55,6 +55,15 @@ bool finite_row(const ImuRecording& r, std::size_t i) { return r.acc_m_s2[i].all
 
 }  // namespace
 
+void append_segment(AlignedSegment& to, const AlignedSegment& more) {
+    auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
+    cat(to.thigh_acc_m_s2, more.thigh_acc_m_s2);
+    cat(to.thigh_gyr_rad_s, more.thigh_gyr_rad_s);
+    cat(to.shank_acc_m_s2, more.shank_acc_m_s2);
+    cat(to.shank_gyr_rad_s, more.shank_gyr_rad_s);
+    cat(to.flags, more.flags);
+}
+
 AlignStream::AlignStream(ImuRowSource& thigh, ImuRowSource& shank, const AlignOptions& options,
                          std::size_t chunk_samples)
     : src_{&thigh, &shank}, options_(options), chunk_(std::max<std::size_t>(chunk_samples, 16)) {

@@ -90,11 +90,19 @@ MultiRead read_apdm_h5_devices(const std::string& path, const ReadOptions& o) {
         throw Error(path, "HDF5 file without a /Sensors group: not an APDM Opal .h5");
     H5Handle sensors(H5Gopen2(file.id, "Sensors", H5P_DEFAULT), H5Gclose);
     H5G_info_t info;
-    H5Gget_info(sensors.id, &info);
+    if (sensors.id < 0 || H5Gget_info(sensors.id, &info) < 0) throw Error(path, "cannot read the /Sensors group");
+    // A corrupted group can claim any number of links (each then fails slowly): an Opal set has
+    // at most a few dozen sensors.
+    constexpr hsize_t kMaxSensors = 1024;
+    if (info.nlinks > kMaxSensors)
+        throw Error(path, fmt::format("/Sensors claims {} entries (at most {} expected): corrupted file",
+                                      static_cast<unsigned long long>(info.nlinks), kMaxSensors));
     MultiRead out;
     for (hsize_t i = 0; i < info.nlinks; ++i) {
         char name[256] = {0};
-        H5Lget_name_by_idx(sensors.id, ".", H5_INDEX_NAME, H5_ITER_INC, i, name, sizeof name, H5P_DEFAULT);
+        if (H5Lget_name_by_idx(sensors.id, ".", H5_INDEX_NAME, H5_ITER_INC, i, name, sizeof name, H5P_DEFAULT) < 0)
+            throw Error(path, fmt::format("cannot read the name of entry {} of /Sensors: corrupted file",
+                                          static_cast<unsigned long long>(i)));
         const std::string where = fmt::format("{}:/Sensors/{}", path, name);
         H5Handle s(H5Gopen2(sensors.id, name, H5P_DEFAULT), H5Gclose);
         if (s.id < 0) continue;

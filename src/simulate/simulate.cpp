@@ -272,6 +272,17 @@ Fourier level_hip_curve() {
     return f;
 }
 
+/// Heel strikes of a gait that starts with a 2-stride ramp at kStill_s: every stride from the third on.
+std::vector<double> heel_strikes_after_ramp(double stride_s, double duration_s) {
+    std::vector<double> out;
+    for (int k = 2;; ++k) {
+        const double t = kStill_s + k * stride_s;
+        if (t > duration_s + 1e-9) break;
+        out.push_back(t);
+    }
+    return out;
+}
+
 class WalkingMotion final : public Motion {
 public:
     WalkingMotion(Rng& rng, double stride_s, double start_flexion_rad, double knee_scale = 1.0)
@@ -301,15 +312,7 @@ public:
         const Vector3d hip(1.2 * ramp_s * step_integral(u), s * y_gait, (1.0 - s) * z_still + s * z_gait);
         return {hip, thigh_rotation(flex, s * abd_gait, s * rot_gait), theta};
     }
-    std::vector<double> heel_strikes(double duration_s) const {
-        std::vector<double> out;
-        for (int k = 2;; ++k) {
-            const double t = kStill_s + k * stride_;
-            if (t > duration_s + 1e-9) break;
-            out.push_back(t);
-        }
-        return out;
-    }
+    std::vector<double> heel_strikes(double duration_s) const { return heel_strikes_after_ramp(stride_, duration_s); }
 
 private:
     double stride_, start_, knee_scale_;
@@ -411,15 +414,7 @@ public:
         return {hip, thigh_rotation(flex, s * abd_gait, s * rot_gait), theta};
     }
 
-    std::vector<double> heel_strikes(double duration_s) const {
-        std::vector<double> out;
-        for (int k = 2;; ++k) {
-            const double t = kStill_s + k * stride_;
-            if (t > duration_s + 1e-9) break;
-            out.push_back(t);
-        }
-        return out;
-    }
+    std::vector<double> heel_strikes(double duration_s) const { return heel_strikes_after_ramp(stride_, duration_s); }
 
     std::vector<SimStride> strides(double duration_s) const {
         std::vector<SimStride> out;
