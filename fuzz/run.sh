@@ -12,6 +12,9 @@ targets=("$@"); ((${#targets[@]})) || targets=(fuzz_xsens_text fuzz_read_imu fuz
 shared="${KNEEIMU_SHARED_DIR:-$here/../shared}/data"
 # libhdf5 leaks inside itself on some corrupted files (see the file): not findings of ours.
 export LSAN_OPTIONS="suppressions=$here/scripts/lsan.supp:print_suppressions=0"
+# A huge malloc returns NULL, as in production (libhdf5 asks for 172 GB on some corrupted headers
+# and handles NULL); our own code would then throw std::bad_alloc, which the targets report.
+export ASAN_OPTIONS="allocator_may_return_null=1"
 
 seed() {  # seed TARGET FILE... : copies (the first 64 KiB of) each file into the corpus
     local t="$1"; shift

@@ -10,7 +10,9 @@ scripts/setup.sh build
 # enough to stay within CI's time, with line numbers in the reports. No benchmarks (not run by ctest).
 # UBSan findings abort (-fno-sanitize-recover); ASan exits 86 so a report is never taken for a
 # user-error exit 1 (tests/test_bad_input.cpp checks that too). No test is excluded.
-export ASAN_OPTIONS="exitcode=86:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
+# allocator_may_return_null: a huge malloc returns NULL as it does in production (libhdf5 asks for
+# 172 GB on tests/bad_input/h5_header_claims_172gb.h5 and handles NULL) instead of aborting.
+export ASAN_OPTIONS="exitcode=86:detect_leaks=1:strict_string_checks=1:check_initialization_order=1:allocator_may_return_null=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"  # libhdf5's own leaks
 jobs=$(( $(nproc) < 2 ? $(nproc) : 2 ))
