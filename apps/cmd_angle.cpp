@@ -28,10 +28,6 @@ AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const Kn
     keep = keep || mot;  // the .mot writer needs the whole trial
     PairSources src = open_pair(in);
     AlignStream stream(*src.thigh, *src.shank, src.align);
-    if (cal.rate_hz > 0 && std::abs(stream.rate_hz() - cal.rate_hz) > 0.01 * cal.rate_hz) {
-        fmt::print(stderr, "kneeimu: note: trial at {:.1f} Hz, calibration recorded at {:.1f} Hz\n",
-                   stream.rate_hz(), cal.rate_hz);
-    }
     KneeAngleEstimator est(cal, stream.rate_hz(), params);
     AngleRun run;
     std::vector<std::vector<KneeAngleSample>> kept_angles;
@@ -72,6 +68,11 @@ AngleRun run_angle(const InputOptions& in, const std::string& cal_path, const Kn
     for (std::size_t i = 0; i < run.segments.size(); ++i)
         run.tracks.push_back({&run.segments[i], std::move(kept_angles[i])});
     if (mot) write_angles_mot(out, run.tracks, g_mot_side);  // OpenSim, flexion negative
+    // After the output is written: a file that turns out bad halfway gives its one error line only.
+    if (cal.rate_hz > 0 && std::abs(stream.rate_hz() - cal.rate_hz) > 0.01 * cal.rate_hz) {
+        fmt::print(stderr, "kneeimu: note: trial at {:.1f} Hz, calibration recorded at {:.1f} Hz\n",
+                   stream.rate_hz(), cal.rate_hz);
+    }
     fmt::print("angles written to {}: {} samples in {} segment(s); {} lost packets and {} bad values "
                "interpolated; {} samples gyroscope-only\n",
                out, n, segments, lost, bad, acc_undef);

@@ -209,6 +209,24 @@ TEST_F(BadInput, DataFilesAngle) {
     }
 }
 
+// A trial at another rate than the calibration (a note is printed on success) whose shank file
+// turns bad after the first chunk has been read: still exactly one stderr line, nothing written.
+TEST_F(BadInput, BadRowLateInATrialAtAnotherRate) {
+    make_good();
+    const fs::path w = dir / "good" / "w50";
+    const CliRun r = cli("simulate --motion walking --duration 400 --rate 50 -o " + q(w.string()), dir);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const fs::path t = dir / "good" / "w50_thigh.txt", s = dir / "good" / "w50_shank.txt";
+    std::string text = slurp(s);
+    std::size_t pos = 0;
+    for (int k = 0; k < 19000; ++k) pos = text.find('\n', pos) + 1;  // past the first 16384-sample chunk
+    text.insert(pos, "not\ta\trow\n");
+    std::ofstream(s, std::ios::binary) << text;
+    const std::string out = q((dir / "out" / "a.csv").string());
+    check("angle --calibration " + q(cal) + " --thigh " + q(t.string()) + " --shank " + q(s.string()) + " -o " + out,
+          true, "w50_shank.txt:", {t, s, fs::path(cal)}, "angle, bad row at line 19001 of a 50 Hz shank");
+}
+
 TEST_F(BadInput, DataFilesInfo) {
     for (const auto& c : cases()) {
         if (c.role != "data") continue;

@@ -1,6 +1,7 @@
 // Reading stage: APDM Opal HDF5 (.h5) files, through the HDF5 C API.
 // Layout: /Sensors/<ID>/Accelerometer (N x 3, m/s^2), /Sensors/<ID>/Gyroscope (N x 3, rad/s),
 // /Sensors/<ID>/Time (N, microseconds), /Sensors/<ID>/Configuration with attribute "Label 0".
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -49,6 +50,23 @@ std::vector<double> read_doubles(hid_t group, const char* name, std::vector<hsiz
     if (n > (std::size_t{1} << 16) && n / 1024 > stored)
         throw Error(where, fmt::format("dataset {} claims {} values in {} bytes of storage: corrupted file", name, n,
                                        static_cast<unsigned long long>(stored)));
+    // What libhdf5 allocates to read comes from the file too: the element type (converted to double)
+    // and, for a chunked dataset, the chunk. APDM writes 8-byte numbers in small chunks; anything
+    // far off is a corrupted file (a fuzzed one made libhdf5 allocate 4 GB for a 9 KB file).
+    H5Handle ty(H5Dget_type(ds.id), H5Tclose);
+    const H5T_class_t cls = ty.id < 0 ? H5T_NO_CLASS : H5Tget_class(ty.id);
+    const std::size_t type_size = ty.id < 0 ? 0 : H5Tget_size(ty.id);
+    if ((cls != H5T_FLOAT && cls != H5T_INTEGER) || type_size == 0 || type_size > 8)
+        throw Error(where, fmt::format("dataset {} does not hold numbers of at most 8 bytes: corrupted file", name));
+    H5Handle plist(H5Dget_create_plist(ds.id), H5Pclose);
+    if (plist.id >= 0 && H5Pget_layout(plist.id) == H5D_CHUNKED) {
+        hsize_t chunk[2] = {0, 0};
+        const int crank = H5Pget_chunk(plist.id, 2, chunk);
+        std::size_t chunk_values = 1;
+        for (int k = 0; k < crank && k < 2; ++k) chunk_values *= static_cast<std::size_t>(std::min<hsize_t>(chunk[k], 1u << 30));
+        if (crank < 1 || crank > 2 || chunk_values > (std::size_t{1} << 24))
+            throw Error(where, fmt::format("dataset {} has an implausible chunk layout: corrupted file", name));
+    }
     std::vector<double> v(n);
     if (n > 0 && H5Dread(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
         throw Error(where, fmt::format("cannot read dataset {} as numbers", name));

@@ -66,6 +66,10 @@ put("missing_gyr.txt", HDR + "PacketCounter\tAcc_X\tAcc_Y\tAcc_Z\n" + "".join(f"
 put("short_rows.txt", HDR + COLS + "".join(f"{i}\t{100 * i}\t0\t0\n" for i in range(300)))
 put("extra_fields.txt", HDR + COLS + "".join(f"{i}\t{100 * i}\t0\t0\t9.81\t0\t0\t0\t1\t2\t3\n" for i in range(300)))
 put("truncated_row.txt", good[: len(good) - 23])
+# 50 Hz (a note about the calibration's 100 Hz would print) with a bad row 240 rows in
+late = rows(250).splitlines()
+late.insert(240, "340\t6524000\t9.8\tx.1\t0.3\t0\t0.1\t-0.2")
+put("bad_row_late_50hz.txt", HDR.replace("100.0Hz", "50.0Hz") + COLS + "\n".join(late) + "\n")
 put("nul_bytes.txt", good[:400] + "\0\0\0\0" + good[400:])
 put("single_row.txt", HDR + COLS + rows(1))
 put("too_short_still.txt", HDR + COLS + "".join(f"{i}\t{100 * i}\t0\t0\t9.81\t0\t0\t0\n" for i in range(200)))
