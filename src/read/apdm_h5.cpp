@@ -59,7 +59,25 @@ std::vector<double> read_doubles(hid_t group, const char* name, std::vector<hsiz
     if ((cls != H5T_FLOAT && cls != H5T_INTEGER) || type_size == 0 || type_size > 8)
         throw Error(where, fmt::format("dataset {} does not hold numbers of at most 8 bytes: corrupted file", name));
     H5Handle plist(H5Dget_create_plist(ds.id), H5Pclose);
-    if (plist.id >= 0 && H5Pget_layout(plist.id) == H5D_CHUNKED) {
+    const H5D_layout_t layout = plist.id >= 0 ? H5Pget_layout(plist.id) : H5D_LAYOUT_ERROR;
+    const hsize_t need_bytes = static_cast<hsize_t>(n) * type_size;
+    if ((layout == H5D_COMPACT || layout == H5D_CONTIGUOUS) && n > 0 && stored < need_bytes)
+        // Uncompressed storage holds every value; libhdf5 1.10.8 crashed (SIGSEGV in H5Dread) on a
+        // fuzzed file whose compact dataset stored none.
+        throw Error(where, fmt::format("dataset {}: {} values but {} bytes stored: corrupted file", name, n,
+                                       static_cast<unsigned long long>(stored)));
+    if (layout == H5D_CONTIGUOUS && n > 0) {
+        // A contiguous dataset's values lie inside the file.
+        H5Handle file(H5Iget_file_id(ds.id), H5Fclose);
+        hsize_t file_size = 0;
+        const haddr_t offset = H5Dget_offset(ds.id);
+        const hsize_t need = static_cast<hsize_t>(n) * type_size;
+        if (file.id < 0 || H5Fget_filesize(file.id, &file_size) < 0 || offset == HADDR_UNDEF || stored < need ||
+            offset > file_size || need > file_size - offset)
+            throw Error(where, fmt::format("dataset {}: its {} values are not stored in the file: corrupted file",
+                                           name, n));
+    }
+    if (layout == H5D_CHUNKED) {
         hsize_t chunk[2] = {0, 0};
         const int crank = H5Pget_chunk(plist.id, 2, chunk);
         std::size_t chunk_values = 1;
