@@ -56,8 +56,19 @@ std::vector<double> read_doubles(hid_t group, const char* name, std::vector<hsiz
     H5Handle ty(H5Dget_type(ds.id), H5Tclose);
     const H5T_class_t cls = ty.id < 0 ? H5T_NO_CLASS : H5Tget_class(ty.id);
     const std::size_t type_size = ty.id < 0 ? 0 : H5Tget_size(ty.id);
-    if ((cls != H5T_FLOAT && cls != H5T_INTEGER) || type_size == 0 || type_size > 8)
-        throw Error(where, fmt::format("dataset {} does not hold numbers of at most 8 bytes: corrupted file", name));
+    // Only the standard IEEE float and integer types: libhdf5's soft conversion of a float type with
+    // odd bit fields smashed its own stack on a fuzzed file (H5T__bit_get_d).
+    bool standard = false;
+    if (ty.id >= 0 && (cls == H5T_FLOAT || cls == H5T_INTEGER))
+        for (hid_t t : {H5T_IEEE_F32LE, H5T_IEEE_F32BE, H5T_IEEE_F64LE, H5T_IEEE_F64BE, H5T_STD_I8LE, H5T_STD_I8BE,
+                        H5T_STD_U8LE, H5T_STD_U8BE, H5T_STD_I16LE, H5T_STD_I16BE, H5T_STD_U16LE, H5T_STD_U16BE,
+                        H5T_STD_I32LE, H5T_STD_I32BE, H5T_STD_U32LE, H5T_STD_U32BE, H5T_STD_I64LE, H5T_STD_I64BE,
+                        H5T_STD_U64LE, H5T_STD_U64BE})
+            standard = standard || H5Tequal(ty.id, t) > 0;
+    if (!standard || type_size == 0 || type_size > 8)
+        throw Error(where, fmt::format("dataset {} does not hold standard numbers (IEEE float or integer, at most "
+                                       "8 bytes): corrupted file",
+                                       name));
     H5Handle plist(H5Dget_create_plist(ds.id), H5Pclose);
     const H5D_layout_t layout = plist.id >= 0 ? H5Pget_layout(plist.id) : H5D_LAYOUT_ERROR;
     const hsize_t need_bytes = static_cast<hsize_t>(n) * type_size;
