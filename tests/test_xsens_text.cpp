@@ -16,6 +16,8 @@ using kneeimu::Error;
 using kneeimu::ImuRecording;
 using kneeimu::read_xsens_text;
 using kneeimu::XsensReadOptions;
+using kneeimu::XsensTextReader;
+using kneeimu::ImuRow;
 
 namespace {
 
@@ -515,6 +517,45 @@ TEST_F(XsensFile, WriteReadRoundTrip) {
     int files = 0;
     for (const auto& e : fs::directory_iterator(dir_)) files += e.is_regular_file() ? 1 : 0;
     EXPECT_EQ(files, 1);
+}
+
+// The streaming reader's 1 MiB blocks: a 3.6 MB file (lines cross every block boundary; CRLF ends,
+// so a block may end between CR and LF) reads back every row, counter and line number; without an
+// Update Rate line the rate comes from the first 65536 rows' SampleTimeFine (the file has 70000).
+TEST_F(XsensFile, LargeFileAcrossReadBlocks) {
+    constexpr int n = 70000;
+    std::string text = "PacketCounter\tSampleTimeFine\tAcc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\tGyr_Z\r\n";
+    for (int i = 0; i < n; ++i)
+        text += std::to_string(i % 65536) + "\t" + std::to_string(1000 + 100 * i) + "\t" + std::to_string(0.001 * i) +
+                "\t-9.81\t0.25\t" + std::to_string(i) + "e-6\t0\t" + std::string(i % 7, '1') + "0\r\n";
+    ASSERT_GT(text.size(), std::size_t{3} << 20);
+    const std::string p = write("large.txt", text);
+    const auto r = read_xsens_text(p);
+    ASSERT_EQ(r.size(), static_cast<std::size_t>(n));
+    EXPECT_DOUBLE_EQ(r.rate_hz, 100.0);
+    for (int i = 0; i < n; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        ASSERT_EQ(r.counter[k], i) << i;  // unwrapped across 65535 -> 0
+        ASSERT_EQ(r.line[k], k + 2) << i;
+        ASSERT_NEAR(r.acc_m_s2[k].x(), 0.001 * i, 1e-9) << i;
+        ASSERT_EQ(r.gyr_rad_s[k].x(), std::stod(std::to_string(i) + "e-6")) << i;
+        ASSERT_EQ(r.gyr_rad_s[k].z(), i % 7 == 0 ? 0.0 : std::stod(std::string(i % 7, '1') + "0")) << i;
+    }
+    // The row source gives the same rows one by one.
+    XsensTextReader rows(p);
+    ImuRow row;
+    std::size_t k = 0;
+    while (rows.next(row)) {
+        ASSERT_LT(k, r.size());
+        ASSERT_EQ(row.counter, r.counter[k]);
+        ASSERT_EQ(row.line, r.line[k]);
+        ++k;
+    }
+    EXPECT_EQ(k, r.size());
+    // A single line longer than the block is an error naming the line, not a crash or a hang.
+    const std::string big = write("one_line.txt", std::string(3u << 20, 'x'));
+    const Error e = expect_error([&] { read_xsens_text(big); });
+    EXPECT_NE(std::string(e.what()).find("one_line.txt:1"), std::string::npos) << e.what();
 }
 
 TEST_F(XsensFile, WriteNonIntegerRateReadsBackTheRate) {
