@@ -109,25 +109,23 @@ inline char detect_delimiter(std::string_view header) {
     return best;
 }
 
-/// The whole file; `what` names what the file should be (for the directory message).
-inline std::string read_whole_file(const std::string& path, const char* what = "an Xsens text export") {
-    namespace fs = std::filesystem;
-    std::error_code ec;
-    if (!fs::exists(path, ec)) throw Error(path, "no such file");
-    if (fs::is_directory(path, ec)) throw Error(path, std::string("is a directory, not ") + what);
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(path, "cannot open for reading");
-    std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (in.bad()) throw Error(path, "read error");
-    return data;
-}
-
-/// Checks that `path` is a readable regular file, with the messages read_whole_file gives.
+/// Checks that `path` exists and is not a directory (read_whole_file and LineReader); `what` names
+/// what the file should be.
 inline void check_readable_file(const std::string& path, const char* what) {
     namespace fs = std::filesystem;
     std::error_code ec;
     if (!fs::exists(path, ec)) throw Error(path, "no such file");
     if (fs::is_directory(path, ec)) throw Error(path, std::string("is a directory, not ") + what);
+}
+
+/// The whole file; `what` names what the file should be (for the directory message).
+inline std::string read_whole_file(const std::string& path, const char* what = "an Xsens text export") {
+    check_readable_file(path, what);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(path, "cannot open for reading");
+    std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (in.bad()) throw Error(path, "read error");
+    return data;
 }
 
 /// A text file line by line in bounded memory: a 1 MiB block buffer, never the whole file
