@@ -7,8 +7,8 @@
 // `timeout`), modify its input, or leave an output or a temporary file behind.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-#include <unistd.h>
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
 
 #include <algorithm>
 #include <cstdlib>
@@ -26,36 +26,18 @@ namespace {
 
 const fs::path kCorpus = fs::path(__FILE__).parent_path() / "bad_input";
 
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-}
+using kneeimu::test::slurp;
 
 std::string q(const std::string& s) { return "'" + s + "'"; }
 
-struct CliRun {
-    int exit_code = -1;  ///< exit code; 124 = timed out; >= 128 = killed by a signal
-    std::string out, err;
-};
+using CliRun = kneeimu::test::CommandResult;
 
-/// Runs `kneeimu ARGS` under `timeout`, stdout and stderr captured separately.
-CliRun cli(const std::string& args, const fs::path& scratch, int timeout_s = 20) {
+/// Runs `kneeimu ARGS` with a timeout, stdout and stderr captured separately.
+CliRun cli(const std::string& args, const fs::path& /*scratch*/, int timeout_s = 20) {
     // ASan's default exit code is 1, the same as a user error: make a sanitizer report unmistakable.
     setenv("ASAN_OPTIONS", "exitcode=86:detect_leaks=1", 0);
     setenv("UBSAN_OPTIONS", "halt_on_error=1:print_stacktrace=1", 0);
-    const fs::path o = scratch / "stdout", e = scratch / "stderr";
-    const std::string cmd = "timeout -k 5 " + std::to_string(timeout_s) + " " + std::string(KNEEIMU_CLI) + " " + args +
-                            " >" + q(o.string()) + " 2>" + q(e.string()) + " </dev/null";
-    const int st = std::system(cmd.c_str());
-    CliRun r;
-    r.exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    r.out = slurp(o);
-    r.err = slurp(e);
-    fs::remove(o);
-    fs::remove(e);
-    return r;
+    return kneeimu::test::run_cli_split(args, {.stdin_data = {}, .timeout_s = static_cast<double>(timeout_s)});
 }
 
 std::vector<std::string> listing(const fs::path& dir) {
@@ -68,7 +50,7 @@ std::vector<std::string> listing(const fs::path& dir) {
 /// The checks of one run that must fail: exit 1, one stderr line naming `names`, no output left.
 void expect_one_line_error(const CliRun& r, const std::string& names, const fs::path& outdir, const std::string& what) {
     SCOPED_TRACE(what);
-    EXPECT_EQ(r.exit_code, 1) << "stderr: " << r.err;
+    EXPECT_EQ(r.status, 1) << "stderr: " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "stderr: " << r.err;
     EXPECT_EQ(r.err.rfind("kneeimu: error: ", 0), 0u) << "stderr: " << r.err;
     // `names`: what the line must contain; "A|B": one of them (a calibration refused for the data
@@ -83,11 +65,11 @@ void expect_one_line_error(const CliRun& r, const std::string& names, const fs::
 /// The checks of every run: no crash, no hang, no sanitizer report, and at most one error line.
 void expect_no_crash(const CliRun& r, const std::string& what) {
     SCOPED_TRACE(what);
-    EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 1) << "exit " << r.exit_code << " (124: timeout, 2: internal "
+    EXPECT_TRUE(r.status == 0 || r.status == 1) << "exit " << r.status << " (-2: timeout, 2: internal "
                                                       << "error, 86: sanitizer, >= 128: signal); stderr: " << r.err;
     EXPECT_EQ(r.err.find("Sanitizer"), std::string::npos) << r.err;
     EXPECT_EQ(r.err.find("runtime error"), std::string::npos) << r.err;
-    if (r.exit_code != 0)
+    if (r.status != 0)
         EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "stderr: " << r.err;
 }
 
@@ -117,21 +99,21 @@ std::vector<Case> cases() {
 class BadInput : public ::testing::Test {
 protected:
     void SetUp() override {
-        dir = fs::temp_directory_path() / ("kneeimu_bad_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir);
+        tmp = std::make_unique<kneeimu::test::TempDir>("bad");
+        dir = tmp->dir;
         fs::create_directories(dir / "good");
         fs::create_directories(dir / "out");
         corpus_before = listing(kCorpus);
     }
     void TearDown() override {
         EXPECT_EQ(listing(kCorpus), corpus_before) << "files appeared in or vanished from " << kCorpus;
-        fs::remove_all(dir);
+        tmp.reset();
     }
+    std::unique_ptr<kneeimu::test::TempDir> tmp;
     /// A good simulated pair (15 s calibration motion, 100 Hz) and a hand-written calibration.
     void make_good() {
         const CliRun r = cli("simulate --motion calibration --duration 15 -o " + q((dir / "good" / "cal").string()), dir);
-        ASSERT_EQ(r.exit_code, 0) << r.err;
+        ASSERT_EQ(r.status, 0) << r.err;
         std::ofstream(dir / "good" / "c.json")
             << R"({"format": "kneeimu-calibration", "version": 1, "j_thigh": [0, 0, -1], "j_shank": [0, 0, -1],
                   "o_thigh_m": [0.2, 0, 0], "o_shank_m": [-0.1, 0, 0], "rate_hz": 100.0, "zero_offset_deg": 0.0})";
@@ -148,7 +130,7 @@ protected:
         const CliRun r = cli(args, dir, timeout_s);
         expect_no_crash(r, what);
         if (must_fail) expect_one_line_error(r, names, dir / "out", what);
-        else if (r.exit_code != 0) expect_one_line_error(r, "", dir / "out", what);
+        else if (r.status != 0) expect_one_line_error(r, "", dir / "out", what);
         for (std::size_t k = 0; k < inputs.size(); ++k)
             if (fs::is_regular_file(inputs[k]))
                 EXPECT_TRUE(slurp(inputs[k]) == before[k]) << what << ": input " << inputs[k] << " was modified";
@@ -215,7 +197,7 @@ TEST_F(BadInput, BadRowLateInATrialAtAnotherRate) {
     make_good();
     const fs::path w = dir / "good" / "w50";
     const CliRun r = cli("simulate --motion walking --duration 400 --rate 50 -o " + q(w.string()), dir);
-    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_EQ(r.status, 0) << r.err;
     const fs::path t = dir / "good" / "w50_thigh.txt", s = dir / "good" / "w50_shank.txt";
     std::string text = slurp(s);
     std::size_t pos = 0;
@@ -328,7 +310,7 @@ TEST_F(BadInput, OutputNeverOverwritesAnInput) {
     // gait: angles.csv in, gait.json + strides out
     const std::string angles = (dir / "good" / "angles.csv").string();
     ASSERT_EQ(cli("angle --calibration " + q(cal) + " --thigh " + q(thigh) + " --shank " + q(shank) + " -o " + q(angles),
-                  dir).exit_code, 0);
+                  dir).status, 0);
     const std::vector<fs::path> with_angles = {thigh, shank, cal, angles};
     check("gait --angles " + q(angles) + " -o " + q(angles), true, "overwrite the input", with_angles, "gait -o angles");
     check("gait --angles " + q(angles) + " -o " + q((dir / "out" / "g.json").string()) + " --strides " + q(angles),

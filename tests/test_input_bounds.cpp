@@ -2,6 +2,9 @@
 // --mapping, FIFOs with and without a writer, UTF-16 and physically impossible sensor values.
 #include <gtest/gtest.h>
 
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
+
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -28,41 +31,18 @@ using namespace kneeimu;
 
 namespace {
 
-struct CliRun {
-    int status = -1;  ///< exit status; -1 when killed by a signal (a crash)
-    std::string out, err;
-};
+using CliRun = test::CommandResult;
+using test::slurp;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-class Bounds : public ::testing::Test {
+class Bounds : public test::TempDirTest {
 protected:
-    void SetUp() override {
-        dir = fs::temp_directory_path() / ("kneeimu_bounds_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::create_directories(dir);
-    }
-    void TearDown() override { fs::remove_all(dir); }
-    std::string p(const std::string& name) const { return (dir / name).string(); }
     std::string file(const std::string& name, const std::string& content) const {
         std::ofstream(p(name), std::ios::binary) << content;
         return p(name);
     }
-    // `kneeimu ARGS` under `timeout 60` (a hang fails as status 124, not as a stuck test).
-    CliRun cli(const std::string& args, const std::string& tag = "run") const {
-        const std::string cmd = fmt::format("timeout 60 {} {} > '{}' 2> '{}' < /dev/null", KNEEIMU_CLI, args,
-                                            p(tag + ".out"), p(tag + ".err"));
-        const int st = std::system(cmd.c_str());
-        CliRun r;
-        r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-        r.out = slurp(p(tag + ".out"));
-        r.err = slurp(p(tag + ".err"));
-        return r;
+    // `kneeimu ARGS` with a 60 s timeout (a hang fails as CommandResult::kTimedOut, not as a stuck test).
+    CliRun cli(const std::string& args, const std::string& /*tag*/ = "run") const {
+        return test::run_cli_split(args, {.stdin_data = {}, .timeout_s = 60.0});
     }
     // A simulated calibration recording as an Xsens multi-sensor export PREFIX-000_<ID>.txt.
     std::string recording(const std::string& prefix) const {
@@ -71,7 +51,6 @@ protected:
         write_xsens_text(p(prefix + "-000_00B42263.txt"), sim.shank);
         return p(prefix);
     }
-    fs::path dir;
 };
 
 bool one_error_line(const CliRun& r, const std::string& where) {

@@ -16,11 +16,15 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
 #include <hdf5.h>
 
 #include "apdm_h5_writer.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/read.hpp"
+#include "kneeimu/units.hpp"
 #include "shared_data.hpp"
 
 namespace fs = std::filesystem;
@@ -28,22 +32,15 @@ using namespace kneeimu;
 
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kDeg = kRadPerDeg;
 
-class Tmp : public ::testing::Test {
+class Tmp : public test::TempDirTest {
 protected:
-    void SetUp() override {
-        dir = fs::temp_directory_path() / ("kneeimu_readers_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::create_directories(dir);
-    }
-    void TearDown() override { fs::remove_all(dir); }
     std::string file(const std::string& name, const std::string& content) const {
         const std::string p = (dir / name).string();
         std::ofstream(p, std::ios::binary) << content;
         return p;
     }
-    fs::path dir;
 };
 
 /// Runs `fn` and returns the kneeimu::Error message ("" and a test failure if none).
@@ -442,20 +439,8 @@ TEST_F(Tmp, ApdmH5ByLabel) {
 
 // ---- CLI: --recording / --mapping / info --------------------------------------------------
 namespace {
-struct CliRun {
-    int status;
-    std::string out;
-};
-CliRun run(const std::string& args) {
-    const std::string cmd = std::string(KNEEIMU_CLI) + " " + args + " 2>&1";
-    CliRun r{0, {}};
-    FILE* p = popen(cmd.c_str(), "r");
-    char buf[4096];
-    while (std::size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-    const int st = pclose(p);
-    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
+using CliRun = test::CommandResult;
+CliRun run(const std::string& args) { return test::run_cli(args); }
 }  // namespace
 
 TEST_F(Tmp, CliRecordingAndMappingErrors) {

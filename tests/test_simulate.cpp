@@ -11,6 +11,9 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "support/temp_dir.hpp"
+#include "kneeimu/units.hpp"
 #include <nlohmann/json.hpp>
 
 #include "kneeimu/error.hpp"
@@ -25,7 +28,7 @@ using kneeimu::SimMounting;
 using kneeimu::SimResult;
 using Eigen::Vector3d;
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kDeg = kneeimu::kRadPerDeg;
 constexpr double kG = 9.81;
 
 const SimMounting kMountings[] = {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random};
@@ -522,8 +525,8 @@ TEST(Simulate, StairsCourseTruthAndKneeCurves) {
     EXPECT_NEAR(level.z(), 0.0, 0.01);
     EXPECT_NEAR(level.x(), 2 * 1.2 * stride, 0.01);
     namespace fs = std::filesystem;
-    const fs::path dir = fs::temp_directory_path() / ("kneeimu_sim_stairs_" + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-    fs::create_directories(dir);
+    const kneeimu::test::TempDir tmp("sim");
+    const fs::path& dir = tmp.dir;
     kneeimu::write_simulation(sim, (dir / "stairs").string());
     std::ifstream in(dir / "stairs_truth.json");
     const auto j = nlohmann::json::parse(in);
@@ -536,7 +539,6 @@ TEST(Simulate, StairsCourseTruthAndKneeCurves) {
         EXPECT_EQ(j["strides"][i]["transition"].get<bool>(), tr.strides[i].transition);
     }
     EXPECT_EQ(j["heel_strike_s"].get<std::vector<double>>(), hs);
-    fs::remove_all(dir);
 }
 
 TEST(Simulate, SitToStandStartsSeatedAndStandsUp) {
@@ -597,9 +599,8 @@ TEST(Simulate, RejectsBadConfig) {
 
 TEST(Simulate, WriteSimulationWritesFourFiles) {
     namespace fs = std::filesystem;
-    const fs::path dir = fs::temp_directory_path() / ("kneeimu_sim_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                                                     "_" + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-    fs::create_directories(dir);
+    const kneeimu::test::TempDir tmp("sim");
+    const fs::path& dir = tmp.dir;
     SimConfig c;
     c.motion = SimMotion::Walking;
     c.duration_s = 12.0;
@@ -660,7 +661,6 @@ TEST(Simulate, WriteSimulationWritesFourFiles) {
     // No temporary files left behind.
     for (const auto& e : fs::directory_iterator(dir))
         EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
-    fs::remove_all(dir);
 }
 
 }  // namespace
@@ -964,16 +964,14 @@ TEST(SimulateRealism, TruthJsonNamesTheSideAndTheRealism) {
     SimConfig c = SimConfig::realistic();
     c.duration_s = 3.0;
     c.side = SimSide::Right;
-    const auto dir = std::filesystem::temp_directory_path() / "kneeimu_sim_realism_json";
-    std::filesystem::create_directories(dir);
-    const std::string prefix = (dir / "r").string();
+    const kneeimu::test::TempDir tmp("sim");
+    const std::string prefix = tmp.p("r");
     kneeimu::write_simulation(simulate(c), prefix);
     std::ifstream in(prefix + "_truth.json");
     const auto j = nlohmann::json::parse(in);
     EXPECT_EQ(j.at("side"), "right");
     EXPECT_NEAR(j.at("realism").at("gyr_noise_density_rad_s_sqrt_hz").get<double>(), 0.01 * kDeg, 1e-12);
     EXPECT_NE(j.at("conventions").get<std::string>().find("right leg"), std::string::npos);
-    std::filesystem::remove_all(dir);
 }
 
 TEST(SimulateRealism, RejectsBadRealismAndDefaultsAreOff) {

@@ -12,6 +12,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.hpp"
+
 #include "kneeimu/error.hpp"
 #include "kneeimu/read.hpp"
 #include "shared_data.hpp"
@@ -30,27 +32,13 @@ const std::string kFormats = "data/xsens-formats/";
 
 std::string shared(const std::string& rel) { return kneeimu::test::shared_path(rel); }
 
-/// A fresh directory under the system temp dir, removed with the fixture.
-class TempDir : public ::testing::Test {
+/// A fresh directory (the shared fixture) with a file writer.
+class TempDir : public kneeimu::test::TempDirTest {
 protected:
-    void SetUp() override {
-        std::random_device rd;
-        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-        dir_ = fs::temp_directory_path() /
-               (std::string("kneeimu-read-") + info->name() + "-" + std::to_string(rd()) + std::to_string(rd()));
-        fs::create_directories(dir_);
-    }
-    void TearDown() override {
-        std::error_code ec;
-        fs::remove_all(dir_, ec);
-    }
     std::string write(const std::string& name, const std::string& content) {
-        const std::string p = (dir_ / name).string();
-        std::ofstream out(p, std::ios::binary);
-        out << content;
-        return p;
+        kneeimu::test::write_file(p(name), content);
+        return p(name);
     }
-    fs::path dir_;
 };
 
 /// Runs `f`, expects kneeimu::Error, returns it (fails the test if nothing or something else is thrown).
@@ -447,13 +435,13 @@ TEST_F(XsensFile, MissingColumns) {
 }
 
 TEST_F(XsensFile, UnreadableFiles) {
-    const std::string missing = (dir_ / "absent.txt").string();
+    const std::string missing = (dir / "absent.txt").string();
     Error e = expect_error([&] { read_xsens_text(missing); });
     EXPECT_EQ(e.where(), missing);
     EXPECT_EQ(e.reason(), "no such file");
 
-    e = expect_error([&] { read_xsens_text(dir_.string()); });
-    EXPECT_EQ(e.where(), dir_.string());
+    e = expect_error([&] { read_xsens_text(dir.string()); });
+    EXPECT_EQ(e.where(), dir.string());
     EXPECT_TRUE(contains(e.reason(), "directory"));
 
     const std::string empty = write("empty.txt", "");
@@ -492,7 +480,7 @@ TEST_F(XsensFile, WriteReadRoundTrip) {
         rec.gyr_rad_s.emplace_back(nd(rng) * 1e-3, nd(rng), nd(rng) * 10);
     }
     rec.acc_m_s2[5].y() = std::numeric_limits<double>::quiet_NaN();
-    const std::string p = (dir_ / "rt_00B40C45.txt").string();
+    const std::string p = (dir / "rt_00B40C45.txt").string();
     kneeimu::write_xsens_text(p, rec);
 
     // MT Manager 4.x layout
@@ -522,7 +510,7 @@ TEST_F(XsensFile, WriteReadRoundTrip) {
     }
     // No temporary file left beside the output
     int files = 0;
-    for (const auto& e : fs::directory_iterator(dir_)) files += e.is_regular_file() ? 1 : 0;
+    for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file() ? 1 : 0;
     EXPECT_EQ(files, 1);
 }
 
@@ -575,7 +563,7 @@ TEST_F(XsensFile, WriteNonIntegerRateReadsBackTheRate) {
         rec.acc_m_s2.emplace_back(1, 2, 3);
         rec.gyr_rad_s.emplace_back(4, 5, 6);
     }
-    const std::string p = (dir_ / "r.txt").string();
+    const std::string p = (dir / "r.txt").string();
     kneeimu::write_xsens_text(p, rec);
     EXPECT_NEAR(read_xsens_text(p).rate_hz, rec.rate_hz, 1e-9);
 
@@ -635,7 +623,7 @@ TEST_F(XsensFile, StreamingReaderOnAFifoReadsEveryRowOnce) {
     for (int i = 0; i < 3000; ++i)
         text += fmt::format("{:05d}\t{}\t0.1\t0.2\t9.8\t0.01\t0.02\t{}\n", i, i * 100, i * 0.01);
     const std::string reg = write("reg.txt", text);
-    const std::string fifo = (dir_ / "pipe_00B421AF.txt").string();
+    const std::string fifo = (dir / "pipe_00B421AF.txt").string();
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     std::thread writer([&] {
         std::ofstream out(fifo, std::ios::binary);

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "kneeimu/error.hpp"
+#include "kneeimu/units.hpp"
 #include "kneeimu/read.hpp"
 #include "read/readers.hpp"
 #include "read/text_util.hpp"
@@ -20,7 +21,7 @@ namespace kneeimu::detail {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-constexpr double kG = 9.80665;
+constexpr double kG = kStandardGravity_m_s2;  // readings in g
 
 std::string lower(std::string_view s) {
     std::string r(s);
