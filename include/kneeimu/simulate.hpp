@@ -44,6 +44,8 @@ enum class SimMotion {
 
 enum class SimActivity : std::uint8_t { Level, StairAscent, StairDescent };
 const char* to_string(SimActivity a);  ///< "level", "stair_ascent", "stair_descent"
+const char* to_string(SimMotion m);    ///< "calibration", "walking", "sit_to_stand", "static_hold", "stairs"
+const char* to_string(SimMounting m);  ///< "upright", "upside_down", "random"
 
 /// One simulated stride: heel strike to the next heel strike of the simulated leg.
 struct SimStride {

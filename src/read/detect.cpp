@@ -219,6 +219,21 @@ ImuRecording pick(const std::string& path, ImuFormat f, MultiRead m, const ReadO
 }
 
 }  // namespace
+
+void count_samples(const ImuRecording& r, DeviceSummary& ds) {
+    ds.samples = r.size();
+    if (!r.counter.empty()) {
+        ds.first_counter = r.counter.front();
+        ds.last_counter = r.counter.back();
+    }
+    for (std::size_t i = 1; i < r.size(); ++i)
+        ds.lost_packets += static_cast<std::size_t>(r.counter[i] - r.counter[i - 1] - 1);
+    for (std::size_t i = 0; i < r.size(); ++i)
+        for (int k = 0; k < 3; ++k)
+            ds.bad_values += (!std::isfinite(r.acc_m_s2[i][k])) + (!std::isfinite(r.gyr_rad_s[i][k]));
+    ds.duration_s = r.rate_hz > 0 ? double(ds.last_counter - ds.first_counter) / r.rate_hz : 0.0;
+}
+
 }  // namespace detail
 
 ImuFormat detect_format(const std::string& path) {
@@ -333,17 +348,7 @@ FileSummary probe_imu(const std::string& path, const ReadOptions& options) {
         ds.rate_hz = r.rate_hz;
         ds.rate_origin = d.rate_origin;
         ds.channels = d.channels;
-        ds.samples = r.size();
-        if (!r.counter.empty()) {
-            ds.first_counter = r.counter.front();
-            ds.last_counter = r.counter.back();
-        }
-        for (std::size_t i = 1; i < r.size(); ++i)
-            ds.lost_packets += static_cast<std::size_t>(r.counter[i] - r.counter[i - 1] - 1);
-        for (std::size_t i = 0; i < r.size(); ++i)
-            for (int k = 0; k < 3; ++k)
-                ds.bad_values += (!std::isfinite(r.acc_m_s2[i][k])) + (!std::isfinite(r.gyr_rad_s[i][k]));
-        ds.duration_s = r.rate_hz > 0 ? double(ds.last_counter - ds.first_counter) / r.rate_hz : 0.0;
+        detail::count_samples(r, ds);
         s.devices.push_back(ds);
     }
     return s;

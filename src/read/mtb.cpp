@@ -392,15 +392,7 @@ FileSummary probe_mtb(const std::string& path, const ReadOptions& o) {
                 ds.rate_hz = r.rate_hz;
                 ds.rate_origin = dr.rate_origin;
                 ds.channels = dr.channels;
-                ds.samples = r.size();
-                ds.first_counter = r.counter.front();
-                ds.last_counter = r.counter.back();
-                for (std::size_t i = 1; i < r.size(); ++i)
-                    ds.lost_packets += static_cast<std::size_t>(r.counter[i] - r.counter[i - 1] - 1);
-                for (std::size_t i = 0; i < r.size(); ++i)
-                    for (int k = 0; k < 3; ++k)
-                        ds.bad_values += (!std::isfinite(r.acc_m_s2[i][k])) + (!std::isfinite(r.gyr_rad_s[i][k]));
-                ds.duration_s = double(ds.last_counter - ds.first_counter) / r.rate_hz;
+                count_samples(r, ds);
             } catch (const Error& e) {
                 ds.readable = false;
                 ds.note = e.reason();

@@ -32,6 +32,9 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
 /// for the align stage), after the readers' unit conversion; every reader's result goes through it.
 void drop_impossible_values(MultiRead& m);
 
+/// A device summary's sample counts from its recording: samples, counters, lost packets, bad values, duration.
+void count_samples(const ImuRecording& r, DeviceSummary& ds);
+
 /// Rate check shared by all readers: file rate vs --rate (error beyond 1%), or --rate, or error.
 double resolve_rate(const std::string& path, double file_rate, const char* origin, double option_rate);
 

@@ -113,6 +113,13 @@ public:
 /// n samples at interval dt.
 std::unique_ptr<Motion> make_motion(const SimConfig& config, std::size_t n, double dt, SimTruth& truth);
 
+/// An enum's name from the list of names in its order ("?" past the end).
+template <class E, std::size_t N>
+const char* enum_name(const char* const (&names)[N], E e) {
+    const auto i = static_cast<std::size_t>(e);
+    return i < N ? names[i] : "?";
+}
+
 /// Body-frame angular velocity at the midpoint from two orientations 2h apart.
 inline Vector3d body_rate(const Matrix3d& before, const Matrix3d& after, double two_h) {
     const AngleAxisd aa(Quaterniond(before.transpose() * after));

@@ -366,7 +366,7 @@ void resize_truth(SimTruth& truth, std::size_t n) {
 
 }  // namespace
 
-const char* to_string(SimSide s) { return s == SimSide::Right ? "right" : "left"; }
+const char* to_string(SimSide s) { return enum_name({"left", "right"}, s); }
 
 // The MTw Awinda figures: gyroscope noise density 0.01 deg/s/sqrt(Hz), in-run bias stability
 // 10 deg/h, accelerometer noise density 200 ug/sqrt(Hz), as quoted for the MTw from its user
@@ -416,13 +416,11 @@ SimConfig SimConfig::realistic() {
     return c;
 }
 
-const char* to_string(SimActivity a) {
-    switch (a) {
-    case SimActivity::Level: return "level";
-    case SimActivity::StairAscent: return "stair_ascent";
-    case SimActivity::StairDescent: return "stair_descent";
-    }
-    return "?";
+// The names in files and on the command line, in each enum's order.
+const char* to_string(SimActivity a) { return enum_name({"level", "stair_ascent", "stair_descent"}, a); }
+const char* to_string(SimMounting m) { return enum_name({"upright", "upside_down", "random"}, m); }
+const char* to_string(SimMotion m) {
+    return enum_name({"calibration", "walking", "sit_to_stand", "static_hold", "stairs"}, m);
 }
 
 SimResult simulate(const SimConfig& config) {

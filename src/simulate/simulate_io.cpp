@@ -14,25 +14,6 @@ namespace {
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 
-const char* mounting_name(SimMounting m) {
-    switch (m) {
-    case SimMounting::Upright: return "upright";
-    case SimMounting::UpsideDown: return "upside_down";
-    case SimMounting::Random: return "random";
-    }
-    return "?";
-}
-
-const char* motion_name(SimMotion m) {
-    switch (m) {
-    case SimMotion::Calibration: return "calibration";
-    case SimMotion::Walking: return "walking";
-    case SimMotion::SitToStand: return "sit_to_stand";
-    case SimMotion::StaticHold: return "static_hold";
-    case SimMotion::Stairs: return "stairs";
-    }
-    return "?";
-}
 }  // namespace
 
 void write_simulation(const SimResult& sim, const std::string& prefix) {
@@ -62,8 +43,8 @@ void write_simulation(const SimResult& sim, const std::string& prefix) {
     j["rate_hz"] = c.rate_hz;
     j["duration_s"] = c.duration_s;
     j["samples"] = t.time_s.size();
-    j["motion"] = motion_name(c.motion);
-    j["mounting"] = mounting_name(c.mounting);
+    j["motion"] = to_string(c.motion);
+    j["mounting"] = to_string(c.mounting);
     j["mounting_seed"] = c.mounting_seed;
     j["noise_seed"] = c.noise_seed;
     j["heel_strike_s"] = t.heel_strike_s;
