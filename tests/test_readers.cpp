@@ -487,3 +487,85 @@ TEST_F(Tmp, CliInfoJson) {
     const CliRun bad = run("info " + file("junk.bin", std::string("\x01\0\x02", 3)));
     EXPECT_EQ(bad.status, 1) << bad.out;
 }
+
+// ---- info on exports lacking what kneeimu needs (issue 15.3) ---------------------------------
+
+namespace {
+const std::string kHeaderRate = "// Update Rate: 50.0Hz\n";
+std::string export_rows(const std::string& header, int rows, bool with_gyr, int first_counter = 100, int skip = -1) {
+    std::string t = header + "PacketCounter\tAcc_X\tAcc_Y\tAcc_Z" + (with_gyr ? "\tGyr_X\tGyr_Y\tGyr_Z" : "") +
+                    "\tQuat_q0\tQuat_q1\tQuat_q2\tQuat_q3\n";
+    for (int k = 0; k < rows; ++k) {
+        if (k == skip) continue;
+        t += std::to_string(first_counter + k) + "\t0.1\t0.2\t9.8" + (with_gyr ? "\t0.01\t0.02\t0.03" : "") +
+             "\t1\t0\t0\t0\n";
+    }
+    return t;
+}
+}  // namespace
+
+TEST_F(Tmp, InfoShowsWhatAnExportWithoutGyroscopeHolds) {
+    const std::string p = file("nogyr_00B421AF.txt", export_rows(kHeaderRate, 20, false, 100, 7));
+    EXPECT_THROW(read_imu(p), Error);  // the reader still refuses it
+    const FileSummary s = probe_imu(p);
+    ASSERT_EQ(s.devices.size(), 1u);
+    const DeviceSummary& d = s.devices[0];
+    EXPECT_FALSE(d.readable);
+    EXPECT_EQ(d.device_id, "00B421AF");
+    EXPECT_EQ(d.samples, 19u);
+    EXPECT_EQ(d.first_counter, 100);
+    EXPECT_EQ(d.last_counter, 119);
+    EXPECT_EQ(d.lost_packets, 1u);
+    EXPECT_DOUBLE_EQ(d.rate_hz, 50.0);
+    EXPECT_EQ(d.rate_origin, "the '// Update Rate' line");
+    EXPECT_NEAR(d.duration_s, 19.0 / 50.0, 1e-12);
+    const std::vector<std::string> want{"PacketCounter", "Acc_X,Acc_Y,Acc_Z [m/s^2]", "Quat_q0,Quat_q1,Quat_q2,Quat_q3"};
+    EXPECT_EQ(d.channels, want);
+    EXPECT_NE(d.note.find("no gyroscope columns"), std::string::npos) << d.note;
+    EXPECT_NE(d.note.find("Rate of Turn"), std::string::npos) << d.note;
+    EXPECT_EQ(d.note.find("sample rate ("), std::string::npos) << d.note;  // the rate is there
+}
+
+TEST_F(Tmp, InfoNamesAMissingRateAndTellsWhereTheGivenOneCameFrom) {
+    const std::string p = file("norate_00B421AF.txt", export_rows("", 10, true));
+    const FileSummary s = probe_imu(p);
+    ASSERT_EQ(s.devices.size(), 1u);
+    EXPECT_FALSE(s.devices[0].readable);
+    EXPECT_EQ(s.devices[0].samples, 10u);
+    EXPECT_NE(s.devices[0].note.find("--rate HZ"), std::string::npos) << s.devices[0].note;
+    EXPECT_EQ(s.devices[0].note.find("gyroscope"), std::string::npos) << s.devices[0].note;
+    ReadOptions o;
+    o.rate_hz = 100.0;
+    const FileSummary g = probe_imu(p, o);
+    ASSERT_EQ(g.devices.size(), 1u);
+    EXPECT_TRUE(g.devices[0].readable);
+    EXPECT_EQ(g.devices[0].rate_origin, "--rate");  // not "file"
+    const FileSummary h = probe_imu(file("rate_00B421AF.txt", export_rows(kHeaderRate, 10, true)));
+    EXPECT_EQ(h.devices[0].rate_origin, "the '// Update Rate' line");
+    EXPECT_EQ(h.devices[0].channels.size(), 4u);  // counter, acc, gyr, quaternion: all the file holds
+}
+
+TEST_F(Tmp, InfoStillRefusesABrokenExport) {
+    // Nothing is missing, a row is broken: the reader's error (with its line) is the answer.
+    std::string t = export_rows(kHeaderRate, 10, true);
+    t.insert(t.find("\n105\t") + 1, "104x\tfoo\n");
+    const std::string p = file("broken_00B421AF.txt", t);
+    const std::string msg = error_of([&] { probe_imu(p); });
+    EXPECT_NE(msg.find(p + ":"), std::string::npos) << msg;
+}
+
+TEST(XsensSharedInfo, EveryExportInTheSharedFolderShowsWhatItHolds) {
+    KNEEIMU_REQUIRE_SHARED("data/xsens-formats/MT2022_ACC_00B42D4B.txt");
+    std::size_t n = 0;
+    for (const auto& e : fs::directory_iterator(test::shared_path("data/xsens-formats"))) {
+        if (e.path().extension() != ".txt") continue;
+        ++n;
+        FileSummary s;
+        ASSERT_NO_THROW(s = probe_imu(e.path().string())) << e.path();
+        ASSERT_EQ(s.devices.size(), 1u) << e.path();
+        EXPECT_GT(s.devices[0].samples, 0u) << e.path();
+        EXPECT_FALSE(s.devices[0].channels.empty()) << e.path();
+        if (!s.devices[0].readable) EXPECT_NE(s.devices[0].note.find("missing: "), std::string::npos) << e.path();
+    }
+    EXPECT_GE(n, 10u);
+}

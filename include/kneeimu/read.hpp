@@ -47,11 +47,18 @@ public:
     const std::string& source() const override;
     const std::string& device_id() const override;
     double rate_hz() const override;
+    /// Where rate_hz came from: "the '// Update Rate' line", "the SampleTimeFine column" or "--rate".
+    const std::string& rate_origin() const;
+    /// Every column of the file's header, as written (Acc_X, ..., and those kneeimu does not use).
+    const std::vector<std::string>& columns() const;
 
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
+
+/// The rest of `reader`'s rows as a recording.
+ImuRecording read_xsens_text(XsensTextReader& reader);
 
 /// Writes `rec` as an MT Manager 4.x style text export (tab-delimited, `// Update Rate:` header,
 /// zero-padded wrapping PacketCounter, SampleTimeFine in 10 kHz ticks). Atomic: written to a

@@ -142,10 +142,11 @@ bool looks_like_xbus(const std::string& s) {
 DeviceRead from_xsens_text(const std::string& path, const ReadOptions& o) {
     XsensReadOptions xo;
     xo.rate_hz = o.rate_hz;
+    XsensTextReader reader(path, xo);
     DeviceRead d;
-    d.rec = read_xsens_text(path, xo);
-    d.rate_origin = "file";
-    d.channels = {"Acc_X,Acc_Y,Acc_Z [m/s^2]", "Gyr_X,Gyr_Y,Gyr_Z [rad/s]"};
+    d.rate_origin = reader.rate_origin();
+    d.channels = xsens_column_groups(reader.columns());
+    d.rec = read_xsens_text(reader);
     return d;
 }
 
@@ -335,7 +336,21 @@ std::vector<ImuRecording> read_xsens_mtb(const std::string& path, const ReadOpti
 FileSummary probe_imu(const std::string& path, const ReadOptions& options) {
     const ImuFormat f = detail::effective_format(path, options);
     if (f == ImuFormat::xsens_mtb) return detail::probe_mtb(path, options);
-    const auto m = detail::read_devices(path, f, options);
+    detail::MultiRead m;
+    try {
+        m = detail::read_devices(path, f, options);
+    } catch (const Error&) {
+        // An export lacking what kneeimu needs still shows what it holds, and what to supply.
+        std::optional<FileSummary> partial;
+        if (f == ImuFormat::xsens_text) {
+            try {
+                partial = detail::probe_xsens_text_partial(path, options.rate_hz);
+            } catch (const Error&) {
+            }
+        }
+        if (!partial) throw;
+        return *partial;
+    }
     FileSummary s;
     s.path = path;
     s.format = f;

@@ -1,6 +1,7 @@
 // Internal to the read stage: the per-format readers behind read_imu / probe_imu.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,15 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
 /// Components beyond kMaxAbsAcc_m_s2 / kMaxAbsGyr_rad_s (recording.hpp) set to NaN (bad values
 /// for the align stage), after the readers' unit conversion; every reader's result goes through it.
 void drop_impossible_values(MultiRead& m);
+
+/// The channels of an Xsens text header: consecutive columns of one stem joined ("Acc_X,Acc_Y,Acc_Z [m/s^2]").
+std::vector<std::string> xsens_column_groups(const std::vector<std::string>& columns);
+
+/// For `kneeimu info` on an Xsens text export the reader refuses because something kneeimu needs is
+/// missing (gyroscope, accelerometer, sample rate): everything the file holds (columns, rows,
+/// counters), readable = false and a note naming what is missing and how to supply it. nullopt when
+/// nothing is missing (the reader's error is the answer) or the file is not an export at all.
+std::optional<FileSummary> probe_xsens_text_partial(const std::string& path, double option_rate_hz);
 
 /// A device summary's sample counts from its recording: samples, counters, lost packets, bad values, duration.
 void count_samples(const ImuRecording& r, DeviceSummary& ds);
