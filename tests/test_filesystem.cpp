@@ -26,40 +26,23 @@
 
 #include <nlohmann/json.hpp>
 
-#include "gait/gait_json.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
 #include "kneeimu/output_files.hpp"
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using kneeimu::detail::OutputFile;
 
 namespace {
 
-struct Result {
-    int status;
-    std::string out, err;
-};
+using kneeimu::test::slurp;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-}
-
-std::string q(const std::string& s) { return "'" + s + "'"; }
-
-/// kneeimu ARGS with stdout to `stdout_to` (a file name; default: captured).
-Result run(const std::string& args, const fs::path& scratch, const std::string& stdout_to = "") {
-    const fs::path o = scratch / ".stdout", e = scratch / ".stderr";
-    const std::string cmd = std::string(KNEEIMU_CLI) + " " + args + " >" + (stdout_to.empty() ? q(o.string()) : stdout_to) +
-                            " 2>" + q(e.string()) + " </dev/null";
-    const int st = std::system(cmd.c_str());
-    Result r{WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st), slurp(o), slurp(e)};
-    fs::remove(o);
-    fs::remove(e);
-    return r;
+/// kneeimu ARGS, stdout and stderr apart; stdout to the file `stdout_to` when given.
+kneeimu::test::CommandResult run(const std::string& args, const std::string& stdout_to = "") {
+    return kneeimu::test::run_shell(std::string(KNEEIMU_CLI) + " " + args + (stdout_to.empty() ? "" : " >" + stdout_to) +
+                                    " </dev/null");
 }
 
 std::size_t lines(const std::string& s) { return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')); }
@@ -90,33 +73,19 @@ auto writer(const std::string& text) {
     return [text](std::ostream& o) { o << text; };
 }
 
-class Fs : public ::testing::Test {
+class Fs : public kneeimu::test::TempDirTest {
 protected:
-    void SetUp() override {
-        dir = fs::temp_directory_path() / ("kneeimu_fs_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir);
-        fs::create_directories(dir);
-    }
-    void TearDown() override {
-        std::error_code ec;
-        fs::permissions(dir, fs::perms::owner_all, fs::perm_options::add, ec);
-        fs::remove_all(dir, ec);
-    }
-    std::string p(const std::string& name) const { return (dir / name).string(); }
     void put(const std::string& name, const std::string& text) const { std::ofstream(p(name), std::ios::binary) << text; }
     /// A short simulated walk and its angles.csv (for gait): angles.csv in dir.
     void make_angles() {
-        ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting-seed 3 -o " + p("w"), dir).status, 0);
-        ASSERT_EQ(run("simulate --motion calibration --duration 12 --mounting-seed 3 -o " + p("c"), dir).status, 0);
-        auto r = run("calibrate --thigh " + p("c_thigh.txt") + " --shank " + p("c_shank.txt") + " -o " + p("cal.json"), dir);
+        ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting-seed 3 -o " + p("w")).status, 0);
+        ASSERT_EQ(run("simulate --motion calibration --duration 12 --mounting-seed 3 -o " + p("c")).status, 0);
+        auto r = run("calibrate --thigh " + p("c_thigh.txt") + " --shank " + p("c_shank.txt") + " -o " + p("cal.json"));
         ASSERT_EQ(r.status, 0) << r.err;
         r = run("angle --calibration " + p("cal.json") + " --thigh " + p("w_thigh.txt") + " --shank " + p("w_shank.txt") +
-                    " -o " + p("angles.csv"),
-                dir);
+                    " -o " + p("angles.csv"));
         ASSERT_EQ(r.status, 0) << r.err;
     }
-    fs::path dir;
 };
 
 // ---- The decision, without the file system (testable as root) ----------------------------------
@@ -172,11 +141,11 @@ TEST_F(Fs, NonRegularOutputsAreRefusedAndKept) {
     EXPECT_TRUE(temporaries(dir).empty());
 
     // The same through the command line: -o naming a FIFO or a device is one line, exit 1.
-    const auto r = run("simulate --duration 2 -o " + p("s"), dir);
+    const auto r = run("simulate --duration 2 -o " + p("s"));
     ASSERT_EQ(r.status, 0) << r.err;
-    ASSERT_EQ(run("calibrate --thigh " + p("s_thigh.txt") + " --shank " + p("s_shank.txt") + " -o " + p("fifo"), dir).status,
+    ASSERT_EQ(run("calibrate --thigh " + p("s_thigh.txt") + " --shank " + p("s_shank.txt") + " -o " + p("fifo")).status,
               1);
-    const auto d = run("calibrate --thigh " + p("s_thigh.txt") + " --shank " + p("s_shank.txt") + " -o /dev/null", dir);
+    const auto d = run("calibrate --thigh " + p("s_thigh.txt") + " --shank " + p("s_shank.txt") + " -o /dev/null");
     EXPECT_EQ(d.status, 1) << d.err;
     EXPECT_NE(d.err.find("/dev/null: is a character device"), std::string::npos) << d.err;
     EXPECT_EQ(lines(d.err), 1u) << d.err;
@@ -235,10 +204,10 @@ TEST_F(Fs, LongValidFileNamesCanBeWritten) {
         ASSERT_NO_THROW(kneeimu::detail::write_atomically(p(name), writer("ok"))) << n;
         EXPECT_EQ(slurp(p(name)), "ok");
     }
-    const auto r = run("simulate --duration 2 -o " + p("s"), dir);
+    const auto r = run("simulate --duration 2 -o " + p("s"));
     ASSERT_EQ(r.status, 0) << r.err;
     const std::string out = p(std::string(245, 'c') + ".json");
-    const auto c = run("calibrate --force --thigh " + p("s_thigh.txt") + " --shank " + p("s_shank.txt") + " -o " + out, dir);
+    const auto c = run("calibrate --force --thigh " + p("s_thigh.txt") + " --shank " + p("s_shank.txt") + " -o " + out);
     EXPECT_EQ(c.err.find("File name too long"), std::string::npos) << c.err;
 }
 
@@ -302,9 +271,9 @@ TEST_F(Fs, SignalRemovesTheLiveTemporaries) {
 
 TEST_F(Fs, AngleKilledWithSigintLeavesNoTemporary) {
     // A long trial: angle writes angles.csv as it goes; SIGINT while its temporary exists.
-    ASSERT_EQ(run("simulate --motion walking --duration 600 --rate 200 -o " + p("long"), dir).status, 0);
-    ASSERT_EQ(run("simulate --motion calibration --duration 12 -o " + p("c"), dir).status, 0);
-    ASSERT_EQ(run("calibrate --thigh " + p("c_thigh.txt") + " --shank " + p("c_shank.txt") + " -o " + p("cal.json"), dir)
+    ASSERT_EQ(run("simulate --motion walking --duration 600 --rate 200 -o " + p("long")).status, 0);
+    ASSERT_EQ(run("simulate --motion calibration --duration 12 -o " + p("c")).status, 0);
+    ASSERT_EQ(run("calibrate --thigh " + p("c_thigh.txt") + " --shank " + p("c_shank.txt") + " -o " + p("cal.json"))
                   .status,
               0);
     fs::create_directory(p("out"));
@@ -339,46 +308,46 @@ TEST_F(Fs, AngleKilledWithSigintLeavesNoTemporary) {
 
 TEST_F(Fs, OutputsOfOneCommandMayNotOverwriteEachOther) {
     make_angles();
-    auto r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json") + " --strides " + p("g.json"), dir);
+    auto r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json") + " --strides " + p("g.json"));
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_EQ(lines(r.err), 1u) << r.err;
     EXPECT_NE(r.err.find("g.json"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(p("g.json")));
     // The report over the strides file (h.json -> h_strides.csv).
-    r = run("gait --angles " + p("angles.csv") + " -o " + p("h.json") + " --report " + p("h_strides.csv"), dir);
+    r = run("gait --angles " + p("angles.csv") + " -o " + p("h.json") + " --report " + p("h_strides.csv"));
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_NE(r.err.find("h_strides.csv"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(p("h.json")));
     EXPECT_FALSE(fs::exists(p("h_strides.csv")));
     // angle: -o and --report the same, or -o over the report's figure.
     const std::string in = " --calibration " + p("cal.json") + " --thigh " + p("w_thigh.txt") + " --shank " + p("w_shank.txt");
-    r = run("angle" + in + " -o " + p("x.csv") + " --report " + p("x.csv"), dir);
+    r = run("angle" + in + " -o " + p("x.csv") + " --report " + p("x.csv"));
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_FALSE(fs::exists(p("x.csv")));
-    r = run("angle" + in + " -o " + p("r_angle.svg") + " --report " + p("r.html"), dir);
+    r = run("angle" + in + " -o " + p("r_angle.svg") + " --report " + p("r.html"));
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_NE(r.err.find("r_angle.svg"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(p("r_angle.svg")));
     // Through a symbolic link to the folder: still the same file.
     fs::create_directory_symlink(dir, p("alias"));
-    r = run("gait --angles " + p("angles.csv") + " -o " + p("k.json") + " --strides " + p("alias/k.json"), dir);
+    r = run("gait --angles " + p("angles.csv") + " -o " + p("k.json") + " --strides " + p("alias/k.json"));
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_FALSE(fs::exists(p("k.json")));
 }
 
 TEST_F(Fs, GaitJsonIsNotWrittenWhenTheStridesFileCannotBe) {
     make_angles();
-    auto r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json") + " --strides " + p("nofolder/s.csv"), dir);
+    auto r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json") + " --strides " + p("nofolder/s.csv"));
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_NE(r.err.find("nofolder"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(p("g.json")));
     // A strides path that is a directory: refused before anything is computed.
     fs::create_directory(p("sdir"));
-    r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json") + " --strides " + p("sdir"), dir);
+    r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json") + " --strides " + p("sdir"));
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_NE(r.err.find("is a directory"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(p("g.json")));
-    r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json"), dir);
+    r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json"));
     EXPECT_EQ(r.status, 0) << r.err;
     EXPECT_TRUE(fs::exists(p("g.json")) && fs::exists(p("g_strides.csv")));
     EXPECT_TRUE(temporaries(dir).empty());
@@ -386,13 +355,13 @@ TEST_F(Fs, GaitJsonIsNotWrittenWhenTheStridesFileCannotBe) {
 
 TEST_F(Fs, SimulateWritesAllFourFilesOrNone) {
     fs::create_directory(p("s_truth.json"));  // the last of the four cannot be written
-    auto r = run("simulate --duration 2 -o " + p("s"), dir);
+    auto r = run("simulate --duration 2 -o " + p("s"));
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_NE(r.err.find("s_truth.json: is a directory"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(p("s_thigh.txt")));
     EXPECT_FALSE(fs::exists(p("s_truth.csv")));
     fs::remove(p("s_truth.json"));
-    r = run("simulate --duration 2 -o " + p("s"), dir);
+    r = run("simulate --duration 2 -o " + p("s"));
     EXPECT_EQ(r.status, 0) << r.err;
     for (const char* f : {"s_thigh.txt", "s_shank.txt", "s_truth.csv", "s_truth.json"}) EXPECT_TRUE(fs::exists(p(f))) << f;
     EXPECT_TRUE(temporaries(dir).empty());
@@ -401,11 +370,11 @@ TEST_F(Fs, SimulateWritesAllFourFilesOrNone) {
 TEST_F(Fs, WriteErrorOnStandardOutputIsAnError) {
     if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
     make_angles();
-    auto r = run("info " + p("w_thigh.txt"), dir, "/dev/full");
+    auto r = run("info " + p("w_thigh.txt"), "/dev/full");
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_NE(r.err.find("standard output"), std::string::npos) << r.err;
     EXPECT_EQ(lines(r.err), 1u) << r.err;
-    r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json"), dir, "/dev/full");
+    r = run("gait --angles " + p("angles.csv") + " -o " + p("g.json"), "/dev/full");
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_NE(r.err.find("standard output"), std::string::npos) << r.err;
     // A closed pipe ends quietly (what `| head` does).
@@ -418,14 +387,14 @@ TEST_F(Fs, WriteErrorOnStandardOutputIsAnError) {
 
 TEST_F(Fs, GaitJsonFieldOfTheWrongTypeIsNamed) {
     make_angles();
-    ASSERT_EQ(run("gait --angles " + p("angles.csv") + " -o " + p("g.json"), dir).status, 0);
-    ASSERT_NO_THROW(kneeimu::read_gait_json(p("g.json")));
+    ASSERT_EQ(run("gait --angles " + p("angles.csv") + " -o " + p("g.json")).status, 0);
+    ASSERT_NO_THROW(kneeimu::load_gait_json(p("g.json")));
     auto j = nlohmann::json::parse(slurp(p("g.json")));
     ASSERT_FALSE(j["walk_over_time"]["windows"].empty());
     auto expect_field = [&](nlohmann::json doc, const std::string& field, const std::string& what) {
         std::ofstream(p("bad.json")) << doc.dump();
         try {
-            kneeimu::read_gait_json(p("bad.json"));
+            kneeimu::load_gait_json(p("bad.json"));
             ADD_FAILURE() << field << " accepted";
         } catch (const kneeimu::Error& e) {
             EXPECT_EQ(std::string(e.what()), p("bad.json") + ": " + field + ": expected " + what);
@@ -441,6 +410,11 @@ TEST_F(Fs, GaitJsonFieldOfTheWrongTypeIsNamed) {
     a["strides"][0]["activity"] = 3;
     expect_field(a, "strides[0].activity", "a string");
     a = j;
+    a["excluded_by_reason"] = "derived from excluded_strides: not read";
+    a["strides"][0]["activity"] = "stair_ascent";
+    put("ok.json", a.dump());
+    EXPECT_NO_THROW(kneeimu::load_gait_json(p("ok.json")));
+    a = j;
     a["mean_curve_deg"][50] = "x";
     expect_field(a, "mean_curve_deg[50]", "a number");
     a = j;
@@ -451,7 +425,7 @@ TEST_F(Fs, GaitJsonFieldOfTheWrongTypeIsNamed) {
     a = j;
     a["cadence_steps_per_min"] = nullptr;
     std::ofstream(p("null.json")) << a.dump();
-    EXPECT_NO_THROW(kneeimu::read_gait_json(p("null.json")));
+    EXPECT_NO_THROW(kneeimu::load_gait_json(p("null.json")));
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,16 +12,18 @@
 
 #include <nlohmann/json.hpp>
 
-#include <nlohmann/json.hpp>
-
 #include "kneeimu/angle.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
 #include "kneeimu/read.hpp"
-#include "kneeimu/report.hpp"
+#include "kneeimu/angles_csv.hpp"
+#include "kneeimu/gait_parameters.hpp"
+#include "kneeimu/units.hpp"
 #include "gait_signal.hpp"
 #include "shared_data.hpp"
 #include "sim_pipeline.hpp"
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace kneeimu;
@@ -58,7 +61,7 @@ double truth_flexion_deg(const SimTruth& truth, double t) {
     const double rate = truth.config.rate_hz;
     const auto k = static_cast<std::size_t>(std::clamp(t * rate, 0.0, static_cast<double>(truth.time_s.size() - 2)));
     const double a = t * rate - static_cast<double>(k);
-    return ((1 - a) * truth.knee_flexion_rad[k] + a * truth.knee_flexion_rad[k + 1]) * kDeg;
+    return ((1 - a) * truth.knee_flexion_rad[k] + a * truth.knee_flexion_rad[k + 1]) * kDegPerRad;
 }
 
 struct WalkCase {
@@ -124,7 +127,7 @@ TEST_P(SimWalking, StridesEventsCadencePeakSwingAgainstTruth) {
     std::size_t strides = 0;
     for (const auto& s : side.strides) strides += s.start_s >= truth.front() - 0.03 && s.end_s <= truth.back() + 0.03 ? 1 : 0;
     EXPECT_EQ(strides, truth.size() - 1) << p.name;
-    EXPECT_TRUE(side.excluded.empty()) << p.name << ": " << side.excluded.front().reason;
+    EXPECT_TRUE(side.excluded.empty()) << p.name << ": " << to_string(side.excluded.front().reason);
 
     const double truth_cadence = 120.0 / p.stride_s;
     EXPECT_NEAR(side.cadence_steps_per_min, truth_cadence, 0.01 * truth_cadence) << p.name;
@@ -335,7 +338,7 @@ TEST(GaitRobust, UnseenSwingIsBridgedAsOneExcludedStride) {
     const GaitSide side = analyse_gait({sig.input()});
     EXPECT_EQ(side.bout_count, 1);
     ASSERT_EQ(side.excluded.size(), 1u);
-    EXPECT_EQ(side.excluded[0].reason, "missing_swing");
+    EXPECT_EQ(side.excluded[0].reason, ExclusionReason::MissingSwing);
     EXPECT_NEAR(side.excluded[0].start_s, sig.heel_strike_s[4], 0.03);
     EXPECT_NEAR(side.excluded[0].end_s, sig.heel_strike_s[6], 0.03);
     const GaitScore s = score_gait(sig, side, 0.1);
@@ -391,18 +394,12 @@ TEST(SitToStand, RepetitionsCountedAgainstTruth) {
 
 // --- angles.csv input -------------------------------------------------------------------------
 
-class AnglesCsv : public ::testing::Test {
+class AnglesFile : public TempDirTest {
 protected:
-    void SetUp() override {
-        dir = fs::temp_directory_path() / ("kneeimu_gait_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::create_directories(dir);
-    }
-    void TearDown() override { fs::remove_all(dir); }
     std::string write(const std::string& name, const std::string& text) {
-        const std::string p = (dir / name).string();
-        std::ofstream(p) << text;
-        return p;
+        const std::string path = p(name);
+        write_file(path, text);
+        return path;
     }
     // The error message of reading `text` as angles.csv ("" when it reads).
     std::string error_of(const std::string& text) {
@@ -414,12 +411,11 @@ protected:
         }
         return "";
     }
-    fs::path dir;
 };
 
 constexpr const char* kHeader = "time_s,knee_flexion_deg,gyr_only_deg,acc_only_deg,shank_rate_deg_s,flags\n";
 
-TEST_F(AnglesCsv, MalformedFilesNameFileLineAndReason) {
+TEST_F(AnglesFile, MalformedFilesNameFileLineAndReason) {
     const std::string good = "0.00,1,1,1,2,0\n0.01,1,1,,2,0\n";
     EXPECT_EQ(error_of(std::string(kHeader) + good), "");
     std::string e = error_of("time_s,knee_flexion_deg,flags\n0,1,0\n");
@@ -437,7 +433,7 @@ TEST_F(AnglesCsv, MalformedFilesNameFileLineAndReason) {
 }
 
 // What write_angles_csv writes, read_angles_csv reads back (4 decimals), split at segment gaps.
-TEST_F(AnglesCsv, RoundTripAndSplitAtGaps) {
+TEST_F(AnglesFile, RoundTripAndSplitAtGaps) {
     const Trial t = run_trial(sim_config(SimMotion::Walking, 12.0, SimMounting::Upright, 1, 3), calibration_for(SimMounting::Upright, 1));
     AlignedSegment later = t.seg;
     later.t0_s = t.seg.time_s(t.seg.size() - 1) + 2.0;
@@ -448,14 +444,14 @@ TEST_F(AnglesCsv, RoundTripAndSplitAtGaps) {
     ASSERT_EQ(tracks[0].size(), t.in.size());
     EXPECT_NEAR(tracks[0].rate_hz, 100.0, 0.01);
     for (std::size_t k = 0; k < t.in.size(); k += 97) {
-        EXPECT_NEAR(tracks[0].knee_flexion_rad[k], t.in.knee_flexion_rad[k], 1e-4 / kDeg);
-        EXPECT_NEAR(tracks[1].shank_rate_rad_s[k], t.in.shank_rate_rad_s[k], 1e-3 / kDeg);
+        EXPECT_NEAR(tracks[0].knee_flexion_rad[k], t.in.knee_flexion_rad[k], 1e-4 / kDegPerRad);
+        EXPECT_NEAR(tracks[1].shank_rate_rad_s[k], t.in.shank_rate_rad_s[k], 1e-3 / kDegPerRad);
     }
 }
 
 // Both knees: the right knee stiffer (the simulator's gait knee curve x 0.8), each leg with its own
 // mounting and calibration. The symmetry indices of gait.json against the ones the truth gives.
-TEST_F(AnglesCsv, TwoKneesSymmetryIndicesAgainstTruth) {
+TEST_F(AnglesFile, TwoKneesSymmetryIndicesAgainstTruth) {
     SimConfig lc = sim_config(SimMotion::Walking, 30.0, SimMounting::Random, 5, 11);
     SimConfig rc = sim_config(SimMotion::Walking, 30.0, SimMounting::Random, 6, 12);
     rc.knee_motion_scale = 0.8;
@@ -470,8 +466,8 @@ TEST_F(AnglesCsv, TwoKneesSymmetryIndicesAgainstTruth) {
             double mx = -1e9, mn = 1e9;
             for (std::size_t k = 0; k < tr.time_s.size(); ++k)
                 if (tr.time_s[k] >= hs[i] && tr.time_s[k] <= hs[i + 1]) {
-                    mx = std::max(mx, tr.knee_flexion_rad[k] * kDeg);
-                    mn = std::min(mn, tr.knee_flexion_rad[k] * kDeg);
+                    mx = std::max(mx, tr.knee_flexion_rad[k] * kDegPerRad);
+                    mn = std::min(mn, tr.knee_flexion_rad[k] * kDegPerRad);
                 }
             p += mx;
             m += mx - mn;
@@ -512,26 +508,20 @@ TEST_F(AnglesCsv, TwoKneesSymmetryIndicesAgainstTruth) {
 }
 
 // The command line: gait.json and the strides CSV beside it; a malformed file is one line, exit 1.
-TEST_F(AnglesCsv, CommandLine) {
+TEST_F(AnglesFile, CommandLine) {
     const Trial t = run_trial(sim_config(SimMotion::Walking, 15.0, SimMounting::Upright, 1, 3), calibration_for(SimMounting::Upright, 1));
     const std::string a = (dir / "angles.csv").string();
     write_angles_csv(a, {{&t.seg, t.angles}});
     auto run = [](const std::string& args, std::string& out) {
-        FILE* p = popen((std::string(KNEEIMU_CLI) + " " + args + " 2>&1").c_str(), "r");
-        char buf[4096];
-        out.clear();
-        while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-        const int st = pclose(p);
-        return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+        const auto r = run_cli(args);
+        out = r.out;
+        return r.status;
     };
     std::string out;
     const std::string g = (dir / "gait.json").string();
     ASSERT_EQ(run("gait --angles " + a + " -o " + g + " --angles-right " + a, out), 0) << out;
     ASSERT_TRUE(fs::exists(dir / "gait_strides.csv"));
-    std::ifstream js(g);
-    std::stringstream ss;
-    ss << js.rdbuf();
-    const std::string json = ss.str();
+    const std::string json = slurp(g);
     for (const char* key : {"\"stride_count\"", "\"cadence_steps_per_min\"", "\"strides\"", "\"excluded_strides\"",
                             "\"mean_curve_deg\"", "\"sd_curve_deg\"", "\"start_s\"", "\"end_s\"", "\"stance_percent\"",
                             "\"peak_swing_flexion_deg\"", "\"sit_to_stand\"", "\"walk_over_time\"", "\"right\"",
@@ -654,7 +644,7 @@ TEST(GaitStairs, CrouchGaitIsNoStairGait) {
     const Trial t = run_trial(sim_config(SimMotion::Walking, 30.0, SimMounting::Upright, 1, 9), calibration_for(SimMounting::Upright, 1));
     for (double offset_deg : {15.0, 30.0, 40.0, 50.0}) {
         GaitInput in = t.in;
-        for (auto& f : in.knee_flexion_rad) f += offset_deg / kDeg;
+        for (auto& f : in.knee_flexion_rad) f += offset_deg / kDegPerRad;
         const GaitSide side = analyse_gait({in});
         ASSERT_GE(side.strides.size(), 20u) << offset_deg;
         for (const auto& s : side.strides) EXPECT_EQ(s.activity, StrideActivity::Level) << offset_deg << " deg, stride at " << s.start_s;
@@ -691,7 +681,7 @@ TEST(GaitStairs, ClassifyStrideThresholds) {
 }
 
 // gait.json and the strides CSV carry the stairs: stair_bouts, per-activity counts, each stride's activity.
-TEST_F(AnglesCsv, StairsInGaitJsonAndStridesCsv) {
+TEST_F(AnglesFile, StairsInGaitJsonAndStridesCsv) {
     SimConfig c = sim_config(SimMotion::Stairs, 30.0, SimMounting::Upright, 1, 3);
     const Trial t = run_trial(c, calibration_for(SimMounting::Upright, 1));
     const GaitSide side = analyse_gait({t.in});
@@ -720,6 +710,166 @@ TEST_F(AnglesCsv, StairsInGaitJsonAndStridesCsv) {
     int rows_ascent = 0;
     while (std::getline(cf, line)) rows_ascent += line.ends_with(",stair_ascent");
     EXPECT_EQ(rows_ascent, side.stair_ascent.stride_count);
+}
+
+// gait.json read back typed: writing what load_gait_json read gives the same file, byte for byte,
+// for both legs, excluded strides, sit-to-stand, walk windows, stairs and non-default settings.
+TEST_F(AnglesFile, GaitJsonReadBackWritesTheSameFile) {
+    const Trial stairs = run_trial(sim_config(SimMotion::Stairs, 30.0, SimMounting::Upright, 1, 3),
+                                   calibration_for(SimMounting::Upright, 1));
+    const Trial walk = run_trial(sim_config(SimMotion::Walking, 20.0, SimMounting::Upright, 2, 4),
+                                 calibration_for(SimMounting::Upright, 2));
+    GaitParams params;
+    params.min_stride_s = 0.55;
+    params.heel_strike_rule = HeelStrikeRule::FirstMinimum;
+    params.min_stair_bout_strides = 3;
+    GaitSide left = analyse_gait({stairs.in}), right = analyse_gait({walk.in});
+    left.source = "left \"knee\".csv";
+    left.excluded.push_back({1, 2.5, 2.9, ExclusionReason::StrideTimeTooShort});
+    right.excluded.push_back({0, 7.0, 9.9, ExclusionReason::MissingSwing});
+    right.sit_to_stand.repetitions.push_back({1.0, 2.5, 5.0, std::nan(""), std::nan(""), 1.5, 95.0, 2.0});
+    ASSERT_FALSE(left.stair_bouts.empty());
+    ASSERT_FALSE(right.walk_over_time.empty());
+    const std::string g = p("gait.json"), again = p("again.json");
+    write_gait_json(g, left, &right, params);
+    const GaitResult r = load_gait_json(g);
+    ASSERT_TRUE(r.right.has_value());
+    EXPECT_EQ(r.side.strides.size(), left.strides.size());
+    EXPECT_EQ(r.side.excluded.at(0).reason, ExclusionReason::StrideTimeTooShort);
+    EXPECT_EQ(r.right->excluded.at(0).reason, ExclusionReason::MissingSwing);
+    EXPECT_EQ(r.side.stair_bouts.size(), left.stair_bouts.size());
+    EXPECT_EQ(r.params.min_stride_s, 0.55);
+    EXPECT_EQ(r.params.heel_strike_rule, HeelStrikeRule::FirstMinimum);
+    EXPECT_EQ(r.params.min_stair_bout_strides, 3);
+    EXPECT_EQ(r.side.stride_time_s.mean, left.stride_time_s.mean);
+    EXPECT_TRUE(std::isnan(r.right->sit_to_stand.repetitions.at(0).end_s));
+    EXPECT_EQ(r.symmetry_index_percent.at("peak_swing_flexion"),
+              symmetry_index_percent(left.peak_swing_flexion_deg.mean, right.peak_swing_flexion_deg.mean));
+    write_gait_json(again, r.side, &*r.right, r.params);
+    EXPECT_EQ(slurp(again), slurp(g));
+}
+
+// A gait.json the writer could not have written: one line naming the field and what is wrong.
+TEST_F(AnglesFile, GaitJsonWrongWordsCountsAndWholeNumbersAreNamed) {
+    const Trial t = run_trial(sim_config(SimMotion::Walking, 15.0, SimMounting::Upright, 1, 3), calibration_for(SimMounting::Upright, 1));
+    GaitSide side = analyse_gait({t.in});
+    side.excluded.push_back({0, 1.0, 1.2, ExclusionReason::MissingToeOff});
+    ASSERT_GE(side.strides.size(), 3u);
+    write_gait_json(p("g.json"), side);
+    const auto good = nlohmann::json::parse(slurp(p("g.json")));
+    auto error_of = [&](const nlohmann::json& j) -> std::string {
+        write_file(p("bad.json"), j.dump());
+        try {
+            (void)load_gait_json(p("bad.json"));
+        } catch (const Error& e) {
+            return e.reason();
+        }
+        return "accepted";
+    };
+    auto j = good;
+    j["excluded_strides"][0]["reason"] = "<b>x</b>";
+    EXPECT_EQ(error_of(j), "excluded_strides[0].reason: unknown word '<b>x</b>'");
+    j = good;
+    j["strides"][2]["activity"] = "jumping";
+    EXPECT_EQ(error_of(j), "strides[2].activity: unknown word 'jumping'");
+    j = good;
+    j["stride_count"] = side.strides.size() + 1;
+    EXPECT_EQ(error_of(j), "stride_count: " + std::to_string(side.strides.size() + 1) + ", but strides has " +
+                               std::to_string(side.strides.size()) + " entries");
+    j = good;
+    j["strides"][1]["bout"] = 0.5;
+    EXPECT_EQ(error_of(j), "strides[1].bout: expected a whole number");
+    j = good;
+    j.erase("strides");
+    EXPECT_EQ(error_of(j), "strides: missing (expected an array)");
+    j = good;
+    j["parameters"]["heel_strike_rule"] = "last_minimum";
+    EXPECT_EQ(error_of(j), "parameters.heel_strike_rule: unknown word 'last_minimum'");
+    EXPECT_EQ(error_of(good), "accepted");
+}
+
+// Every enum word reads back as its value; any other word is refused.
+TEST(GaitWords, EveryEnumWordReadsBack) {
+    for (auto r : {ExclusionReason::MissingHeelStrike, ExclusionReason::MissingSwing, ExclusionReason::StrideTimeTooShort,
+                   ExclusionReason::StrideTimeTooLong, ExclusionReason::MissingToeOff, ExclusionReason::StancePercentOutOfRange}) {
+        ExclusionReason back = r == ExclusionReason::MissingSwing ? ExclusionReason::MissingToeOff : ExclusionReason::MissingSwing;
+        EXPECT_TRUE(from_string(to_string(r), back)) << to_string(r);
+        EXPECT_EQ(back, r);
+    }
+    EXPECT_STREQ(to_string(ExclusionReason::StancePercentOutOfRange), "stance_percent_out_of_range");
+    for (auto a : {StrideActivity::Level, StrideActivity::StairAscent, StrideActivity::StairDescent}) {
+        StrideActivity back{};
+        EXPECT_TRUE(from_string(to_string(a), back) && back == a) << to_string(a);
+    }
+    for (auto e : {GaitEventType::ToeOff, GaitEventType::MidSwing, GaitEventType::HeelStrike}) {
+        GaitEventType back{};
+        EXPECT_TRUE(from_string(to_string(e), back) && back == e) << to_string(e);
+    }
+    for (auto e : {SwingPolarity::Auto, SwingPolarity::Positive, SwingPolarity::Negative}) {
+        SwingPolarity back{};
+        EXPECT_TRUE(from_string(to_string(e), back) && back == e) << to_string(e);
+    }
+    for (auto e : {HeelStrikeRule::FirstMinimum, HeelStrikeRule::ZeroCrossing}) {
+        HeelStrikeRule back{};
+        EXPECT_TRUE(from_string(to_string(e), back) && back == e) << to_string(e);
+    }
+    ExclusionReason r{};
+    EXPECT_FALSE(from_string("Missing_Swing", r));
+    EXPECT_FALSE(from_string("", r));
+}
+
+// The parameter table is what gait.json and the strides CSV hold: each parameter a mean/SD object
+// of the side, a value of each stride and a column of the CSV, with the stride's value.
+TEST_F(AnglesFile, ParameterTableDrivesGaitJsonAndStridesCsv) {
+    const Trial t = run_trial(sim_config(SimMotion::Walking, 15.0, SimMounting::Upright, 1, 3), calibration_for(SimMounting::Upright, 1));
+    const GaitSide side = analyse_gait({t.in});
+    ASSERT_FALSE(side.strides.empty());
+    write_gait_json(p("g.json"), side);
+    write_gait_strides_csv(p("s.csv"), side);
+    const auto j = nlohmann::json::parse(slurp(p("g.json")));
+    std::istringstream csv(slurp(p("s.csv")));
+    std::string header, row;
+    std::getline(csv, header);
+    std::getline(csv, row);
+    auto fields = [](const std::string& line) {
+        std::vector<std::string> f;
+        std::istringstream ss(line);
+        for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+        return f;
+    };
+    const auto names = fields(header), values = fields(row);
+    EXPECT_EQ(kGaitParameterCount, 10u);
+    for (const auto& g : kGaitParameters) {
+        EXPECT_EQ(j.at(g.name).at("mean").get<double>(), (side.*g.summary).mean) << g.name;
+        EXPECT_EQ(j.at("strides").at(0).at(g.name).get<double>(), side.strides[0].*g.stride) << g.name;
+        const auto col = std::find(names.begin(), names.end(), g.name) - names.begin();
+        ASSERT_LT(static_cast<std::size_t>(col), names.size()) << g.name;
+        EXPECT_NEAR(std::stod(values.at(static_cast<std::size_t>(col))), side.strides[0].*g.stride, 0.5e-2) << g.name;
+    }
+}
+
+// One angles.csv reader for both later stages: the gait stage needs the shank rate, the report
+// the two estimates (an empty acc_only_deg is undefined, NaN).
+TEST_F(AnglesFile, OneReaderGivesEachStageItsColumns) {
+    const std::string path = write("a.csv", std::string(kHeader) + "0.00,1.5,1.25,,20,4\n0.01,2.5,2.25,2.0,21,0\n");
+    const AnglesCsv report = load_angles_csv(path, {.estimates = true});
+    ASSERT_EQ(report.size(), 2u);
+    EXPECT_TRUE(report.has_gyr_only && report.has_acc_only && report.has_flags);
+    EXPECT_EQ(report.knee_flexion_deg[1], 2.5);
+    EXPECT_EQ(report.gyr_only_deg[0], 1.25);
+    EXPECT_TRUE(std::isnan(report.acc_only_deg[0]));
+    EXPECT_EQ(report.acc_only_deg[1], 2.0);
+    EXPECT_EQ(report.flags[0], 4);
+    EXPECT_TRUE(report.shank_rate_deg_s.empty());
+    const auto tracks = load_gait_inputs(path);
+    ASSERT_EQ(tracks.size(), 1u);
+    EXPECT_DOUBLE_EQ(tracks[0].shank_rate_rad_s[1], 21 * kRadPerDeg);
+    EXPECT_DOUBLE_EQ(tracks[0].knee_flexion_rad[0], 1.5 * kRadPerDeg);
+    // Without the shank rate: the report reads it, the gait stage names the column.
+    const std::string no_rate = write("b.csv", "time_s,knee_flexion_deg\n0,1\n0.01,2\n");
+    EXPECT_EQ(load_angles_csv(no_rate).size(), 2u);
+    EXPECT_NE(error_of("time_s,knee_flexion_deg\n0,1\n0.01,2\n").find("a.csv:1: missing column 'shank_rate_deg_s'"),
+              std::string::npos);
 }
 
 // --- real data --------------------------------------------------------------------------------
@@ -806,7 +956,7 @@ TEST(GaitRealData, NeuraWalkLeftStridesAndMeanCurve) {
     while (std::getline(vf, line)) {
         const auto c = line.find(',');
         vicon.time_s.push_back(std::stod(line.substr(0, c)));
-        vicon.knee_flexion_rad.push_back(std::stod(line.substr(c + 1)) / kDeg);
+        vicon.knee_flexion_rad.push_back(std::stod(line.substr(c + 1)) / kDegPerRad);
     }
     std::vector<double> vmean(101, 0.0);
     for (const auto& s : side.strides) {

@@ -1,10 +1,7 @@
 // OpenSim .mot output: layout of OpenSim's IK output, degrees, knee flexion negative.
-#include <unistd.h>
-
+#include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <fstream>
-#include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -12,9 +9,10 @@
 #include <gtest/gtest.h>
 
 #include "kneeimu/mot.hpp"
+#include "kneeimu/units.hpp"
 #include "shared_data.hpp"
+#include "support/temp_dir.hpp"
 
-namespace fs = std::filesystem;
 using namespace kneeimu;
 
 namespace {
@@ -62,8 +60,7 @@ TEST(Mot, ReferenceFileHasFlexionNegative) {
 }
 
 TEST(Mot, WritesOpenSimLayoutWithNegativeFlexion) {
-    const fs::path dir = fs::temp_directory_path() / ("kneeimu_mot_" + std::to_string(::getpid()));
-    fs::create_directories(dir);
+    const test::TempDir tmp("mot");
     AlignedSegment a, b;
     a.rate_hz = b.rate_hz = 100.0;
     a.t0_s = 0.0;
@@ -71,10 +68,10 @@ TEST(Mot, WritesOpenSimLayoutWithNegativeFlexion) {
     a.flags.assign(3, 0);
     b.flags.assign(2, 0);
     std::vector<AngleTrack> tracks{{&a, {}}, {&b, {}}};
-    for (int i = 0; i < 3; ++i) tracks[0].angles.push_back({(10.0 + i) * std::numbers::pi / 180.0});
-    for (int i = 0; i < 2; ++i) tracks[1].angles.push_back({60.0 * std::numbers::pi / 180.0});
+    for (int i = 0; i < 3; ++i) tracks[0].angles.push_back({(10.0 + i) * kRadPerDeg});
+    for (int i = 0; i < 2; ++i) tracks[1].angles.push_back({60.0 * kRadPerDeg});
     for (KneeSide side : {KneeSide::right, KneeSide::left}) {
-        const std::string p = (dir / "angles.mot").string();
+        const std::string p = tmp.p("angles.mot");
         write_angles_mot(p, tracks, side);
         const Mot m = parse_mot(p);
         EXPECT_EQ(m.header.at(0), "angles");
@@ -89,5 +86,4 @@ TEST(Mot, WritesOpenSimLayoutWithNegativeFlexion) {
         EXPECT_NEAR(m.rows[4][0], 1.01, 1e-9);
         EXPECT_NEAR(m.rows[4][1], -60.0, 1e-7);
     }
-    fs::remove_all(dir);
 }

@@ -2,10 +2,13 @@
 // errors for bad input with no output left behind.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <functional>
 #include <map>
+#include <memory>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -16,36 +19,18 @@
 #include "kneeimu/error.hpp"
 #include "kneeimu/html_report.hpp"
 #include "report/html_model.hpp"
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-struct Result {
-    int status;
-    std::string out;
-};
+using kneeimu::test::run_cli;
+using kneeimu::test::slurp;
 
-Result run(const std::string& args) {
-    const std::string cmd = std::string(KNEEIMU_CLI) + " " + args + " 2>&1";
-    Result r{0, {}};
-    FILE* p = popen(cmd.c_str(), "r");
-    char buf[4096];
-    while (std::size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-    const int st = pclose(p);
-    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
-
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-void spit(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
+void spit(const fs::path& p, const std::string& s) { kneeimu::test::write_file(p, s); }
 
 std::size_t count(const std::string& s, const std::string& what) {
     std::size_t n = 0;
@@ -119,12 +104,12 @@ std::string unescape(std::string s) {
 class Report : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
-        dir_ = fs::temp_directory_path() / ("kneeimu_report_" + std::to_string(::getpid()));
-        fs::create_directories(dir_);
-        const auto r = run("demo -o " + dir_.string());
+        tmp_ = std::make_unique<kneeimu::test::TempDir>("report");
+        dir_ = tmp_->dir;
+        const auto r = run_cli("demo -o " + dir_.string());
         ASSERT_EQ(r.status, 0) << r.out;
         // Both knees (the same leg twice: the structure is what is tested).
-        const auto g = run("gait --angles " + p("angles.csv") + " --angles-right " + p("angles.csv") + " -o " +
+        const auto g = run_cli("gait --angles " + p("angles.csv") + " --angles-right " + p("angles.csv") + " -o " +
                            p("gait2.json") + " --report " + p("both.html"));
         ASSERT_EQ(g.status, 0) << g.out;
         // A sit-to-stand trial (same mounting as the demo's calibration).
@@ -133,15 +118,17 @@ protected:
               "angle --calibration " + p("calibration.json") + " --thigh " + p("sts_thigh.txt") + " --shank " +
                   p("sts_shank.txt") + " -o " + p("sts.csv"),
               "gait --angles " + p("sts.csv") + " -o " + p("sts.json") + " --report " + p("sts.html")}) {
-            const auto r = run(args);
+            const auto r = run_cli(args);
             ASSERT_EQ(r.status, 0) << args << "\n" << r.out;
         }
     }
-    static void TearDownTestSuite() { fs::remove_all(dir_); }
+    static void TearDownTestSuite() { tmp_.reset(); }
     static std::string p(const std::string& n) { return (dir_ / n).string(); }
     static fs::path dir_;
+    static std::unique_ptr<kneeimu::test::TempDir> tmp_;
 };
 fs::path Report::dir_;
+std::unique_ptr<kneeimu::test::TempDir> Report::tmp_;
 
 TEST_F(Report, DemoWritesTheReportAndFigures) {
     for (const char* f : {"report.html", "report_angle.svg", "report_cycle.svg", "gait.json"})
@@ -301,20 +288,20 @@ TEST_F(Report, CommandLineErrorsExitOneWithoutOutput) {
     fs::create_directories(bad);
     spit(bad / "nonum.csv", "time_s,knee_flexion_deg\n0.00,1.0\n0.01,x\n");
     const std::string out = (bad / "r.html").string();
-    auto r = run("report --angles " + (bad / "nonum.csv").string() + " -o " + out);
+    auto r = run_cli("report --angles " + (bad / "nonum.csv").string() + " -o " + out);
     EXPECT_EQ(r.status, 1) << r.out;
     EXPECT_NE(r.out.find("kneeimu: error: " + (bad / "nonum.csv").string() + ":3:"), std::string::npos) << r.out;
     EXPECT_FALSE(fs::exists(out));
-    r = run("report --angles " + p("angles.csv") + " --gait " + (bad / "missing.json").string() + " -o " + out);
+    r = run_cli("report --angles " + p("angles.csv") + " --gait " + (bad / "missing.json").string() + " -o " + out);
     EXPECT_EQ(r.status, 1) << r.out;
     EXPECT_NE(r.out.find("missing.json"), std::string::npos) << r.out;
     EXPECT_FALSE(fs::exists(out));
     // The output never overwrites an input.
-    r = run("report --angles " + p("angles.csv") + " -o " + p("angles.csv"));
+    r = run_cli("report --angles " + p("angles.csv") + " -o " + p("angles.csv"));
     EXPECT_EQ(r.status, 1) << r.out;
     EXPECT_NE(slurp(p("angles.csv")).find("time_s"), std::string::npos);
     // angle --report: the same report from the angles just written.
-    r = run("angle --calibration " + p("calibration.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
+    r = run_cli("angle --calibration " + p("calibration.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
             p("walk_shank.txt") + " -o " + (bad / "a.csv").string() + " --report " + (bad / "a.html").string());
     ASSERT_EQ(r.status, 0) << r.out;
     EXPECT_TRUE(fs::exists(bad / "a.html"));
@@ -350,6 +337,22 @@ json poison(const json& v, std::size_t& n) {
     return v;
 }
 
+// gait.json's words (its enums) are read as enum values: a poisoned one is refused at load (see
+// AWordGaitJsonDoesNotKnowIsAnErrorNamingTheField). Here they get their original word back, so
+// that every other string stays poisoned.
+const std::vector<std::string> kWordFields = {"swing_polarity", "activity", "reason", "type", "heel_strike_rule"};
+void restore_words(json& hostile, const json& original) {
+    if (original.is_array()) {
+        for (std::size_t i = 0; i < original.size() && i < hostile.size(); ++i) restore_words(hostile[i], original[i]);
+    } else if (original.is_object()) {
+        for (const auto& [k, v] : original.items()) {
+            if (!hostile.contains(k)) continue;
+            if (v.is_string() && std::find(kWordFields.begin(), kWordFields.end(), k) != kWordFields.end()) hostile[k] = v;
+            else restore_words(hostile[k], v);
+        }
+    }
+}
+
 }  // namespace hostile
 
 template <class T>
@@ -366,9 +369,10 @@ TEST(ReportHtml, TheFormatterEscapesStringsAndOnlyMarkupIsRaw) {
     // A JSON value must be type-checked first: passing one does not compile.
     static_assert(!HtmlArgument<json>);
     static_assert(HtmlArgument<std::string> && HtmlArgument<double> && HtmlArgument<kneeimu::detail::Html>);
-    // format_value refuses a string where a number belongs.
-    EXPECT_THROW(kneeimu::detail::format_value(json("<img>"), 1), std::invalid_argument);
-    EXPECT_EQ(kneeimu::detail::format_value(json(1.25), 1), "1.2");
+    // A number cell: fixed decimals, "–" when undetermined (null in data-value).
+    EXPECT_EQ(kneeimu::detail::cell("a.b", 1.25, 1).s, R"(<td class="num" data-key="a.b" data-value="1.25" data-decimals="1">1.2</td>)");
+    EXPECT_EQ(kneeimu::detail::cell("n", NAN, 2).s, "<td class=\"num\" data-key=\"n\" data-value=\"null\" data-decimals=\"2\">\xE2\x80\x93</td>");
+    EXPECT_EQ(kneeimu::detail::cell("c", std::size_t{12}, 0).s, R"(<td class="num" data-key="c" data-value="12" data-decimals="0">12</td>)");
 }
 
 TEST(ReportHtml, ScriptJsonHasNoMarkupAndParsesBack) {
@@ -385,11 +389,12 @@ TEST_F(Report, HostileStringsInEveryInputAreShownAsText) {
     fs::create_directories(d);
     std::size_t n = 0;
     json g = json::parse(slurp(p("gait.json")));
-    g["excluded_strides"] = json::array({{{"bout", 0}, {"start_s", 10.0}, {"end_s", 10.4}, {"reason", "x"}}});
-    g["stair_bouts"] = json::array({{{"type", "x"}, {"start_s", 20}, {"end_s", 25}, {"stride_count", 4}}});
+    g["excluded_strides"] = json::array({{{"bout", 0}, {"start_s", 10.0}, {"end_s", 10.4}, {"reason", "stride_time_too_short"}}});
+    g["excluded_stride_count"] = 1;
+    g["stair_bouts"] = json::array({{{"type", "stair_descent"}, {"start_s", 20}, {"end_s", 25}, {"stride_count", 4}}});
     json hg = hostile::poison(g, n);
     hg["kneeimu_gait_version"] = 1;
-    for (std::size_t i = 0; i < hg["strides"].size(); i += 2) hg["strides"][i]["activity"] = "level";
+    hostile::restore_words(hg, g);
     json hc = hostile::poison(json::parse(slurp(p("calibration.json"))), n);
     hc["format"] = "kneeimu-calibration";
     hc["quality"]["problems"] = json::array({hostile::kPayloads[0], hostile::kPayloads[4]});
@@ -414,6 +419,7 @@ TEST_F(Report, HostileStringsInEveryInputAreShownAsText) {
     EXPECT_EQ(count(h, "<svg"), 0u);
     static const std::regex handler(R"re(<[a-zA-Z][^>]*\son[a-z]+\s*=)re");
     EXPECT_FALSE(std::regex_search(h, handler)) << "an event-handler attribute in a tag";
+    EXPECT_NE(h.find("stride shorter than 0.60 s"), std::string::npos);  // the reason, in words
     EXPECT_EQ(count(h, "</script>"), 3u);
     EXPECT_EQ(count(h, "<!--"), 0u);
     // The hostile text is on the page, escaped (calibration problems, reasons, title, file names).
@@ -433,16 +439,21 @@ TEST_F(Report, AStringWhereGaitJsonHasANumberIsAnErrorNamingTheField) {
     fs::create_directories(d);
     const json good = json::parse(slurp(p("gait.json")));
     ASSERT_FALSE(good["walk_over_time"]["windows"].empty());
-    for (const std::string key : {"excluded_stride_count", "walk_over_time.windows.0.end_s", "stride_time_s.mean",
-                                  "cadence_steps_per_min", "strides.1.stance_percent", "parameters.min_stride_s",
-                                  "mean_curve_deg.7", "strides.2.end_s", "sit_to_stand.repetition_count"}) {
+    // Fields named as load_gait_json names them (array elements in brackets, as test_filesystem asserts).
+    for (const std::string key : {"excluded_stride_count", "walk_over_time.windows[0].end_s", "stride_time_s.mean",
+                                  "cadence_steps_per_min", "strides[1].stance_percent", "parameters.min_stride_s",
+                                  "mean_curve_deg[7]", "strides[2].end_s", "sit_to_stand.repetition_count"}) {
         json g = good;
-        if (key == "parameters.min_stride_s")  // shown in an exclusion reason
+        if (key == "parameters.min_stride_s") {  // shown in an exclusion reason
             g["excluded_strides"] = json::array({{{"bout", 0}, {"start_s", 1.0}, {"end_s", 1.2}, {"reason", "stride_time_too_short"}}});
+            g["excluded_stride_count"] = 1;
+        }
         json* v = &g;
-        std::stringstream ss(key);
+        std::string dotted = key;
+        for (auto& c : dotted) c = (c == '[' || c == ']') ? '.' : c;
+        std::stringstream ss(dotted);
         for (std::string k; std::getline(ss, k, '.');)
-            v = v->is_array() ? &(*v)[std::stoul(k)] : &(*v)[k];
+            if (!k.empty()) v = v->is_array() ? &(*v)[std::stoul(k)] : &(*v)[k];
         *v = "<img src=x onerror=alert(1)>";
         const std::string gp = (d / "g.json").string();
         spit(gp, g.dump());
@@ -460,9 +471,46 @@ TEST_F(Report, AStringWhereGaitJsonHasANumberIsAnErrorNamingTheField) {
     json g = good;
     g["walk_over_time"]["windows"][0] = "<script>alert(1)</script>";
     spit(d / "g.json", g.dump());
-    const auto r = run("report --angles " + p("angles.csv") + " --gait " + (d / "g.json").string() + " -o " + (d / "r.html").string());
+    const auto r = run_cli("report --angles " + p("angles.csv") + " --gait " + (d / "g.json").string() + " -o " + (d / "r.html").string());
     EXPECT_EQ(r.status, 1);
-    EXPECT_EQ(r.out, "kneeimu: error: " + (d / "g.json").string() + ": walk_over_time.windows.0: expected an object\n");
+    EXPECT_EQ(r.out, "kneeimu: error: " + (d / "g.json").string() + ": walk_over_time.windows[0]: expected an object\n");
+}
+
+// gait.json's words are enum values: one no enum has is refused at load, naming the field, and
+// nothing is written (before: shown escaped; now it cannot reach the page at all).
+TEST_F(Report, AWordGaitJsonDoesNotKnowIsAnErrorNamingTheField) {
+    const fs::path d = dir_ / "wrongword";
+    fs::create_directories(d);
+    json good = json::parse(slurp(p("gait.json")));
+    good["excluded_strides"] = json::array({{{"bout", 0}, {"start_s", 1.0}, {"end_s", 1.2}, {"reason", "missing_toe_off"}}});
+    good["excluded_stride_count"] = 1;
+    good["stair_bouts"] = json::array({{{"type", "stair_ascent"}, {"start_s", 20}, {"end_s", 25}, {"stride_count", 4}}});
+    ASSERT_FALSE(good["strides"].empty());
+    ASSERT_FALSE(good["events"].empty());
+    const std::string payload = hostile::kPayloads[1];
+    for (const auto& [key, set] : std::vector<std::pair<std::string, std::function<void(json&)>>>{
+             {"excluded_strides[0].reason", [&](json& g) { g["excluded_strides"][0]["reason"] = payload; }},
+             {"strides[0].activity", [&](json& g) { g["strides"][0]["activity"] = payload; }},
+             {"stair_bouts[0].type", [&](json& g) { g["stair_bouts"][0]["type"] = payload; }},
+             {"events[0].type", [&](json& g) { g["events"][0]["type"] = payload; }},
+             {"swing_polarity", [&](json& g) { g["swing_polarity"] = payload; }},
+             {"parameters.heel_strike_rule", [&](json& g) { g["parameters"]["heel_strike_rule"] = payload; }}}) {
+        json g = good;
+        set(g);
+        const std::string gp = (d / "g.json").string();
+        spit(gp, g.dump());
+        try {
+            kneeimu::write_report({.angles_csv = p("angles.csv"), .gait_json = gp}, (d / "r.html").string());
+            ADD_FAILURE() << key << ": no error";
+        } catch (const kneeimu::Error& e) {
+            EXPECT_EQ(std::string(e.what()), gp + ": " + key + ": unknown word '" + payload + "'") << key;
+        }
+        EXPECT_FALSE(fs::exists(d / "r.html")) << key;
+    }
+    spit(d / "g.json", good.dump());
+    EXPECT_NO_THROW(kneeimu::write_report({.angles_csv = p("angles.csv"), .gait_json = (d / "g.json").string()},
+                                          (d / "r.html").string()));
+    EXPECT_NE(slurp(d / "r.html").find("no toe-off found in the stride"), std::string::npos);
 }
 
 TEST_F(Report, ChartDataIsParsedJsonAndThePageHasAContentSecurityPolicy) {
@@ -498,7 +546,7 @@ TEST_F(Report, AnOutputThatIsADirectoryChangesNothing) {
     fs::create_directories(d / "r.html");
     spit(d / "r_angle.svg", "old angle");
     spit(d / "r_cycle.svg", "old cycle");
-    const auto r = run("report --angles " + p("angles.csv") + " --gait " + p("gait.json") + " -o " + (d / "r.html").string());
+    const auto r = run_cli("report --angles " + p("angles.csv") + " --gait " + p("gait.json") + " -o " + (d / "r.html").string());
     EXPECT_EQ(r.status, 1) << r.out;
     EXPECT_EQ(r.out, "kneeimu: error: " + (d / "r.html").string() + ": is a directory\n");
     EXPECT_EQ(slurp(d / "r_angle.svg"), "old angle");
@@ -507,12 +555,12 @@ TEST_F(Report, AnOutputThatIsADirectoryChangesNothing) {
     // The same for a figure path that is a directory: the page is not written either.
     fs::remove_all(d);
     fs::create_directories(d / "r_cycle.svg");
-    const auto r2 = run("report --angles " + p("angles.csv") + " --gait " + p("gait.json") + " -o " + (d / "r.html").string());
+    const auto r2 = run_cli("report --angles " + p("angles.csv") + " --gait " + p("gait.json") + " -o " + (d / "r.html").string());
     EXPECT_EQ(r2.status, 1) << r2.out;
     EXPECT_FALSE(fs::exists(d / "r.html"));
     EXPECT_FALSE(fs::exists(d / "r_angle.svg"));
     // A missing folder: an error before anything.
-    const auto r3 = run("report --angles " + p("angles.csv") + " -o " + (d / "nofolder" / "r.html").string());
+    const auto r3 = run_cli("report --angles " + p("angles.csv") + " -o " + (d / "nofolder" / "r.html").string());
     EXPECT_EQ(r3.status, 1) << r3.out;
     EXPECT_NE(r3.out.find("its folder does not exist"), std::string::npos) << r3.out;
     std::size_t tmp = 0;

@@ -17,11 +17,15 @@
 #include <cstdint>
 #include <deque>
 #include <optional>
+#include <map>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
+#include "kneeimu/angles_csv.hpp"
 
 namespace kneeimu {
 
@@ -222,11 +226,18 @@ struct GaitInput {
 /// The gait input from the angle stage's output, in memory.
 GaitInput gait_input(const AlignedSegment& seg, const std::vector<KneeAngleSample>& angles);
 
-/// Reads angles.csv (`time_s,knee_flexion_deg,...,shank_rate_deg_s,flags`; columns found by
-/// name; extra columns ignored). Split into tracks where time jumps by more than 1.5 sample
-/// periods (one per aligned segment). Throws kneeimu::Error "FILE:LINE: reason" for a missing
-/// column, a non-number, a non-finite or decreasing time, fewer than 2 rows.
-std::vector<GaitInput> read_angles_csv(const std::string& path);
+/// The gait input from angles.csv as read (load_angles_csv with columns.shank_rate), degrees
+/// turned into radians in place: split into tracks where time jumps by more than 1.5 sample
+/// periods (one per aligned segment); rate_hz from the median sample period.
+std::vector<GaitInput> gait_inputs(AnglesCsv&& csv);
+
+/// Reads angles.csv into gait input (load_angles_csv's errors: "FILE:LINE: reason" for a missing
+/// column, a non-number, a non-finite or decreasing time, fewer than 2 rows).
+inline std::vector<GaitInput> load_gait_inputs(const std::string& path) {
+    return gait_inputs(load_angles_csv(path, {.shank_rate = true}));
+}
+/// Old name of load_gait_inputs.
+inline std::vector<GaitInput> read_angles_csv(const std::string& path) { return load_gait_inputs(path); }
 
 /// The polarity the data shows: the sign of the largest excursion of the smoothed shank rate.
 SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& params = {});
@@ -241,7 +252,28 @@ struct MeanSd {
 
 /// What a stride's knee pattern says the leg did (GaitParams stair_* rules).
 enum class StrideActivity : std::uint8_t { Level, StairAscent, StairDescent };
+
+/// Why a stride between two heel strikes is not an accepted stride (gait.json's words: to_string).
+enum class ExclusionReason : std::uint8_t {
+    MissingHeelStrike,       ///< "missing_heel_strike": a swing in between had no heel strike
+    MissingSwing,            ///< "missing_swing": a swing bridged as missing (GaitParams::bridge_*)
+    StrideTimeTooShort,      ///< "stride_time_too_short": below GaitParams::min_stride_s
+    StrideTimeTooLong,       ///< "stride_time_too_long": above GaitParams::max_stride_s
+    MissingToeOff,           ///< "missing_toe_off": no toe-off inside the stride
+    StancePercentOutOfRange, ///< "stance_percent_out_of_range": outside min/max_stance_percent
+};
+const char* to_string(ExclusionReason r);
+
 const char* to_string(StrideActivity a);  ///< "level", "stair_ascent", "stair_descent"
+const char* to_string(SwingPolarity p);   ///< "auto", "positive", "negative"
+const char* to_string(HeelStrikeRule r);  ///< "first_minimum", "zero_crossing"
+
+/// The enum value whose to_string is `text` (gait.json read back); false when there is none.
+bool from_string(std::string_view text, GaitEventType& out);
+bool from_string(std::string_view text, StrideActivity& out);
+bool from_string(std::string_view text, ExclusionReason& out);
+bool from_string(std::string_view text, SwingPolarity& out);
+bool from_string(std::string_view text, HeelStrikeRule& out);
 
 /// One stride: heel strike to the next heel strike of the same leg. Angles in degrees, flexion
 /// positive; times in seconds from the trial's first sample; "percent" = % of the stride.
@@ -282,10 +314,11 @@ struct ActivitySummary {
     std::vector<double> mean_curve_deg, sd_curve_deg;  ///< 101 points each; empty without strides
 };
 
+
 struct ExcludedStride {
     int bout = 0;
     double start_s = 0.0, end_s = 0.0;
-    std::string reason;
+    ExclusionReason reason = ExclusionReason::MissingToeOff;
 };
 
 struct SitToStandRep {
@@ -378,6 +411,26 @@ double symmetry_index_percent(double left, double right);
 /// leg), "right" the other and "symmetry_index_percent" compares them (docs/gait.md).
 void write_gait_json(const std::string& path, const GaitSide& side, const GaitSide* right = nullptr,
                      const GaitParams& params = {});
+/// gait.json read back: what write_gait_json wrote, typed.
+struct GaitResult {
+    GaitSide side;                  ///< the only leg, or the left one
+    std::optional<GaitSide> right;  ///< the other leg ("right")
+    /// "parameters": the analysis settings the file records (the rest keep their defaults).
+    GaitParams params;
+    /// symmetry_index_percent with two sides, by GaitParameter::symmetry key [%].
+    std::map<std::string, double> symmetry_index_percent;
+};
+
+/// Reads gait.json (a regular file as it is; a pipe or FIFO once, at most 2 GiB, never a hang).
+/// Every field is checked against the type the writer gives it, and the lists against each
+/// other: errors are one line `FILE: FIELD: reason` (FIELD e.g. walk_over_time.windows[0].end_s):
+/// not valid JSON, not a gait file (no "kneeimu_gait_version"), a field of another type (numbers
+/// may be null: undetermined, read as NaN), a whole number expected, a word no enum has, a count
+/// that differs from its list, a mean curve of other than 101 points. Numbers and lists the file
+/// lacks (older files) are NaN and empty; the counts and stride_count_by_activity are checked,
+/// not stored (they are the lists' sizes).
+GaitResult load_gait_json(const std::string& path);
+
 /// Strides as CSV, one row per stride (accepted and excluded, with the reason) (atomic).
 void write_gait_strides_csv(const std::string& path, const GaitSide& side, const GaitSide* right = nullptr);
 

@@ -1,10 +1,10 @@
-// Write stage: the knee angle as an OpenSim motion file (.mot), to load beside IK results.
+// Angle stage: the knee angle as an OpenSim motion file (.mot), to load beside IK results.
 #pragma once
 
 #include <string>
 #include <vector>
 
-#include "kneeimu/report.hpp"
+#include "kneeimu/angles_csv.hpp"
 
 namespace kneeimu {
 

@@ -4,28 +4,29 @@
 #include <cmath>
 #include <limits>
 #include <map>
-#include <numbers>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
+#include "kneeimu/gait_parameters.hpp"
+#include "kneeimu/units.hpp"
 
 namespace kneeimu {
 namespace {
 
-constexpr double kDeg = 180.0 / std::numbers::pi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Knee flexion at time t by linear interpolation [deg].
 double flexion_at_deg(const GaitInput& in, double t) {
     const auto& ts = in.time_s;
-    if (t <= ts.front()) return in.knee_flexion_rad.front() * kDeg;
-    if (t >= ts.back()) return in.knee_flexion_rad.back() * kDeg;
+    if (t <= ts.front()) return in.knee_flexion_rad.front() * kDegPerRad;
+    if (t >= ts.back()) return in.knee_flexion_rad.back() * kDegPerRad;
     const auto it = std::upper_bound(ts.begin(), ts.end(), t);
     const std::size_t k = static_cast<std::size_t>(it - ts.begin());
     const double a = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
-    return ((1.0 - a) * in.knee_flexion_rad[k - 1] + a * in.knee_flexion_rad[k]) * kDeg;
+    return ((1.0 - a) * in.knee_flexion_rad[k - 1] + a * in.knee_flexion_rad[k]) * kDegPerRad;
 }
 
 // Indices of the samples with time in [a, b].
@@ -61,8 +62,8 @@ void stride_angles(const GaitInput& in, const GaitParams& p, Stride& s) {
     auto [a, b] = index_range(in, s.start_s, s.end_s);
     double mx = -1e9, mn = 1e9;
     for (std::size_t k = a; k < b; ++k) {
-        mx = std::max(mx, in.knee_flexion_rad[k] * kDeg);
-        mn = std::min(mn, in.knee_flexion_rad[k] * kDeg);
+        mx = std::max(mx, in.knee_flexion_rad[k] * kDegPerRad);
+        mn = std::min(mn, in.knee_flexion_rad[k] * kDegPerRad);
     }
     s.range_of_motion_deg = mx - mn;
     // Loading response: max in the first loading_response_percent of the stride.
@@ -70,18 +71,18 @@ void stride_angles(const GaitInput& in, const GaitParams& p, Stride& s) {
     auto [la, lb] = index_range(in, s.start_s, lr_end);
     double lr = s.flexion_initial_contact_deg, lr_t = s.start_s;
     for (std::size_t k = la; k < lb; ++k)
-        if (in.knee_flexion_rad[k] * kDeg > lr) lr = in.knee_flexion_rad[k] * kDeg, lr_t = in.time_s[k];
+        if (in.knee_flexion_rad[k] * kDegPerRad > lr) lr = in.knee_flexion_rad[k] * kDegPerRad, lr_t = in.time_s[k];
     s.loading_response_peak_deg = lr;
     // Stance minimum: from the loading peak to toe-off.
     auto [sa, sb] = index_range(in, lr_t, s.toe_off_s);
     double smin = std::min(lr, s.flexion_toe_off_deg);
-    for (std::size_t k = sa; k < sb; ++k) smin = std::min(smin, in.knee_flexion_rad[k] * kDeg);
+    for (std::size_t k = sa; k < sb; ++k) smin = std::min(smin, in.knee_flexion_rad[k] * kDegPerRad);
     s.stance_min_flexion_deg = smin;
     // Peak swing flexion: toe-off to the end.
     auto [wa, wb] = index_range(in, s.toe_off_s, s.end_s);
     double pk = s.flexion_toe_off_deg, pk_t = s.toe_off_s;
     for (std::size_t k = wa; k < wb; ++k)
-        if (in.knee_flexion_rad[k] * kDeg > pk) pk = in.knee_flexion_rad[k] * kDeg, pk_t = in.time_s[k];
+        if (in.knee_flexion_rad[k] * kDegPerRad > pk) pk = in.knee_flexion_rad[k] * kDegPerRad, pk_t = in.time_s[k];
     s.peak_swing_flexion_deg = pk;
     s.peak_swing_time_percent = 100.0 * (pk_t - s.start_s) / s.stride_time_s;
     // Loaded window of the descent rule: mean of the normalised curve's points in it.
@@ -114,7 +115,7 @@ void find_stair_bouts(const GaitInput& in, const GaitParams& p, const std::vecto
             sb.stride_count = n;
             auto [ia, ib] = index_range(in, sb.start_s, sb.end_s);
             sb.peak_flexion_deg = std::max(flexion_at_deg(in, sb.start_s), flexion_at_deg(in, sb.end_s));
-            for (std::size_t k = ia; k < ib; ++k) sb.peak_flexion_deg = std::max(sb.peak_flexion_deg, in.knee_flexion_rad[k] * kDeg);
+            for (std::size_t k = ia; k < ib; ++k) sb.peak_flexion_deg = std::max(sb.peak_flexion_deg, in.knee_flexion_rad[k] * kDegPerRad);
             std::vector<double> pk;
             for (std::size_t i = a; i < b; ++i) pk.push_back(strides[i].peak_swing_flexion_deg);
             sb.peak_swing_flexion_deg = mean_sd(pk);
@@ -122,6 +123,42 @@ void find_stair_bouts(const GaitInput& in, const GaitParams& p, const std::vecto
         }
         a = b;
     }
+}
+
+// Six-minute-walk style trend: windows of window_s from the first level stride, each with the
+// strides starting in it.
+std::vector<WalkWindow> walk_over_time(const std::vector<const Stride*>& level, double window_s) {
+    std::vector<WalkWindow> out;
+    const double t0 = level.front()->start_s, w = window_s;
+    const double t_end = level.back()->start_s;
+    std::vector<const Stride*> by_start = level;
+    std::stable_sort(by_start.begin(), by_start.end(), [](const Stride* a, const Stride* b) { return a->start_s < b->start_s; });
+    for (int i = 0; t0 + i * w <= t_end; ++i) {
+        WalkWindow win;
+        win.start_s = t0 + i * w;
+        win.end_s = win.start_s + w;
+        std::vector<double> st, pk;
+        // Those starting in the window, by binary search over the strides sorted by start.
+        auto first = std::lower_bound(by_start.begin(), by_start.end(), win.start_s,
+                                      [](const Stride* s, double t) { return s->start_s < t; });
+        for (auto it = first; it != by_start.end() && (*it)->start_s < win.end_s; ++it)
+            st.push_back((*it)->stride_time_s), pk.push_back((*it)->peak_swing_flexion_deg);
+        win.stride_count = static_cast<int>(st.size());
+        win.cadence_steps_per_min = st.empty() ? kNaN : 120.0 / mean_sd(st).mean;
+        win.mean_peak_swing_flexion_deg = pk.empty() ? kNaN : mean_sd(pk).mean;
+        out.push_back(win);
+    }
+    return out;
+}
+
+// The clinical test figures from the repetitions: the 30-second chair-stand count (stand-ups
+// reaching standing within 30 s of the first start) and the five-times sit-to-stand time.
+void count_chair_tests(SitToStandResult& res) {
+    constexpr double kChairStandTest_s = 30.0;
+    const auto& reps = res.repetitions;
+    res.chair_stand_30s_count = 0;
+    for (const auto& r : reps) res.chair_stand_30s_count += (r.standing_s - reps.front().start_s <= kChairStandTest_s) ? 1 : 0;
+    res.five_times_sit_to_stand_s = reps.size() >= 5 && std::isfinite(reps[4].end_s) ? reps[4].end_s - reps[0].start_s : kNaN;
 }
 
 // Mean and SD at each of the 101 points of the strides' curves; empty without strides.
@@ -142,15 +179,6 @@ void mean_curve(const std::vector<const Stride*>& strides, std::vector<double>& 
 
 }  // namespace
 
-const char* to_string(StrideActivity a) {
-    switch (a) {
-    case StrideActivity::Level: return "level";
-    case StrideActivity::StairAscent: return "stair_ascent";
-    case StrideActivity::StairDescent: return "stair_descent";
-    }
-    return "?";
-}
-
 StrideActivity classify_stride(const Stride& s, const GaitParams& p) {
     const double ic = s.flexion_initial_contact_deg;
     // Ascent lands flexed on the higher step and extends under load.
@@ -160,20 +188,6 @@ StrideActivity classify_stride(const Stride& s, const GaitParams& p) {
     if (ic < p.stair_descent_max_contact_deg && s.loaded_window_flexion_deg >= ic + p.stair_descent_min_loaded_flexion_deg)
         return StrideActivity::StairDescent;
     return StrideActivity::Level;
-}
-
-GaitInput gait_input(const AlignedSegment& seg, const std::vector<KneeAngleSample>& angles) {
-    if (angles.size() != seg.size()) throw Error("gait input", "angles and segment differ in length");
-    GaitInput in;
-    in.rate_hz = seg.rate_hz;
-    in.time_s.reserve(angles.size());
-    for (std::size_t k = 0; k < angles.size(); ++k) {
-        in.time_s.push_back(seg.time_s(k));
-        in.knee_flexion_rad.push_back(angles[k].fused_rad);
-        in.shank_rate_rad_s.push_back(angles[k].shank_rate_rad_s);
-        in.flags.push_back(angles[k].flags);
-    }
-    return in;
 }
 
 std::vector<double> normalised_curve_deg(const GaitInput& in, double start_s, double end_s) {
@@ -190,7 +204,8 @@ double symmetry_index_percent(double left, double right) {
 SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& params) {
     // A mid-swing peak is broad (~0.2-0.3 s), an impact spike is not: compare the largest
     // excursions of the rate averaged over 0.2 s.
-    const std::size_t h = std::max<std::size_t>(1, static_cast<std::size_t>(std::round(0.1 * in.rate_hz)));
+    constexpr double kHalfWindow_s = 0.1;
+    const std::size_t h = std::max<std::size_t>(1, static_cast<std::size_t>(std::round(kHalfWindow_s * in.rate_hz)));
     const auto& r = in.shank_rate_rad_s;
     double hi = 0, lo = 0, s = 0;
     std::size_t n = 0;
@@ -225,9 +240,10 @@ SitToStandResult detect_sit_to_stand(const GaitInput& in, const SitToStandParams
     const std::size_t n = in.size();
     if (n < 3) return res;
     std::vector<double> f(n), rate(n, 0.0);
-    for (std::size_t k = 0; k < n; ++k) f[k] = in.knee_flexion_rad[k] * kDeg;
-    // Flexion rate: central difference over +-0.05 s [deg/s].
-    const std::size_t h = std::max<std::size_t>(1, static_cast<std::size_t>(std::round(0.05 * in.rate_hz)));
+    for (std::size_t k = 0; k < n; ++k) f[k] = in.knee_flexion_rad[k] * kDegPerRad;
+    // Flexion rate: central difference over +-kRateHalfWindow_s [deg/s].
+    constexpr double kRateHalfWindow_s = 0.05;
+    const std::size_t h = std::max<std::size_t>(1, static_cast<std::size_t>(std::round(kRateHalfWindow_s * in.rate_hz)));
     for (std::size_t k = 0; k < n; ++k) {
         const std::size_t a = k >= h ? k - h : 0, b = std::min(n - 1, k + h);
         if (b > a) rate[k] = (f[b] - f[a]) / (in.time_s[b] - in.time_s[a]);
@@ -291,11 +307,107 @@ SitToStandResult detect_sit_to_stand(const GaitInput& in, const SitToStandParams
             if (open) open->standing_flexion_deg = std::min(open->standing_flexion_deg, f[k]);
         }
     }
-    const auto& reps = res.repetitions;
-    for (const auto& r : reps) res.chair_stand_30s_count += (r.standing_s - reps.front().start_s <= 30.0) ? 1 : 0;
-    res.five_times_sit_to_stand_s = reps.size() >= 5 && std::isfinite(reps[4].end_s) ? reps[4].end_s - reps[0].start_s : kNaN;
+    count_chair_tests(res);
     return res;
 }
+
+namespace {
+
+// Walking, for the sit-to-stand search: from this long before a bout's first mid-swing to this
+// long after its last [s] (a stand-up is not taken from the first or last step of a walk).
+constexpr double kWalkingMargin_s = 0.5;
+
+// The events of one track by bout (numbered from bout_offset) and swing; each appended to `all`.
+std::map<int, std::map<int, SwingEvents>> group_by_swing(const std::vector<GaitEvent>& events, int bout_offset,
+                                                         std::vector<GaitEvent>& all) {
+    std::map<int, std::map<int, SwingEvents>> bouts;
+    for (const auto& e : events) {
+        GaitEvent g = e;
+        g.bout += bout_offset;
+        all.push_back(g);
+        auto& sw = bouts[g.bout][g.swing];
+        if (g.type == GaitEventType::ToeOff) sw.to = g;
+        else if (g.type == GaitEventType::MidSwing) sw.ms = g;
+        else sw.hs = g;
+    }
+    return bouts;
+}
+
+// Why the stride from the heel strike of swing `start_swing` to that of swing `i` (toe-off from
+// `mid`) is not accepted; fills its stance and swing times when it is.
+std::optional<ExclusionReason> judge_stride(Stride& s, const std::map<int, SwingEvents>& swings, int start_swing, int i,
+                                            const SwingEvents& mid, const GaitParams& p) {
+    // A skipped swing number is a bridged missing swing (the detector saw the stride timing go
+    // on without one); a swing without a heel strike is the other.
+    if (i != start_swing + 1)
+        return swings.count(i - 1) ? ExclusionReason::MissingHeelStrike : ExclusionReason::MissingSwing;
+    if (s.stride_time_s < p.min_stride_s) return ExclusionReason::StrideTimeTooShort;
+    if (s.stride_time_s > p.max_stride_s) return ExclusionReason::StrideTimeTooLong;
+    if (!mid.to || !(s.toe_off_s > s.start_s && s.toe_off_s < s.end_s)) return ExclusionReason::MissingToeOff;
+    s.stance_time_s = s.toe_off_s - s.start_s;
+    s.swing_time_s = s.end_s - s.toe_off_s;
+    s.stance_percent = kPercent * s.stance_time_s / s.stride_time_s;
+    s.swing_percent = kPercent - s.stance_percent;
+    if (s.stance_percent < p.min_stance_percent || s.stance_percent > p.max_stance_percent)
+        return ExclusionReason::StancePercentOutOfRange;
+    return std::nullopt;
+}
+
+// The strides of one walking bout, heel strike to the next heel strike: accepted ones (with
+// their knee-angle parameters) to side.strides, the others to side.excluded.
+void segment_strides(const GaitInput& in, const GaitParams& p, int bout, const std::map<int, SwingEvents>& swings,
+                     GaitSide& side) {
+    std::optional<GaitEvent> start;
+    int start_swing = -1;
+    for (const auto& [i, sw] : swings) {
+        if (!sw.hs) continue;
+        if (start) {
+            Stride s;
+            s.bout = bout;
+            s.start_s = start->time_s;
+            s.end_s = sw.hs->time_s;
+            s.stride_time_s = s.end_s - s.start_s;
+            s.toe_off_s = sw.to ? sw.to->time_s : kNaN;
+            if (const auto reason = judge_stride(s, swings, start_swing, i, sw, p)) {
+                side.excluded.push_back({bout, s.start_s, s.end_s, *reason});
+            } else {
+                stride_angles(in, p, s);
+                side.strides.push_back(std::move(s));
+            }
+        }
+        start = sw.hs;
+        start_swing = i;
+    }
+}
+
+// The clinical gait numbers over level strides only (stairs change every one of them); the
+// stair strides by activity; the walk's trend over time.
+void summarise_strides(const GaitParams& p, GaitSide& side) {
+    std::vector<const Stride*> level, ascent, descent;
+    for (const auto& s : side.strides)
+        (s.activity == StrideActivity::StairAscent ? ascent : s.activity == StrideActivity::StairDescent ? descent : level)
+            .push_back(&s);
+    side.level_stride_count = static_cast<int>(level.size());
+    auto collect = [](const std::vector<const Stride*>& v, double Stride::*member) {
+        std::vector<double> x;
+        for (const auto* s : v) x.push_back(s->*member);
+        return mean_sd(x);
+    };
+    for (const auto& g : kGaitParameters) side.*g.summary = collect(level, g.stride);
+    side.cadence_steps_per_min = level.empty() ? kNaN : 2.0 * 60.0 / side.stride_time_s.mean;
+    mean_curve(level, side.mean_curve_deg, side.sd_curve_deg);
+    for (auto [sum, v] : {std::pair{&side.stair_ascent, &ascent}, std::pair{&side.stair_descent, &descent}}) {
+        sum->stride_count = static_cast<int>(v->size());
+        sum->stride_time_s = collect(*v, &Stride::stride_time_s);
+        sum->flexion_initial_contact_deg = collect(*v, &Stride::flexion_initial_contact_deg);
+        sum->peak_swing_flexion_deg = collect(*v, &Stride::peak_swing_flexion_deg);
+        sum->range_of_motion_deg = collect(*v, &Stride::range_of_motion_deg);
+        mean_curve(*v, sum->mean_curve_deg, sum->sd_curve_deg);
+    }
+    if (!level.empty()) side.walk_over_time = walk_over_time(level, p.trend_window_s);
+}
+
+}  // namespace
 
 GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& params, const SitToStandParams& sts) {
     GaitSide side;
@@ -309,61 +421,14 @@ GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& pa
     }
     side.polarity = p.polarity;
     int bout_offset = 0;
-    std::vector<std::pair<double, double>> all_walking;
     for (const auto& in : tracks) {
         const std::size_t first_stride = side.strides.size();
-        const auto events = detect_gait_events(in, p);
-        // Per bout, per swing.
-        std::map<int, std::map<int, SwingEvents>> bouts;
-        for (const auto& e : events) {
-            GaitEvent g = e;
-            g.bout += bout_offset;
-            side.events.push_back(g);
-            auto& sw = bouts[g.bout][g.swing];
-            if (g.type == GaitEventType::ToeOff) sw.to = g;
-            else if (g.type == GaitEventType::MidSwing) sw.ms = g;
-            else sw.hs = g;
-        }
+        const auto bouts = group_by_swing(detect_gait_events(in, p), bout_offset, side.events);
         std::vector<std::pair<double, double>> walking;
-        for (auto& [b, swings] : bouts) {
-            walking.emplace_back(swings.begin()->second.ms->time_s - 0.5, swings.rbegin()->second.ms->time_s + 0.5);
-            std::optional<GaitEvent> start;
-            int start_swing = -1;
-            for (auto& [i, sw] : swings) {
-                if (!sw.hs) continue;
-                if (start) {
-                    const auto& mid = swings[i];
-                    Stride s;
-                    s.bout = b;
-                    s.start_s = start->time_s;
-                    s.end_s = sw.hs->time_s;
-                    s.stride_time_s = s.end_s - s.start_s;
-                    s.toe_off_s = mid.to ? mid.to->time_s : kNaN;
-                    std::string reason;
-                    // A skipped swing number is a bridged missing swing (the detector saw the
-                    // stride timing go on without one); a swing without a heel strike is the other.
-                    if (i != start_swing + 1) reason = swings.count(i - 1) ? "missing_heel_strike" : "missing_swing";
-                    else if (s.stride_time_s < p.min_stride_s) reason = "stride_time_too_short";
-                    else if (s.stride_time_s > p.max_stride_s) reason = "stride_time_too_long";
-                    else if (!mid.to || !(s.toe_off_s > s.start_s && s.toe_off_s < s.end_s)) reason = "missing_toe_off";
-                    if (reason.empty()) {
-                        s.stance_time_s = s.toe_off_s - s.start_s;
-                        s.swing_time_s = s.end_s - s.toe_off_s;
-                        s.stance_percent = 100.0 * s.stance_time_s / s.stride_time_s;
-                        s.swing_percent = 100.0 - s.stance_percent;
-                        if (s.stance_percent < p.min_stance_percent || s.stance_percent > p.max_stance_percent)
-                            reason = fmt::format("stance_percent_out_of_range");
-                    }
-                    if (reason.empty()) {
-                        stride_angles(in, p, s);
-                        side.strides.push_back(std::move(s));
-                    } else {
-                        side.excluded.push_back({b, s.start_s, s.end_s, reason});
-                    }
-                }
-                start = sw.hs;
-                start_swing = i;
-            }
+        for (const auto& [b, swings] : bouts) {
+            walking.emplace_back(swings.begin()->second.ms->time_s - kWalkingMargin_s,
+                                 swings.rbegin()->second.ms->time_s + kWalkingMargin_s);
+            segment_strides(in, p, b, swings, side);
         }
         find_stair_bouts(in, p, side.strides, first_stride, side.stair_bouts);
         const int bouts_here = bouts.empty() ? 0 : bouts.rbegin()->first - bout_offset + 1;
@@ -373,69 +438,9 @@ GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& pa
         auto sr = detect_sit_to_stand(in, sts, walking);
         side.sit_to_stand.repetitions.insert(side.sit_to_stand.repetitions.end(), sr.repetitions.begin(),
                                              sr.repetitions.end());
-        all_walking.insert(all_walking.end(), walking.begin(), walking.end());
     }
-    {
-        auto& reps = side.sit_to_stand.repetitions;
-        side.sit_to_stand.chair_stand_30s_count = 0;
-        for (const auto& r : reps) side.sit_to_stand.chair_stand_30s_count += (r.standing_s - reps.front().start_s <= 30.0);
-        side.sit_to_stand.five_times_sit_to_stand_s =
-            reps.size() >= 5 && std::isfinite(reps[4].end_s) ? reps[4].end_s - reps[0].start_s : kNaN;
-    }
-    // Summaries: the clinical gait numbers over level strides only (stairs change every one of
-    // them); the stair strides by activity.
-    std::vector<const Stride*> level, ascent, descent;
-    for (const auto& s : side.strides)
-        (s.activity == StrideActivity::StairAscent ? ascent : s.activity == StrideActivity::StairDescent ? descent : level)
-            .push_back(&s);
-    side.level_stride_count = static_cast<int>(level.size());
-    auto collect = [](const std::vector<const Stride*>& v, auto member) {
-        std::vector<double> x;
-        for (const auto* s : v) x.push_back(s->*member);
-        return mean_sd(x);
-    };
-    side.stride_time_s = collect(level, &Stride::stride_time_s);
-    side.stance_percent = collect(level, &Stride::stance_percent);
-    side.swing_percent = collect(level, &Stride::swing_percent);
-    side.flexion_initial_contact_deg = collect(level, &Stride::flexion_initial_contact_deg);
-    side.loading_response_peak_deg = collect(level, &Stride::loading_response_peak_deg);
-    side.stance_min_flexion_deg = collect(level, &Stride::stance_min_flexion_deg);
-    side.flexion_toe_off_deg = collect(level, &Stride::flexion_toe_off_deg);
-    side.peak_swing_flexion_deg = collect(level, &Stride::peak_swing_flexion_deg);
-    side.peak_swing_time_percent = collect(level, &Stride::peak_swing_time_percent);
-    side.range_of_motion_deg = collect(level, &Stride::range_of_motion_deg);
-    side.cadence_steps_per_min = level.empty() ? kNaN : 2.0 * 60.0 / side.stride_time_s.mean;
-    mean_curve(level, side.mean_curve_deg, side.sd_curve_deg);
-    for (auto [sum, v] : {std::pair{&side.stair_ascent, &ascent}, std::pair{&side.stair_descent, &descent}}) {
-        sum->stride_count = static_cast<int>(v->size());
-        sum->stride_time_s = collect(*v, &Stride::stride_time_s);
-        sum->flexion_initial_contact_deg = collect(*v, &Stride::flexion_initial_contact_deg);
-        sum->peak_swing_flexion_deg = collect(*v, &Stride::peak_swing_flexion_deg);
-        sum->range_of_motion_deg = collect(*v, &Stride::range_of_motion_deg);
-        mean_curve(*v, sum->mean_curve_deg, sum->sd_curve_deg);
-    }
-    if (!level.empty()) {
-        // Trend: windows of trend_window_s from the first level stride.
-        const double t0 = level.front()->start_s, w = p.trend_window_s;
-        const double t_end = level.back()->start_s;
-        std::vector<const Stride*> by_start = level;
-        std::stable_sort(by_start.begin(), by_start.end(), [](const Stride* a, const Stride* b) { return a->start_s < b->start_s; });
-        for (int i = 0; t0 + i * w <= t_end; ++i) {
-            WalkWindow win;
-            win.start_s = t0 + i * w;
-            win.end_s = win.start_s + w;
-            std::vector<double> st, pk;
-            // Those starting in the window, by binary search over the strides sorted by start.
-            auto first = std::lower_bound(by_start.begin(), by_start.end(), win.start_s,
-                                          [](const Stride* s, double t) { return s->start_s < t; });
-            for (auto it = first; it != by_start.end() && (*it)->start_s < win.end_s; ++it)
-                st.push_back((*it)->stride_time_s), pk.push_back((*it)->peak_swing_flexion_deg);
-            win.stride_count = static_cast<int>(st.size());
-            win.cadence_steps_per_min = st.empty() ? kNaN : 120.0 / mean_sd(st).mean;
-            win.mean_peak_swing_flexion_deg = pk.empty() ? kNaN : mean_sd(pk).mean;
-            side.walk_over_time.push_back(win);
-        }
-    }
+    count_chair_tests(side.sit_to_stand);
+    summarise_strides(p, side);
     return side;
 }
 

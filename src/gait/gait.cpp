@@ -8,11 +8,10 @@
 
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
+#include "kneeimu/units.hpp"
 
 namespace kneeimu {
 namespace {
-
-constexpr double kDeg = 180.0 / std::numbers::pi;
 
 std::size_t samples_of(double s, double rate_hz) {
     return static_cast<std::size_t>(std::max(0.0, std::round(s * rate_hz)));
@@ -38,15 +37,6 @@ void check_params(const GaitParams& p, double rate_hz) {
 }
 
 }  // namespace
-
-const char* to_string(GaitEventType t) {
-    switch (t) {
-    case GaitEventType::ToeOff: return "toe_off";
-    case GaitEventType::MidSwing: return "mid_swing";
-    case GaitEventType::HeelStrike: return "heel_strike";
-    }
-    return "?";
-}
 
 GaitEventDetector::GaitEventDetector(double rate_hz, const GaitParams& params) : params_(params), rate_hz_(rate_hz) {
     check_params(params_, rate_hz_);
@@ -246,7 +236,7 @@ void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>
         const double v = ys(c);
         // Absolute floor, then the walker's own level: a share of the bout's recent peaks (after
         // the bout's timeout the bout is over before this candidate is judged by its levels).
-        if (v < params_.min_swing_peak_deg_s / kDeg || c == n) continue;
+        if (v < params_.min_swing_peak_deg_s / kDegPerRad || c == n) continue;
         if (!run_.empty() && c > run_.back().peak + bout_timeout_samples()) close_bout(out);
         if (!recent_peak_.empty() && v < params_.relative_swing_peak * median_of(recent_peak_)) continue;
         bool peak = true;
@@ -263,7 +253,7 @@ void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>
         const std::uint64_t lo_min = std::max<std::uint64_t>(c >= to_win_ ? c - to_win_ : 0, oldest_raw);
         for (std::uint64_t i = lo_min; i <= c; ++i) min_flex = std::min(min_flex, fl(i));
         const double excursion = max_flex - min_flex;
-        if (excursion < params_.min_swing_flexion_deg / kDeg) continue;
+        if (excursion < params_.min_swing_flexion_deg / kDegPerRad) continue;
         if (!recent_excursion_.empty() && excursion < params_.relative_swing_flexion * median_of(recent_excursion_))
             continue;
 

@@ -1,21 +1,41 @@
-// Internal: gait.json read back (by the report), with the type of every field checked against
-// what write_gait_json writes, so that a hand-edited or hostile file gives one line naming the
-// field instead of a JSON library exception.
+// Internal to the gait stage: what gait.json's writer (gait_io.cpp) and reader
+// (gait_json_load.cpp) share.
 #pragma once
 
-#include <string>
+#include "kneeimu/gait.hpp"
 
-#include <nlohmann/json.hpp>
+namespace kneeimu::detail {
 
-namespace kneeimu {
+/// gait.json's "parameters": the analysis settings it records, in the file's order. One of
+/// `real` and `whole` is set; neither: heel_strike_rule (a word).
+struct GaitSetting {
+    const char* name;
+    double GaitParams::*real = nullptr;
+    int GaitParams::*whole = nullptr;
+};
+inline constexpr GaitSetting kGaitSettings[] = {
+    {"smoothing_window_s", &GaitParams::smoothing_window_s},
+    {"min_swing_peak_deg_s", &GaitParams::min_swing_peak_deg_s},
+    {"peak_half_window_s", &GaitParams::peak_half_window_s},
+    {"heel_strike_window_s", &GaitParams::heel_strike_window_s},
+    {"heel_strike_rule"},
+    {"toe_off_window_s", &GaitParams::toe_off_window_s},
+    {"min_half_window_s", &GaitParams::min_half_window_s},
+    {"min_stride_s", &GaitParams::min_stride_s},
+    {"max_stride_s", &GaitParams::max_stride_s},
+    {"min_bout_strides", nullptr, &GaitParams::min_bout_strides},
+    {"min_swing_flexion_deg", &GaitParams::min_swing_flexion_deg},
+    {"min_stance_percent", &GaitParams::min_stance_percent},
+    {"max_stance_percent", &GaitParams::max_stance_percent},
+    {"loading_response_percent", &GaitParams::loading_response_percent},
+    {"trend_window_s", &GaitParams::trend_window_s},
+    {"stair_ascent_min_contact_deg", &GaitParams::stair_ascent_min_contact_deg},
+    {"stair_ascent_min_extension_deg", &GaitParams::stair_ascent_min_extension_deg},
+    {"stair_descent_max_contact_deg", &GaitParams::stair_descent_max_contact_deg},
+    {"stair_descent_min_loaded_flexion_deg", &GaitParams::stair_descent_min_loaded_flexion_deg},
+    {"stair_descent_window_start_percent", &GaitParams::stair_descent_window_start_percent},
+    {"stair_descent_window_end_percent", &GaitParams::stair_descent_window_end_percent},
+    {"min_stair_bout_strides", nullptr, &GaitParams::min_stair_bout_strides},
+};
 
-/// Throws kneeimu::Error("PATH", "FIELD: expected a number") (FIELD e.g.
-/// walk_over_time.windows[0].end_s) for the first field whose type differs from the writer's;
-/// numbers may be null (undetermined). Fields the writer does not know, and missing fields, are
-/// left to the reader.
-void check_gait_json_types(const nlohmann::json& j, const std::string& path);
-
-/// Parses PATH (errors name it), requires "kneeimu_gait_version", and checks the types.
-nlohmann::json read_gait_json(const std::string& path);
-
-}  // namespace kneeimu
+}  // namespace kneeimu::detail

@@ -13,7 +13,10 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "kneeimu/angles_csv.hpp"
+#include "kneeimu/gait.hpp"
 #include "kneeimu/html_report.hpp"
+#include "util/text.hpp"
 
 namespace kneeimu::detail {
 
@@ -26,19 +29,10 @@ std::string_view uplot_version();
 std::string_view report_css();
 std::string_view report_js();
 
-/// angles.csv as written by the angle stage; columns by name. time_s and knee_flexion_deg are
-/// required, gyr_only_deg, acc_only_deg (empty = undefined -> NaN) and flags optional.
-struct AngleData {
-    std::string path;
-    std::vector<double> time_s, fused_deg, gyr_deg, acc_deg;
-    std::vector<std::uint8_t> flags;
-    bool has_gyr = false, has_acc = false, has_flags = false;
-    std::size_t size() const { return time_s.size(); }
-};
-AngleData read_report_angles(const std::string& path);
+/// angles.csv as the report reads it (with the estimates).
+using AngleData = AnglesCsv;
+inline AngleData read_report_angles(const std::string& path) { return load_angles_csv(path, {.estimates = true}); }
 
-/// gait.json as written by the gait stage; checked for the fields the report shows.
-nlohmann::json read_report_gait(const std::string& path);
 
 /// A run of consecutive samples whose flags have any bit of a mask.
 struct Stretch {
@@ -47,9 +41,9 @@ struct Stretch {
 };
 std::vector<Stretch> flagged_stretches(const AngleData& a, std::uint8_t mask);
 
-/// The knee curve of each accepted stride of a gait.json side (its start_s/end_s), resampled
-/// at 101 points from angles.csv with the gait stage's own normalised_curve_deg.
-std::vector<std::vector<double>> stride_curves(const AngleData& a, const nlohmann::json& side);
+/// The knee curve of each accepted level stride of a gait.json side (its start_s/end_s) that
+/// lies in angles.csv, resampled at 101 points with the gait stage's own normalised_curve_deg.
+std::vector<std::vector<double>> stride_curves(const AngleData& a, const GaitSide& side);
 
 /// One knee's gait cycle, for the figures.
 struct CycleSide {
@@ -61,12 +55,6 @@ struct CycleSide {
 std::string svg_angle_figure(const AngleData& a, const std::string& title);
 std::string svg_cycle_figure(const std::vector<CycleSide>& sides, const std::string& title);
 
-/// Text safe inside HTML/SVG element content and attribute values.
-std::string xml_escape(std::string_view s);
-/// A JSON number as the page shows it: fixed `decimals`, "–" for null. Anything else (a string
-/// where a number belongs) is refused with std::invalid_argument: callers type-check first
-/// (number_at in html_report.cpp names the file and field).
-std::string format_value(const nlohmann::json& v, int decimals);
 
 // The one formatter of the page (issue 18: escaping by construction). Every piece of the page is
 // made by html(FORMAT, ARGS...): FORMAT is the report's own markup (a literal, checked at compile
@@ -100,18 +88,7 @@ struct fmt::formatter<kneeimu::detail::EscapedText> {
     }
     template <class Ctx>
     auto format(const kneeimu::detail::EscapedText& t, Ctx& ctx) const {
-        auto out = ctx.out();
-        for (char c : t.s) {
-            switch (c) {
-                case '&': out = fmt::format_to(out, "&amp;"); break;
-                case '<': out = fmt::format_to(out, "&lt;"); break;
-                case '>': out = fmt::format_to(out, "&gt;"); break;
-                case '"': out = fmt::format_to(out, "&quot;"); break;
-                case '\'': out = fmt::format_to(out, "&#39;"); break;
-                default: *out++ = c;
-            }
-        }
-        return out;
+        return kneeimu::detail::append_xml_escaped(ctx.out(), t.s);
     }
 };
 
@@ -147,5 +124,32 @@ Html html(html_format<A...> f, const A&... a) {
 /// '<', '>' and '&' (only possible inside strings) as \u003c, \u003e, \u0026, so that neither
 /// `</script` nor `<!--` can occur in it; JSON.parse reads it back unchanged.
 std::string script_json(const nlohmann::json& j);
+
+// ---- The gait sections (html_gait.cpp), from gait.json as load_gait_json read it ----
+
+/// One knee of gait.json as the page shows it.
+struct SideView {
+    std::string name;    ///< "left"/"right", or "" with one side
+    std::string prefix;  ///< "" or "right.": the side's place in gait.json (data-key)
+    const GaitSide* side = nullptr;
+    std::vector<std::vector<double>> strides;  ///< each stride's curve, from angles.csv
+};
+
+/// A table cell holding a gait.json number: shown with `decimals` ("–" when undetermined);
+/// data-key is its field in gait.json ("strides.3.stance_percent"), data-value the number as
+/// gait.json has it (null when undetermined), for machines.
+Html cell(const std::string& key, double v, int decimals);
+Html whole_cell(const std::string& key, long long v, int decimals);
+template <class T>
+    requires std::is_integral_v<T>
+Html cell(const std::string& key, T v, int decimals) {
+    return whole_cell(key, static_cast<long long>(v), decimals);
+}
+
+void gait_section(std::string& o, const GaitResult& g, const std::string& path, const std::vector<SideView>& sides);
+bool has_sts(const SideView& s);
+bool has_walk(const SideView& s);
+void sts_section(std::string& o, const std::vector<SideView>& sides);
+void walk_section(std::string& o, const std::vector<SideView>& sides);
 
 }  // namespace kneeimu::detail

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <filesystem>
 #include <iterator>
-#include <numbers>
 #include <optional>
 #include <random>
 
@@ -13,6 +12,7 @@
 #include "kneeimu/align.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/error.hpp"
+#include "kneeimu/units.hpp"
 #include "util/atomic_write.hpp"
 
 namespace fs = std::filesystem;
@@ -21,87 +21,12 @@ namespace kneeimu {
 namespace {
 
 using nlohmann::json;
-using detail::format_value;
-constexpr double kDeg = 180.0 / std::numbers::pi;
+using detail::fixed_or_dash;
 
 using detail::Html;
 using detail::html;
 using detail::html_to;
 using detail::markup;
-
-// gait.json is read through these typed accessors only (issue 18): a value of the wrong type is
-// an error naming the file and the field (`gait.json: excluded_stride_count: expected a number`),
-// never text on the page. Absent values are null and shown as "–" (older gait.json versions).
-struct Src {
-    const json* j;
-    std::string file;    // gait.json's path, for errors
-    std::string prefix;  // "" or "right." (field names in errors and data-key)
-};
-
-[[noreturn]] void wrong_type(const Src& s, const std::string& field, const char* expected) {
-    throw Error(s.file, fmt::format("{}{}: expected {}", s.prefix, field, expected));
-}
-
-// The value at a dotted path ("stride_time_s.mean", "strides.3.end_s"); null when absent; an
-// error when a step into it is not an object or array.
-json at_path(const Src& src, const std::string& path) {
-    const json* j = src.j;
-    std::size_t a = 0;
-    while (a <= path.size()) {
-        const std::size_t b = std::min(path.find('.', a), path.size());
-        const std::string k = path.substr(a, b - a);
-        const bool index = !k.empty() && std::all_of(k.begin(), k.end(), ::isdigit);
-        if (j->is_object()) {
-            if (!j->contains(k)) return nullptr;
-            j = &(*j)[k];
-        } else if (j->is_array() && index) {
-            if (k.size() > 9 || std::stoul(k) >= j->size()) return nullptr;
-            j = &(*j)[std::stoul(k)];
-        } else if (j->is_null()) {
-            return nullptr;
-        } else {
-            wrong_type(src, path.substr(0, a ? a - 1 : 0), index ? "an array" : "an object");
-        }
-        a = b + 1;
-    }
-    return *j;
-}
-
-// A number, or null (absent or not computed).
-json number_at(const Src& s, const std::string& path) {
-    json v = at_path(s, path);
-    if (!v.is_number() && !v.is_null()) wrong_type(s, path, "a number");
-    return v;
-}
-double number_or(const Src& s, const std::string& path, double fallback) {
-    const json v = number_at(s, path);
-    return v.is_number() ? v.get<double>() : fallback;
-}
-std::string text_at(const Src& s, const std::string& path, const std::string& fallback) {
-    const json v = at_path(s, path);
-    if (v.is_null()) return fallback;
-    if (!v.is_string()) wrong_type(s, path, "a string");
-    return v.get<std::string>();
-}
-// An array (empty when absent).
-json array_at(const Src& s, const std::string& path) {
-    json v = at_path(s, path);
-    if (v.is_null()) return json::array();
-    if (!v.is_array()) wrong_type(s, path, "an array");
-    return v;
-}
-
-// A table cell holding a gait.json number: shown with `decimals`, machine-readable key and value.
-Html cell(const Src& s, const std::string& key, int decimals) {
-    const json v = number_at(s, key);
-    return html(R"(<td class="num" data-key="{}{}" data-value="{}" data-decimals="{}">{}</td>)", s.prefix, key, v.dump(),
-                decimals, format_value(v, decimals));
-}
-std::string shown(const Src& s, const std::string& key, int decimals) { return format_value(number_at(s, key), decimals); }
-
-std::string num(double v, int decimals) {
-    return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string("\xE2\x80\x93");
-}
 
 // A chart series for the page's JSON: rounded to `decimals` (the page is smaller), NaN -> null.
 json series(const std::vector<double>& v, int decimals) {
@@ -109,52 +34,6 @@ json series(const std::vector<double>& v, int decimals) {
     json a = json::array();
     for (double x : v) a.push_back(std::isfinite(x) ? json(std::round(x * scale) / scale) : json(nullptr));
     return a;
-}
-
-std::vector<double> doubles(const Src& s, const std::string& key) {
-    std::vector<double> v;
-    const json a = array_at(s, key);
-    for (std::size_t i = 0; i < a.size(); ++i) v.push_back(number_or(s, key + "." + std::to_string(i), NAN));
-    return v;
-}
-
-struct SideView {
-    std::string name;  // "left"/"right", or "" with one side
-    Src src;           // the side's object in gait.json
-    std::vector<std::vector<double>> strides;
-};
-
-struct Row {
-    const char* key;
-    const char* label;
-    const char* unit;
-    int decimals;
-    const char* typical;    // healthy adults, METHOD-NOTES / Perry & Burnfield; "" if none
-    const char* symmetry;   // key in symmetry_index_percent, or nullptr
-};
-constexpr Row kRows[] = {
-    {"stride_time_s", "Stride time", "s", 3, "", "stride_time"},
-    {"stance_percent", "Stance", "% of stride", 1, "\xE2\x89\x88 60", "stance_percent"},
-    {"swing_percent", "Swing", "% of stride", 1, "\xE2\x89\x88 40", nullptr},
-    {"flexion_initial_contact_deg", "Flexion at initial contact", "deg", 1, "0\xE2\x80\x93" "5", nullptr},
-    {"loading_response_peak_deg", "Loading-response peak flexion", "deg", 1, "15\xE2\x80\x93" "20", nullptr},
-    {"stance_min_flexion_deg", "Least flexion in stance", "deg", 1, "0\xE2\x80\x93" "5", nullptr},
-    {"flexion_toe_off_deg", "Flexion at toe-off", "deg", 1, "35\xE2\x80\x93" "40", nullptr},
-    {"peak_swing_flexion_deg", "Peak swing flexion", "deg", 1, "60\xE2\x80\x93" "65", "peak_swing_flexion"},
-    {"peak_swing_time_percent", "Time of peak swing flexion", "% of stride", 1, "70\xE2\x80\x93" "75", nullptr},
-    {"range_of_motion_deg", "Range of motion over the stride", "deg", 1, "", "range_of_motion"},
-};
-
-std::string reason_in_words(const std::string& r, const Src& params) {
-    auto p = [&](const char* k, int d) { return shown(params, k, d); };
-    if (r == "stride_time_too_short") return fmt::format("stride shorter than {} s", p("min_stride_s", 2));
-    if (r == "stride_time_too_long") return fmt::format("stride longer than {} s", p("max_stride_s", 2));
-    if (r == "missing_toe_off") return "no toe-off found in the stride";
-    if (r == "missing_heel_strike") return "a swing without a heel strike";
-    if (r == "missing_swing") return "no swing seen where the stride timing expects one (bridged)";
-    if (r == "stance_percent_out_of_range")
-        return fmt::format("stance outside {}\xE2\x80\x93{} % of the stride", p("min_stance_percent", 0), p("max_stance_percent", 0));
-    return r;
 }
 
 void angle_section(std::string& o, const detail::AngleData& a) {
@@ -183,7 +62,7 @@ Values at the cursor: legend.</div>
 <tr><td>bad value bridged (flag 2)</td><td class="num" data-key="angles.bad_value_samples" data-value="{}">{}</td></tr>
 <tr><td>gyroscope only (flag 4)</td><td class="num" data-key="angles.gyro_only_samples" data-value="{}">{}</td><td class="num">{}</td></tr></table>
 )HTML",
-            num(dur, 1), a.size(), (static_cast<double>(a.size()) - 1) / dur, lost, lost, rep.size(), bad, bad, gyro, gyro,
+            fixed_or_dash(dur, 1), a.size(), (static_cast<double>(a.size()) - 1) / dur, lost, lost, rep.size(), bad, bad, gyro, gyro,
             gyr.size());
     for (const auto& [list, what] : {std::pair{&rep, "Repaired gaps"}, std::pair{&gyr, "Gyroscope-only stretches"}}) {
         if (list->empty()) continue;
@@ -212,7 +91,7 @@ std::string sources_text(const std::vector<std::string>& sources) {
 void calibration_section(std::string& o, const Calibration& c, const std::string& path) {
     const auto& q = c.quality;
     const bool good = q.verdict == "good";
-    auto vec = [](const Eigen::Vector3d& v, int d) { return fmt::format("({}, {}, {})", num(v.x(), d), num(v.y(), d), num(v.z(), d)); };
+    auto vec = [](const Eigen::Vector3d& v, int d) { return fmt::format("({}, {}, {})", fixed_or_dash(v.x(), d), fixed_or_dash(v.y(), d), fixed_or_dash(v.z(), d)); };
     html_to(o, R"HTML(<section id="calibration"><h2>Calibration</h2>
 <p>Quality verdict: <span class="verdict {}" data-key="calibration.quality.verdict">{}</span></p>
 <p>{}</p>
@@ -255,206 +134,24 @@ void calibration_section(std::string& o, const Calibration& c, const std::string
 </table>
 <p class="note">Source: {}{}</p></section>
 )HTML",
-            vec(c.j_thigh, 3), num(q.j_thigh_sd_deg, 2), vec(c.j_shank, 3), num(q.j_shank_sd_deg, 2), vec(c.o_thigh_m, 3),
-            num(q.o_thigh_sd_m, 3), vec(c.o_shank_m, 3), num(q.o_shank_sd_m, 3), q.axis_method, num(q.axis_rms_rad_s, 3),
-            num(q.motion_rms_rad_s, 2), num(q.position_rms_m_s2, 3), num(q.thigh_motion_rms_rad_s, 2),
-            num(q.shank_motion_rms_rad_s, 2), num(q.relative_motion_rms_rad_s, 2), num(q.sign_agreement, 2),
-            num(q.hinge_tilt_deg, 1), num(q.zero_start_s, 2), num(q.zero_end_s, 2), num(c.zero_offset_rad * kDeg, 2),
-            q.samples_used, q.samples_total, num(c.rate_hz, 1), path, sources_text(c.sources));
+            vec(c.j_thigh, 3), fixed_or_dash(q.j_thigh_sd_deg, 2), vec(c.j_shank, 3), fixed_or_dash(q.j_shank_sd_deg, 2), vec(c.o_thigh_m, 3),
+            fixed_or_dash(q.o_thigh_sd_m, 3), vec(c.o_shank_m, 3), fixed_or_dash(q.o_shank_sd_m, 3), q.axis_method, fixed_or_dash(q.axis_rms_rad_s, 3),
+            fixed_or_dash(q.motion_rms_rad_s, 2), fixed_or_dash(q.position_rms_m_s2, 3), fixed_or_dash(q.thigh_motion_rms_rad_s, 2),
+            fixed_or_dash(q.shank_motion_rms_rad_s, 2), fixed_or_dash(q.relative_motion_rms_rad_s, 2), fixed_or_dash(q.sign_agreement, 2),
+            fixed_or_dash(q.hinge_tilt_deg, 1), fixed_or_dash(q.zero_start_s, 2), fixed_or_dash(q.zero_end_s, 2), fixed_or_dash(c.zero_offset_rad * kDegPerRad, 2),
+            q.samples_used, q.samples_total, fixed_or_dash(c.rate_hz, 1), path, sources_text(c.sources));
 }
 
-const char* side_title(const SideView& s) { return s.name.empty() ? "" : (s.name == "left" ? " (left)" : " (right)"); }
-
-void gait_section(std::string& o, const Src& g, const std::vector<SideView>& sides) {
-    const bool two = sides.size() == 2;
-    const json params_json = at_path(g, "parameters");
-    if (!params_json.is_null() && !params_json.is_object()) wrong_type(g, "parameters", "an object");
-    const Src params{&params_json, g.file, "parameters."};
-    html_to(o, R"HTML(<section id="gait"><h2>Gait</h2>
-<p>Knee flexion over the gait cycle (heel strike to the next heel strike of the same leg, 0&#8211;100 %): the mean of the
-accepted strides with its &#177; 1 SD band, each stride faint behind it, and the approximate range of healthy adults (grey).</p>
-<div class="pair">
-)HTML");
-    for (const auto& s : sides) {
-        const std::string id = s.name.empty() ? "knee" : s.name;
-        html_to(o, R"HTML(<figure style="margin:0"><h3>{}</h3>
-<div class="controls"><label><input type="checkbox" id="strides-toggle-{}" checked> each stride</label> Drag to zoom, double-click to reset.</div>
-<div class="chart" id="chart-cycle-{}" data-chart="cycle"></div>
-<figcaption>{} accepted strides, {} excluded.</figcaption></figure>
-)HTML",
-                s.name.empty() ? "Knee" : (s.name == "left" ? "Left knee" : "Right knee"), id, id, shown(s.src, "stride_count", 0),
-                shown(s.src, "excluded_stride_count", 0));
-    }
-    html_to(o, "</div>\n<p class=\"note\" id=\"normative-source\">Grey band: {}</p>\n", kNormativeSource);
-
-    // Parameter table.
-    html_to(o, "<h3>Parameters</h3>\n<table class=\"params\"><tr><th>parameter</th><th>unit</th>");
-    for (const auto& s : sides) {
-        const std::string n = s.name.empty() ? "" : (s.name == "left" ? "left " : "right ");
-        html_to(o, "<th>{}mean</th><th>{}SD</th>", n, n);
-    }
-    if (two) html_to(o, "<th>symmetry index [%]</th>");
-    html_to(o, "<th>healthy adults (approx.)</th></tr>\n");
-    auto count_row = [&](const char* key, const char* label, const char* unit) {
-        html_to(o, "<tr><td>{}</td><td>{}</td>", label, unit);
-        for (const auto& s : sides) html_to(o, "{}<td></td>", cell(s.src, key, 0));
-        if (two) html_to(o, "<td></td>");
-        html_to(o, "<td></td></tr>\n");
-    };
-    count_row("stride_count", "Accepted strides", "strides");
-    count_row("excluded_stride_count", "Excluded strides", "strides");
-    count_row("bout_count", "Walking bouts", "bouts");
-    html_to(o, "<tr><td>Cadence</td><td>steps/min</td>");
-    for (const auto& s : sides) html_to(o, "{}<td></td>", cell(s.src, "cadence_steps_per_min", 1));
-    if (two) html_to(o, "<td></td>");
-    html_to(o, "<td></td></tr>\n");
-    for (const auto& r : kRows) {
-        html_to(o, "<tr><td>{}</td><td>{}</td>", r.label, r.unit);
-        for (const auto& s : sides)
-            html_to(o, "{}{}", cell(s.src, std::string(r.key) + ".mean", r.decimals), cell(s.src, std::string(r.key) + ".sd", r.decimals));
-        if (two) {
-            if (r.symmetry)
-                html_to(o, "{}", cell(g, std::string("symmetry_index_percent.") + r.symmetry, 1));
-            else
-                html_to(o, "<td></td>");
-        }
-        html_to(o, "<td>{}</td></tr>\n", r.typical);
-    }
-    html_to(o, "</table>\n<p class=\"note\">Means and SDs (n&#8722;1) over the accepted level-walking strides "
-               "(stair strides are in the stair-bout table), as in gait.json; "
-               "definitions in docs/gait.md. Symmetry index = 100 &#183; (L &#8722; R) / (0.5 &#183; (L + R)). "
-               "Healthy-adult ranges: the normal pattern in Perry &amp; Burnfield 2010 (see the grey band).</p>\n");
-
-    // Stair bouts (gait.json stair_bouts; absent in files of older versions).
-    for (const auto& s : sides) {
-        const json sb = array_at(s.src, "stair_bouts");
-        if (sb.empty()) continue;
-        html_to(o, "<h3>Stair bouts{}</h3>\n<table class=\"stairs\"><tr><th>type</th><th>from [s]</th><th>to [s]</th>"
-                   "<th>strides</th><th>peak flexion [deg]</th><th>peak swing flexion mean [deg]</th><th>SD [deg]</th></tr>\n",
-                side_title(s));
-        for (std::size_t i = 0; i < sb.size(); ++i) {
-            const std::string k = fmt::format("stair_bouts.{}.", i);
-            const std::string type = text_at(s.src, k + "type", "");
-            html_to(o, "<tr><td data-key=\"{}{}type\">{}</td>{}{}{}{}{}{}</tr>\n", s.src.prefix, k,
-                    type == "stair_ascent" ? "ascent" : type == "stair_descent" ? "descent" : type, cell(s.src, k + "start_s", 2),
-                    cell(s.src, k + "end_s", 2), cell(s.src, k + "stride_count", 0), cell(s.src, k + "peak_flexion_deg", 1),
-                    cell(s.src, k + "peak_swing_flexion_deg.mean", 1), cell(s.src, k + "peak_swing_flexion_deg.sd", 1));
-        }
-        html_to(o, "</table>\n<p class=\"note\">Stair strides from the knee pattern: ascent lands flexed and "
-                   "extends under load, descent lands nearly straight and flexes under load (rule and thresholds: "
-                   "docs/gait.md).</p>\n");
-    }
-
-    // Strides and exclusions.
-    for (const auto& s : sides) {
-        const json st = array_at(s.src, "strides");
-        html_to(o, "<details><summary>Each accepted stride{} ({})</summary>\n<table class=\"strides\"><tr><th>#</th><th>bout</th>"
-                   "<th>start [s]</th><th>stride [s]</th><th>stance [%]</th><th>IC [deg]</th><th>LR peak [deg]</th>"
-                   "<th>stance min [deg]</th><th>toe-off [deg]</th><th>peak swing [deg]</th><th>ROM [deg]</th><th>activity</th></tr>\n",
-                side_title(s), st.size());
-        for (std::size_t i = 0; i < st.size(); ++i) {
-            const std::string k = fmt::format("strides.{}.", i);
-            html_to(o, "<tr><td>{}</td>{}{}{}{}{}{}{}{}{}{}<td>{}</td></tr>\n", i + 1, cell(s.src, k + "bout", 0),
-                    cell(s.src, k + "start_s", 2), cell(s.src, k + "stride_time_s", 3), cell(s.src, k + "stance_percent", 1),
-                    cell(s.src, k + "flexion_initial_contact_deg", 1), cell(s.src, k + "loading_response_peak_deg", 1),
-                    cell(s.src, k + "stance_min_flexion_deg", 1), cell(s.src, k + "flexion_toe_off_deg", 1),
-                    cell(s.src, k + "peak_swing_flexion_deg", 1), cell(s.src, k + "range_of_motion_deg", 1),
-                    text_at(s.src, k + "activity", "level"));
-        }
-        html_to(o, "</table></details>\n");
-        const json ex = array_at(s.src, "excluded_strides");
-        html_to(o, "<h3>Excluded strides{}</h3>\n", side_title(s));
-        if (ex.empty()) {
-            html_to(o, "<p>None.</p>\n");
-            continue;
-        }
-        html_to(o, "<table class=\"excluded\"><tr><th>bout</th><th>from [s]</th><th>to [s]</th><th>why</th></tr>\n");
-        for (std::size_t i = 0; i < ex.size(); ++i) {
-            const std::string k = fmt::format("excluded_strides.{}.", i);
-            const std::string reason = text_at(s.src, k + "reason", "");
-            html_to(o, "<tr>{}{}{}<td data-key=\"{}{}reason\">{} <span class=\"note\">({})</span></td></tr>\n",
-                    cell(s.src, k + "bout", 0), cell(s.src, k + "start_s", 2), cell(s.src, k + "end_s", 2), s.src.prefix, k,
-                    reason_in_words(reason, params), reason);
-        }
-        html_to(o, "</table>\n");
-    }
-    html_to(o, "<p class=\"note\">Source: {}</p></section>\n", g.file);
-}
-
-bool has_sts(const Src& side) { return number_or(side, "sit_to_stand.repetition_count", 0) > 0; }
-bool has_walk(const Src& side) { return !array_at(side, "walk_over_time.windows").empty(); }
-bool any_sts(const std::vector<SideView>& sides) {
-    return std::any_of(sides.begin(), sides.end(), [](const SideView& s) { return has_sts(s.src); });
-}
-bool any_walk(const std::vector<SideView>& sides) {
-    return std::any_of(sides.begin(), sides.end(), [](const SideView& s) { return has_walk(s.src); });
-}
-
-void sts_section(std::string& o, const std::vector<SideView>& sides) {
-    html_to(o, R"HTML(<section id="sit-to-stand"><h2>Sit-to-stand</h2>
-<p>Repetitions found from the knee angle alone (seated: flexion above 60&#176;; standing: below 25&#176;); also shaded green in the chart of
-knee flexion over time. 30-second chair-stand count: stand-ups reaching standing within 30 s of the first start;
-five-times sit-to-stand: from the start of the first to the end of the fifth repetition.</p>
-)HTML");
-    for (const auto& s : sides) {
-        if (!has_sts(s.src)) continue;
-        if (!s.name.empty()) html_to(o, "<h3>{} knee</h3>\n", s.name == "left" ? "Left" : "Right");
-        html_to(o,
-                "<table><tr><td>repetitions</td>{}</tr><tr><td>30-second chair-stand count</td>{}</tr>"
-                "<tr><td>five-times sit-to-stand [s]</td>{}</tr></table>\n",
-                cell(s.src, "sit_to_stand.repetition_count", 0), cell(s.src, "sit_to_stand.chair_stand_30s_count", 0),
-                cell(s.src, "sit_to_stand.five_times_sit_to_stand_s", 2));
-        html_to(o, "<table class=\"sts\"><tr><th>#</th><th>start [s]</th><th>standing [s]</th><th>sit-down start [s]</th>"
-                   "<th>end [s]</th><th>duration [s]</th><th>stand-up [s]</th><th>peak flexion [deg]</th>"
-                   "<th>standing flexion [deg]</th></tr>\n");
-        const json reps = array_at(s.src, "sit_to_stand.repetitions");
-        for (std::size_t i = 0; i < reps.size(); ++i) {
-            const std::string k = fmt::format("sit_to_stand.repetitions.{}.", i);
-            html_to(o, "<tr><td>{}</td>", i + 1);
-            for (const auto& [f, d] : {std::pair{"start_s", 2}, {"standing_s", 2}, {"sit_down_start_s", 2}, {"end_s", 2},
-                                       {"duration_s", 2}, {"stand_up_duration_s", 2}, {"peak_flexion_deg", 1},
-                                       {"standing_flexion_deg", 1}})
-                html_to(o, "{}", cell(s.src, k + f, d));
-            html_to(o, "</tr>\n");
-        }
-        html_to(o, "</table>\n");
-    }
-    html_to(o, "</section>\n");
-}
-
-void walk_section(std::string& o, const std::vector<SideView>& sides) {
-    html_to(o, R"HTML(<section id="walk-over-time"><h2>Walk over time</h2>
-<p>Six-minute-walk style trend: cadence and mean peak swing flexion in consecutive windows from the first stride.</p>
-)HTML");
-    bool chart = false;
-    for (const auto& s : sides) {
-        if (!has_walk(s.src)) continue;
-        if (!s.name.empty()) html_to(o, "<h3>{} knee</h3>\n", s.name == "left" ? "Left" : "Right");
-        const json w = array_at(s.src, "walk_over_time.windows");
-        if (!chart && w.size() >= 2) {
-            html_to(o, "<div class=\"chart\" id=\"chart-walk\" data-chart=\"walk\"></div>\n");
-            chart = true;
-        }
-        html_to(o, "<table class=\"walk\"><tr><th>window [s]</th><th>strides</th><th>cadence [steps/min]</th>"
-                   "<th>mean peak swing flexion [deg]</th></tr>\n");
-        for (std::size_t i = 0; i < w.size(); ++i) {
-            const std::string k = fmt::format("walk_over_time.windows.{}.", i);
-            html_to(o, "<tr><td>{} \xE2\x80\x93 {}</td>{}{}{}</tr>\n", shown(s.src, k + "start_s", 1), shown(s.src, k + "end_s", 1),
-                    cell(s.src, k + "stride_count", 0), cell(s.src, k + "cadence_steps_per_min", 1),
-                    cell(s.src, k + "mean_peak_swing_flexion_deg", 1));
-        }
-        html_to(o, "</table>\n");
-    }
-    html_to(o, "</section>\n");
-}
+bool any_sts(const std::vector<detail::SideView>& sides) { return std::any_of(sides.begin(), sides.end(), detail::has_sts); }
+bool any_walk(const std::vector<detail::SideView>& sides) { return std::any_of(sides.begin(), sides.end(), detail::has_walk); }
 
 // The data the charts draw, for the page's script (JSON.parse of a <script type="application/json">).
-json chart_data(const detail::AngleData& a, const std::vector<SideView>& sides) {
+json chart_data(const detail::AngleData& a, const std::vector<detail::SideView>& sides) {
     json d;
     d["angles"] = {{"t", series(a.time_s, 4)},
-                   {"fused", series(a.fused_deg, 2)},
-                   {"gyr", a.has_gyr ? series(a.gyr_deg, 2) : json(nullptr)},
-                   {"acc", a.has_acc ? series(a.acc_deg, 2) : json(nullptr)}};
+                   {"fused", series(a.knee_flexion_deg, 2)},
+                   {"gyr", a.has_gyr_only ? series(a.gyr_only_deg, 2) : json(nullptr)},
+                   {"acc", a.has_acc_only ? series(a.acc_only_deg, 2) : json(nullptr)}};
     // Flagged stretches widened by half a sample on each side, so that single samples show.
     const double half = 0.5 * (a.time_s.back() - a.time_s.front()) / static_cast<double>(a.size() - 1);
     auto stretches = [&](std::uint8_t mask) {
@@ -465,11 +162,9 @@ json chart_data(const detail::AngleData& a, const std::vector<SideView>& sides) 
     d["flags"] = {{"repaired", stretches(kFlagLostPacket | kFlagBadValue)}, {"gyro_only", stretches(kFlagAccUndefined)}};
     json sts = json::array();
     for (const auto& s : sides) {
-        const json reps = array_at(s.src, "sit_to_stand.repetitions");
-        for (std::size_t i = 0; i < reps.size(); ++i) {
-            const std::string k = fmt::format("sit_to_stand.repetitions.{}.", i);
-            const double start = number_or(s.src, k + "start_s", NAN), end = number_or(s.src, k + "end_s", a.time_s.back());
-            if (std::isfinite(start)) sts.push_back(series({start, end}, 4));
+        for (const auto& r : s.side->sit_to_stand.repetitions) {
+            const double end = std::isfinite(r.end_s) ? r.end_s : a.time_s.back();  // NaN: the trial ended before sitting down
+            if (std::isfinite(r.start_s)) sts.push_back(series({r.start_s, end}, 4));
         }
     }
     d["sts"] = sts;
@@ -485,20 +180,18 @@ json chart_data(const detail::AngleData& a, const std::vector<SideView>& sides) 
         json strides = json::array();
         for (const auto& c : s.strides) strides.push_back(series(c, 2));
         d["sides"].push_back({{"name", s.name},
-                              {"mean", series(doubles(s.src, "mean_curve_deg"), 3)},
-                              {"sd", series(doubles(s.src, "sd_curve_deg"), 3)},
+                              {"mean", series(s.side->mean_curve_deg, 3)},
+                              {"sd", series(s.side->sd_curve_deg, 3)},
                               {"strides", strides}});
     }
     // Walk over time of the first side that has it (window start in minutes).
     for (const auto& s : sides) {
-        if (!has_walk(s.src)) continue;
+        if (!detail::has_walk(s)) continue;
         std::vector<double> t, c, p;
-        const json w = array_at(s.src, "walk_over_time.windows");
-        for (std::size_t i = 0; i < w.size(); ++i) {
-            const std::string k = fmt::format("walk_over_time.windows.{}.", i);
-            t.push_back(number_or(s.src, k + "start_s", NAN) / 60.0);
-            c.push_back(number_or(s.src, k + "cadence_steps_per_min", NAN));
-            p.push_back(number_or(s.src, k + "mean_peak_swing_flexion_deg", NAN));
+        for (const auto& w : s.side->walk_over_time) {
+            t.push_back(w.start_s / 60.0);
+            c.push_back(w.cadence_steps_per_min);
+            p.push_back(w.mean_peak_swing_flexion_deg);
         }
         d["walk"] = {{"t", series(t, 4)}, {"cadence", series(c, 2)}, {"peak", series(p, 2)}};
         break;
@@ -571,20 +264,18 @@ ReportFiles write_report(const ReportInputs& in, const std::string& html_path) {
     const detail::AngleData angles = detail::read_report_angles(in.angles_csv);
     std::optional<detail::AngleData> angles_right;
     if (!in.angles_right_csv.empty()) angles_right = detail::read_report_angles(in.angles_right_csv);
-    std::optional<json> gait;
-    if (with_gait) gait = detail::read_report_gait(in.gait_json);
+    std::optional<GaitResult> gait;
+    if (with_gait) gait = load_gait_json(in.gait_json);
     std::optional<Calibration> cal;
     if (!in.calibration_json.empty()) cal = load_calibration(in.calibration_json);
 
-    std::vector<SideView> sides;
-    std::optional<Src> root;
+    std::vector<detail::SideView> sides;
     if (gait) {
-        root = Src{&*gait, in.gait_json, ""};
-        const bool two = gait->contains("right");
-        sides.push_back({two ? "left" : "", *root, detail::stride_curves(angles, *gait)});
+        const bool two = gait->right.has_value();
+        sides.push_back({two ? "left" : "", "", &gait->side, detail::stride_curves(angles, gait->side)});
         if (two)
-            sides.push_back({"right", Src{&(*gait)["right"], in.gait_json, "right."},
-                             angles_right ? detail::stride_curves(*angles_right, (*gait)["right"])
+            sides.push_back({"right", "right.", &*gait->right,
+                             angles_right ? detail::stride_curves(*angles_right, *gait->right)
                                           : std::vector<std::vector<double>>{}});
     }
     const std::string title = in.title.empty() ? fs::path(in.angles_csv).stem().string() : in.title;
@@ -618,9 +309,9 @@ ReportFiles write_report(const ReportInputs& in, const std::string& html_path) {
     angle_section(h, angles);
     if (cal) calibration_section(h, *cal, in.calibration_json);
     if (gait) {
-        gait_section(h, *root, sides);
-        if (any_sts(sides)) sts_section(h, sides);
-        if (any_walk(sides)) walk_section(h, sides);
+        detail::gait_section(h, *gait, in.gait_json, sides);
+        if (any_sts(sides)) detail::sts_section(h, sides);
+        if (any_walk(sides)) detail::walk_section(h, sides);
     }
     html_to(h, R"HTML(<section id="methods"><h2>Methods and sources</h2>
 <p>Knee flexion from two inertial sensors (thigh, shank): joint axes and positions calibrated from arbitrary leg motion
@@ -644,7 +335,7 @@ from the shank gyroscope (Aminian et al. 2002; Salarian et al. 2004); definition
     if (gait) {
         std::vector<detail::CycleSide> cs;
         for (const auto& s : sides)
-            cs.push_back({s.name, doubles(s.src, "mean_curve_deg"), doubles(s.src, "sd_curve_deg"), s.strides});
+            cs.push_back({s.name, s.side->mean_curve_deg, s.side->sd_curve_deg, s.strides});
         svg_cycle = detail::svg_cycle_figure(cs, "Knee flexion over the gait cycle: " + title);
     }
     // All written, then all renamed: a failure leaves every output as it was.

@@ -143,7 +143,7 @@ std::string svg_angle_figure(const AngleData& a, const std::string& title) {
     const double W = 960, H = 380;
     Frame f{64, 34, W - 64 - 20, H - 34 - 70, a.time_s.front(), a.time_s.back(), 0, 0};
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (const auto* v : {&a.fused_deg, &a.gyr_deg, &a.acc_deg})
+    for (const auto* v : {&a.knee_flexion_deg, &a.gyr_only_deg, &a.acc_only_deg})
         for (double x : *v)
             if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
     nice_range(lo, hi, 0.03);
@@ -170,17 +170,17 @@ std::string svg_angle_figure(const AngleData& a, const std::string& title) {
         o += "</g>\n";
     }
     axes(o, f, "time [s]", "knee flexion [deg]");
-    if (a.has_acc)
+    if (a.has_acc_only)
         fmt::format_to(out, R"(<path id="acc-only" class="series" d="{}" fill="none" stroke="#2ca02c" stroke-width="0.8" stroke-opacity="0.8"/>)"
                             "\n",
-                       path_data(f, a.time_s, a.acc_deg));
-    if (a.has_gyr)
+                       path_data(f, a.time_s, a.acc_only_deg));
+    if (a.has_gyr_only)
         fmt::format_to(out, R"(<path id="gyr-only" class="series" d="{}" fill="none" stroke="#9467bd" stroke-width="0.8" stroke-dasharray="4 2"/>)"
                             "\n",
-                       path_data(f, a.time_s, a.gyr_deg));
+                       path_data(f, a.time_s, a.gyr_only_deg));
     fmt::format_to(out, R"(<path id="fused" class="series" d="{}" fill="none" stroke="#1f77b4" stroke-width="1.4"/>)"
                         "\n",
-                   path_data(f, a.time_s, a.fused_deg));
+                   path_data(f, a.time_s, a.knee_flexion_deg));
     // Legend.
     double lx = f.x0 + 8;
     const double ly = H - 10;
@@ -196,8 +196,8 @@ std::string svg_angle_figure(const AngleData& a, const std::string& title) {
         lx += 30 + 6.8 * static_cast<double>(std::string_view(label).size());
     };
     item("fused", "#1f77b4", false);
-    if (a.has_gyr) item("gyroscope only", "#9467bd", false);
-    if (a.has_acc) item("accelerometer only", "#2ca02c", false);
+    if (a.has_gyr_only) item("gyroscope only", "#9467bd", false);
+    if (a.has_acc_only) item("accelerometer only", "#2ca02c", false);
     item("repaired gap", "#f4a259", true);
     item("gyroscope-only stretch", "#9ecae1", true);
     o += "</svg>\n";

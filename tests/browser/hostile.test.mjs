@@ -3,7 +3,8 @@
 // (<script>, <img onerror>, quotes, </script>, <!--). Checks in headless Chromium (Debian's
 // /usr/bin/chromium, playwright-core) that no injected element or attribute exists, no injected
 // script ran (a window flag), the hostile text is shown as text, and the charts are still drawn.
-// A string where gait.json has a number must be refused (exit 1, FILE: field named, no output).
+// A string where gait.json has a number, or a word none of its enums has, must be refused (exit 1,
+// FILE: field named, no output).
 // Last, the page's Content-Security-Policy is shown to block injected script by itself: markup
 // inserted into a copy of a good report (as an escaping bug would) does not run.
 //
@@ -67,14 +68,25 @@ function poison(v) {
 // that every table that shows a string exists; then every string poisoned.
 const gait = JSON.parse(fs.readFileSync(path.join(dir, "gait.json"), "utf8"));
 gait.excluded_strides = [{ bout: 0, start_s: 10.0, end_s: 10.4, reason: "stride_time_too_short" },
-                         { bout: 0, start_s: 11.0, end_s: 13.9, reason: "x" }];
+                         { bout: 0, start_s: 11.0, end_s: 13.9, reason: "missing_swing" }];
 gait.excluded_stride_count = 2;
 gait.stair_bouts = [{ type: "stair_ascent", start_s: 20, end_s: 25, stride_count: 4, peak_flexion_deg: 90,
                       peak_swing_flexion_deg: { mean: 88, sd: 2 } }];
 gait.walk_over_time.windows.push({ ...gait.walk_over_time.windows[0], start_s: 63.1, end_s: 123.1 });
+// gait.json's words (its enums) are read as enum values, so a poisoned one is refused (checked
+// below): they get their original word back and every other string stays poisoned.
+const wordFields = ["swing_polarity", "activity", "reason", "type", "heel_strike_rule"];
+function restoreWords(h, o) {
+  if (Array.isArray(o)) o.forEach((x, i) => restoreWords(h[i], x));
+  else if (o && typeof o === "object")
+    for (const [k, v] of Object.entries(o)) {
+      if (typeof v === "string" && wordFields.includes(k)) h[k] = v;
+      else restoreWords(h[k], v);
+    }
+}
 const hostileGait = poison(gait);
 hostileGait.kneeimu_gait_version = 1;
-hostileGait.strides.forEach((s, i) => { if (i % 2) s.activity = "level"; });  // half still drawn in the cycle chart
+restoreWords(hostileGait, gait);
 const hostileGaitPath = path.join(dir, `gait_${fileNamePayload}.json`);
 fs.writeFileSync(hostileGaitPath, JSON.stringify(hostileGait));
 
@@ -114,9 +126,24 @@ for (const key of ["excluded_stride_count", "walk_over_time.windows.0.end_s", "s
   fs.mkdirSync(path.dirname(out), { recursive: true });
   fs.writeFileSync(gp, JSON.stringify(g));
   const w = spawnSync(cli, ["report", "--angles", path.join(dir, "angles.csv"), "--gait", gp, "-o", out], { encoding: "utf8" });
-  check(w.status === 1 && w.stderr === `kneeimu: error: ${gp}: ${key}: expected a number\n` &&
+  const field = key.replace(/\.(\d+)/g, "[$1]");  // load_gait_json names array elements in brackets
+  check(w.status === 1 && w.stderr === `kneeimu: error: ${gp}: ${field}: expected a number\n` &&
         fs.readdirSync(path.dirname(out)).length === 0,
         `gait.json ${key} = a string: refused, naming the file and field (${w.stderr.trim()})`);
+}
+
+// A word of gait.json that no enum has (an exclusion reason, an activity, ...): refused the same way.
+for (const key of ["excluded_strides.1.reason", "strides.0.activity", "stair_bouts.0.type", "swing_polarity"]) {
+  const g = structuredClone(gait);
+  const word = `<img src=x onerror=window.__pwned=1>`;
+  setAt(g, key, word);
+  const gp = path.join(dir, "wrong_word.json"), out = path.join(artifacts, "wrong", "r.html");
+  fs.writeFileSync(gp, JSON.stringify(g));
+  const w = spawnSync(cli, ["report", "--angles", path.join(dir, "angles.csv"), "--gait", gp, "-o", out], { encoding: "utf8" });
+  const field = key.replace(/\.(\d+)/g, "[$1]");
+  check(w.status === 1 && w.stderr === `kneeimu: error: ${gp}: ${field}: unknown word '${word}'\n` &&
+        fs.readdirSync(path.dirname(out)).length === 0,
+        `gait.json ${key} = an unknown word: refused, naming the file and field (${w.stderr.trim()})`);
 }
 
 const userDataDir = fs.mkdtempSync(path.join(os.tmpdir(), "kneeimu-chromium-"));

@@ -1,19 +1,18 @@
-// Write stage: OpenSim .mot output.
+// Angle stage: OpenSim .mot output (include/kneeimu/mot.hpp).
 #include "kneeimu/mot.hpp"
 
 #include <filesystem>
 #include <iterator>
-#include <numbers>
 
 #include <fmt/format.h>
 
 #include "kneeimu/error.hpp"
+#include "kneeimu/units.hpp"
 #include "util/atomic_write.hpp"
 
 namespace kneeimu {
 
 void write_angles_mot(const std::string& path, const std::vector<AngleTrack>& tracks, KneeSide side) {
-    constexpr double deg = 180.0 / std::numbers::pi;
     std::size_t n = 0;
     for (const auto& t : tracks) {
         if (!t.segment && !t.angles.empty()) throw Error(path, "cannot write: angle track without its segment");
@@ -32,7 +31,7 @@ void write_angles_mot(const std::string& path, const std::vector<AngleTrack>& tr
             for (std::size_t k = 0; k < t.angles.size(); ++k) {
                 // OpenSim gait23xx: knee flexion is negative.
                 fmt::format_to(std::back_inserter(buf), "{:.8f}\t{:.8f}\n", t.segment->time_s(k),
-                               -t.angles[k].fused_rad * deg);
+                               -t.angles[k].fused_rad * kDegPerRad);
                 if (buf.size() > (1u << 20)) {
                     out << buf;
                     buf.clear();

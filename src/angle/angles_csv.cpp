@@ -1,0 +1,144 @@
+// Angle stage: angles.csv written and read back (include/kneeimu/angles_csv.hpp).
+#include "kneeimu/angles_csv.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <iterator>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/read.hpp"
+#include "kneeimu/units.hpp"
+#include "read/text_util.hpp"
+#include "util/atomic_write.hpp"
+
+namespace kneeimu {
+namespace {
+
+// What a pipe or FIFO may deliver (a regular file is read as it is, any size).
+constexpr std::size_t kMaxPipedBytes = std::size_t{2} << 30;
+
+}  // namespace
+
+void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
+                            const std::vector<KneeAngleSample>& angles, std::size_t begin, std::size_t end) {
+    end = std::min(end, angles.size());
+    for (std::size_t k = begin; k < end; ++k) {
+        const auto& a = angles[k];
+        fmt::format_to(std::back_inserter(buf), "{:.4f},{:.4f},{:.4f},", segment.time_s(k), a.fused_rad * kDegPerRad,
+                       a.gyr_rad * kDegPerRad);
+        if (std::isfinite(a.acc_rad)) fmt::format_to(std::back_inserter(buf), "{:.4f}", a.acc_rad * kDegPerRad);
+        fmt::format_to(std::back_inserter(buf), ",{:.3f},{}\n", a.shank_rate_rad_s * kDegPerRad, a.flags);
+    }
+}
+
+void write_angles_csv(std::ostream& out, const std::vector<AngleTrack>& tracks) {
+    out << kAnglesCsvHeader;
+    constexpr std::size_t kRows = 16384;  // written in pieces: the text is never held whole
+    std::string buf;
+    for (const auto& t : tracks) {
+        for (std::size_t k = 0; k < t.angles.size(); k += kRows) {
+            buf.clear();
+            append_angles_csv_rows(buf, *t.segment, t.angles, k, k + kRows);
+            out << buf;
+        }
+    }
+}
+
+void write_angles_csv(const std::string& path, const std::vector<AngleTrack>& tracks) {
+    detail::write_atomically(path, [&](std::ostream& out) { write_angles_csv(out, tracks); });
+}
+
+void write_angles_csv_streamed(const std::string& path, const std::function<bool(std::string& rows)>& produce) {
+    detail::write_atomically(path, [&](std::ostream& out) {
+        out << kAnglesCsvHeader;
+        std::string buf;
+        bool more = true;
+        while (more) {
+            buf.clear();
+            more = produce(buf);
+            out << buf;
+        }
+    });
+}
+
+AnglesCsv load_angles_csv(const std::string& path, const AnglesCsvColumns& want) {
+    const auto in = open_input_stream(path, "an angles.csv file", kMaxPipedBytes);
+    std::istream& f = *in;
+    AnglesCsv a;
+    a.path = path;
+    std::string line;
+    std::size_t lineno = 0;
+    auto where = [&] { return fmt::format("{}:{}", path, lineno); };
+    std::vector<std::string> names;
+    while (std::getline(f, line)) {
+        ++lineno;
+        std::string_view l = detail::trim(line);
+        if (lineno == 1 && l.starts_with("\xEF\xBB\xBF")) l.remove_prefix(3);
+        if (l.empty()) continue;
+        for (auto n : detail::split(l, ',')) names.emplace_back(detail::trim(n));
+        break;
+    }
+    if (names.empty()) throw Error(path, "empty file (expected an angles.csv header)");
+    auto col = [&](const char* n, bool required) -> int {
+        const auto it = std::find(names.begin(), names.end(), n);
+        if (it == names.end()) {
+            if (required)
+                throw Error(where(), fmt::format("missing column '{}' (angles.csv from 'kneeimu angle' expected)", n));
+            return -1;
+        }
+        return static_cast<int>(it - names.begin());
+    };
+    const int c_time = col("time_s", true), c_flex = col("knee_flexion_deg", true),
+              c_rate = want.shank_rate ? col("shank_rate_deg_s", true) : -1,
+              c_gyr = want.estimates ? col("gyr_only_deg", false) : -1,
+              c_acc = want.estimates ? col("acc_only_deg", false) : -1, c_flags = col("flags", false);
+    a.has_gyr_only = c_gyr >= 0;
+    a.has_acc_only = c_acc >= 0;
+    a.has_flags = c_flags >= 0;
+    constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+    while (std::getline(f, line)) {
+        ++lineno;
+        const std::string_view l = detail::trim(line);
+        if (l.empty()) continue;
+        const auto fields = detail::split(l, ',');
+        if (fields.size() != names.size())
+            throw Error(where(), fmt::format("{} fields, the header has {}", fields.size(), names.size()));
+        auto number = [&](int c, bool may_be_empty) {
+            const std::string_view s = detail::trim(fields[static_cast<std::size_t>(c)]);
+            if (s.empty() && may_be_empty) return kNaN;
+            double v = 0;
+            const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+            if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size())
+                throw Error(where(), fmt::format("column '{}': '{}' is not a number", names[static_cast<std::size_t>(c)], s));
+            if (!std::isfinite(v))
+                throw Error(where(), fmt::format("column '{}': '{}' is not finite", names[static_cast<std::size_t>(c)], s));
+            return v;
+        };
+        const double t = number(c_time, false);
+        if (!a.time_s.empty() && !(t > a.time_s.back()))
+            throw Error(where(), fmt::format("time_s {} does not increase (previous {})", t, a.time_s.back()));
+        a.time_s.push_back(t);
+        a.knee_flexion_deg.push_back(number(c_flex, false));
+        if (want.estimates) {
+            a.gyr_only_deg.push_back(c_gyr >= 0 ? number(c_gyr, false) : kNaN);
+            a.acc_only_deg.push_back(c_acc >= 0 ? number(c_acc, true) : kNaN);
+        }
+        if (want.shank_rate) a.shank_rate_deg_s.push_back(number(c_rate, false));
+        if (c_flags >= 0) {
+            const double v = number(c_flags, false);
+            if (v < 0 || v > 255 || v != std::floor(v))
+                throw Error(where(), fmt::format("column 'flags': '{}' is not a flag byte", v));
+            a.flags.push_back(static_cast<std::uint8_t>(v));
+        } else {
+            a.flags.push_back(0);
+        }
+    }
+    if (a.size() < 2) throw Error(path, fmt::format("{} data rows; at least 2 needed", a.size()));
+    return a;
+}
+
+}  // namespace kneeimu
