@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "kneeimu/gait.hpp"
+#include "kneeimu/units.hpp"
 
 namespace kneeimu::test {
 
@@ -73,7 +74,7 @@ struct GaitSignal {
     std::vector<Stride> strides;
 
     GaitInput input() const {
-        constexpr double r = std::numbers::pi / 180.0;
+        constexpr double r = kRadPerDeg;
         GaitInput in;
         in.rate_hz = rate_hz;
         in.time_s = time_s;

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <functional>
 #include <map>
 #include <memory>
 #include <regex>
@@ -311,6 +310,31 @@ TEST_F(Report, CommandLineErrorsExitOneWithoutOutput) {
 }
 
 
+// `root` with the value at `field` (named as load_gait_json names it: "a.b[2].c") set to `v`.
+json with_field(json root, const std::string& field, const json& v) {
+    json* at = &root;
+    std::string dotted = field;
+    for (auto& c : dotted) c = (c == '[' || c == ']') ? '.' : c;
+    std::stringstream ss(dotted);
+    for (std::string k; std::getline(ss, k, '.');)
+        if (!k.empty()) at = at->is_array() ? &(*at)[std::stoul(k)] : &(*at)[k];
+    *at = v;
+    return root;
+}
+
+// The report of `angles` with gait.json `g` (written to d/g.json) into d/r.html: the error's
+// message ("" when written).
+std::string report_error(const json& g, const fs::path& d, const std::string& angles) {
+    spit(d / "g.json", g.dump());
+    try {
+        kneeimu::write_report({.angles_csv = angles, .gait_json = (d / "g.json").string()}, (d / "r.html").string());
+    } catch (const kneeimu::Error& e) {
+        EXPECT_EQ(e.where(), (d / "g.json").string());
+        return e.what();
+    }
+    return "";
+}
+
 // ---- Hostile input (issue 18): nothing from an input file reaches the page as markup. ----
 
 namespace hostile {
@@ -448,22 +472,9 @@ TEST_F(Report, AStringWhereGaitJsonHasANumberIsAnErrorNamingTheField) {
             g["excluded_strides"] = json::array({{{"bout", 0}, {"start_s", 1.0}, {"end_s", 1.2}, {"reason", "stride_time_too_short"}}});
             g["excluded_stride_count"] = 1;
         }
-        json* v = &g;
-        std::string dotted = key;
-        for (auto& c : dotted) c = (c == '[' || c == ']') ? '.' : c;
-        std::stringstream ss(dotted);
-        for (std::string k; std::getline(ss, k, '.');)
-            if (!k.empty()) v = v->is_array() ? &(*v)[std::stoul(k)] : &(*v)[k];
-        *v = "<img src=x onerror=alert(1)>";
         const std::string gp = (d / "g.json").string();
-        spit(gp, g.dump());
-        try {
-            kneeimu::write_report({.angles_csv = p("angles.csv"), .gait_json = gp}, (d / "r.html").string());
-            ADD_FAILURE() << key << ": no error";
-        } catch (const kneeimu::Error& e) {
-            EXPECT_EQ(e.where(), gp) << key;
-            EXPECT_EQ(std::string(e.what()), gp + ": " + key + ": expected a number") << key;
-        }
+        EXPECT_EQ(report_error(with_field(g, key, "<img src=x onerror=alert(1)>"), d, p("angles.csv")),
+                  gp + ": " + key + ": expected a number");
         EXPECT_FALSE(fs::exists(d / "r.html")) << key;
         EXPECT_FALSE(fs::exists(d / "r_angle.svg")) << key;
     }
@@ -488,28 +499,13 @@ TEST_F(Report, AWordGaitJsonDoesNotKnowIsAnErrorNamingTheField) {
     ASSERT_FALSE(good["strides"].empty());
     ASSERT_FALSE(good["events"].empty());
     const std::string payload = hostile::kPayloads[1];
-    for (const auto& [key, set] : std::vector<std::pair<std::string, std::function<void(json&)>>>{
-             {"excluded_strides[0].reason", [&](json& g) { g["excluded_strides"][0]["reason"] = payload; }},
-             {"strides[0].activity", [&](json& g) { g["strides"][0]["activity"] = payload; }},
-             {"stair_bouts[0].type", [&](json& g) { g["stair_bouts"][0]["type"] = payload; }},
-             {"events[0].type", [&](json& g) { g["events"][0]["type"] = payload; }},
-             {"swing_polarity", [&](json& g) { g["swing_polarity"] = payload; }},
-             {"parameters.heel_strike_rule", [&](json& g) { g["parameters"]["heel_strike_rule"] = payload; }}}) {
-        json g = good;
-        set(g);
-        const std::string gp = (d / "g.json").string();
-        spit(gp, g.dump());
-        try {
-            kneeimu::write_report({.angles_csv = p("angles.csv"), .gait_json = gp}, (d / "r.html").string());
-            ADD_FAILURE() << key << ": no error";
-        } catch (const kneeimu::Error& e) {
-            EXPECT_EQ(std::string(e.what()), gp + ": " + key + ": unknown word '" + payload + "'") << key;
-        }
+    for (const std::string key : {"excluded_strides[0].reason", "strides[0].activity", "stair_bouts[0].type", "events[0].type",
+                                  "swing_polarity", "parameters.heel_strike_rule"}) {
+        EXPECT_EQ(report_error(with_field(good, key, payload), d, p("angles.csv")),
+                  (d / "g.json").string() + ": " + key + ": unknown word '" + payload + "'");
         EXPECT_FALSE(fs::exists(d / "r.html")) << key;
     }
-    spit(d / "g.json", good.dump());
-    EXPECT_NO_THROW(kneeimu::write_report({.angles_csv = p("angles.csv"), .gait_json = (d / "g.json").string()},
-                                          (d / "r.html").string()));
+    EXPECT_EQ(report_error(good, d, p("angles.csv")), "");
     EXPECT_NE(slurp(d / "r.html").find("no toe-off found in the stride"), std::string::npos);
 }
 

@@ -68,15 +68,12 @@ struct GaitParams {
     /// A mid-swing peak is the largest value within +- this time [s] (also the shortest time
     /// between two peaks of one leg).
     double peak_half_window_s = 0.3;
-    /// Heel strike: searched within this time after the mid-swing peak [s].
-    double heel_strike_window_s = 0.4;
+    double heel_strike_window_s = 0.4;  ///< heel strike: searched within this time after the mid-swing peak [s]
     /// Default ZeroCrossing: within 30 ms of contact in simulation and within ~20 ms of the Vicon
     /// knee's terminal-swing minimum on neura-walk-left, where the first minimum lags 30-90 ms.
     HeelStrikeRule heel_strike_rule = HeelStrikeRule::ZeroCrossing;
-    /// Toe-off: the last local minimum within this time before the mid-swing peak [s].
-    double toe_off_window_s = 0.5;
-    /// A local minimum must be the lowest value within +- this time (rejects noise wiggles) [s].
-    double min_half_window_s = 0.03;
+    double toe_off_window_s = 0.5;  ///< toe-off: the last local minimum within this time before the mid-swing peak [s]
+    double min_half_window_s = 0.03;  ///< a local minimum is the lowest value within +- this time (no noise wiggles) [s]
     /// Plausible time between consecutive mid-swing peaks of one leg, i.e. a stride [s]. A longer
     /// gap ends a walking bout unless it is a bridged missing swing; a peak closer than
     /// min_stride_s to the previous swing is not a swing (it neither starts a stride nor ends
@@ -91,8 +88,7 @@ struct GaitParams {
     /// calibration's zero) must be at least this: the absolute floor; rejects shank rotations
     /// without a swing, e.g. turning on the spot [deg]. (Was: max flexion >= 15 deg.)
     double min_swing_flexion_deg = 8.0;
-    /// ... and this share of the median excursion of the bout's last swing_history swings [-].
-    double relative_swing_flexion = 0.25;
+    double relative_swing_flexion = 0.25;  ///< ... and this share of the median of the bout's last swing_history [-]
     /// Swings of the current bout the relative thresholds and the bout's stride time are the
     /// median of [swings].
     int swing_history = 5;
@@ -183,6 +179,7 @@ private:
         bool head_out = false; ///< toe-off and mid-swing returned
     };
     void process_smoothed(std::uint64_t k, std::vector<GaitEvent>& out, bool final);
+    void smooth_and_process(std::uint64_t k, std::vector<GaitEvent>& out);  // smoothed sample k, then process_smoothed
     double ys(std::uint64_t k) const;       // smoothed, signed value at absolute index k
     double ts(std::uint64_t k) const;       // time of absolute index k
     double fl(std::uint64_t k) const;       // knee flexion of absolute index k

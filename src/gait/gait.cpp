@@ -297,6 +297,25 @@ void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>
     emit_ready(out);
 }
 
+void GaitEventDetector::smooth_and_process(std::uint64_t k, std::vector<GaitEvent>& out) {
+    // The Hann kernel centred on sample k over the raw samples held, truncated (and renormalised)
+    // where the recording starts or, at finish(), ends.
+    const std::size_t w = kernel_.size();
+    const std::uint64_t first_raw = raw_count_ - raw_.size();
+    double s = 0.0, ws = 0.0;
+    for (std::size_t i = 0; i < w; ++i) {
+        const std::int64_t idx =
+            static_cast<std::int64_t>(k) - static_cast<std::int64_t>(half_smooth_) + static_cast<std::int64_t>(i);
+        if (idx < static_cast<std::int64_t>(first_raw) || idx >= static_cast<std::int64_t>(raw_count_)) continue;
+        s += kernel_[i] * raw_[static_cast<std::size_t>(idx - static_cast<std::int64_t>(first_raw))];
+        ws += kernel_[i];
+    }
+    smooth_.push_back(s / ws);
+    ++smoothed_count_;
+    while (smooth_.size() > cap_) smooth_.pop_front();
+    process_smoothed(k, out, false);
+}
+
 std::vector<GaitEvent> GaitEventDetector::update(double time_s, double shank_rate_rad_s, double knee_flexion_rad) {
     std::vector<GaitEvent> out;
     raw_.push_back(sign_ * shank_rate_rad_s);
@@ -308,45 +327,14 @@ std::vector<GaitEvent> GaitEventDetector::update(double time_s, double shank_rat
     while (time_.size() > cap_ + w + 2) time_.pop_front();
     while (flex_.size() > cap_ + w + 2) flex_.pop_front();
     // Smoothed value of the sample half_smooth_ back (truncated kernel at the start).
-    if (raw_count_ > half_smooth_) {
-        const std::uint64_t k = raw_count_ - 1 - half_smooth_;
-        const std::uint64_t first_raw = raw_count_ - raw_.size();
-        double s = 0.0, ws = 0.0;
-        for (std::size_t i = 0; i < w; ++i) {
-            const std::int64_t idx = static_cast<std::int64_t>(k) - static_cast<std::int64_t>(half_smooth_) +
-                                     static_cast<std::int64_t>(i);
-            if (idx < static_cast<std::int64_t>(first_raw)) continue;
-            s += kernel_[i] * raw_[static_cast<std::size_t>(idx - static_cast<std::int64_t>(first_raw))];
-            ws += kernel_[i];
-        }
-        smooth_.push_back(s / ws);
-        ++smoothed_count_;
-        while (smooth_.size() > cap_) smooth_.pop_front();
-        process_smoothed(k, out, false);
-    }
+    if (raw_count_ > half_smooth_) smooth_and_process(raw_count_ - 1 - half_smooth_, out);
     return out;
 }
 
 std::vector<GaitEvent> GaitEventDetector::finish() {
     std::vector<GaitEvent> out;
-    const std::size_t w = kernel_.size();
-    const std::uint64_t first_raw = raw_count_ - raw_.size();
     // The last half_smooth_ samples, with the kernel truncated at the end.
-    while (smoothed_count_ < raw_count_) {
-        const std::uint64_t k = smoothed_count_;
-        double s = 0.0, ws = 0.0;
-        for (std::size_t i = 0; i < w; ++i) {
-            const std::int64_t idx = static_cast<std::int64_t>(k) - static_cast<std::int64_t>(half_smooth_) +
-                                     static_cast<std::int64_t>(i);
-            if (idx < static_cast<std::int64_t>(first_raw) || idx >= static_cast<std::int64_t>(raw_count_)) continue;
-            s += kernel_[i] * raw_[static_cast<std::size_t>(idx - static_cast<std::int64_t>(first_raw))];
-            ws += kernel_[i];
-        }
-        smooth_.push_back(s / ws);
-        ++smoothed_count_;
-        while (smooth_.size() > cap_) smooth_.pop_front();
-        process_smoothed(k, out, false);
-    }
+    while (smoothed_count_ < raw_count_) smooth_and_process(smoothed_count_, out);
     if (smoothed_count_ > 0) process_smoothed(smoothed_count_ - 1, out, true);
     close_bout(out);
     return out;

@@ -69,15 +69,11 @@ ordered_json side_json(const GaitSide& s, const GaitParams& p) {
     sts["chair_stand_30s_count"] = r.chair_stand_30s_count;
     sts["five_times_sit_to_stand_s"] = r.five_times_sit_to_stand_s;
     ordered_json reps = ordered_json::array();
-    for (const auto& x : r.repetitions)
-        reps.push_back({{"start_s", x.start_s},
-                        {"standing_s", x.standing_s},
-                        {"sit_down_start_s", x.sit_down_start_s},
-                        {"end_s", x.end_s},
-                        {"duration_s", x.duration_s},
-                        {"stand_up_duration_s", x.stand_up_duration_s},
-                        {"peak_flexion_deg", x.peak_flexion_deg},
-                        {"standing_flexion_deg", x.standing_flexion_deg}});
+    for (const auto& x : r.repetitions) {
+        ordered_json rep;
+        for (const auto& f : detail::kRepetitionFields) rep[f.name] = x.*f.value;
+        reps.push_back(rep);
+    }
     sts["repetitions"] = reps;
     j["sit_to_stand"] = sts;
     ordered_json wot;
@@ -96,14 +92,13 @@ ordered_json side_json(const GaitSide& s, const GaitParams& p) {
                                      {"stair_ascent", s.stair_ascent.stride_count},
                                      {"stair_descent", s.stair_descent.stride_count}};
     ordered_json acts;
-    for (const auto& [name, a] : {std::pair{"stair_ascent", &s.stair_ascent}, std::pair{"stair_descent", &s.stair_descent}})
-        acts[name] = {{"stride_count", a->stride_count},
-                      {"stride_time_s", ms(a->stride_time_s)},
-                      {"flexion_initial_contact_deg", ms(a->flexion_initial_contact_deg)},
-                      {"peak_swing_flexion_deg", ms(a->peak_swing_flexion_deg)},
-                      {"range_of_motion_deg", ms(a->range_of_motion_deg)},
-                      {"mean_curve_deg", a->mean_curve_deg},
-                      {"sd_curve_deg", a->sd_curve_deg}};
+    for (const auto& [name, a] : {std::pair{"stair_ascent", &s.stair_ascent}, std::pair{"stair_descent", &s.stair_descent}}) {
+        ordered_json& act = acts[name];
+        act["stride_count"] = a->stride_count;
+        for (const auto& f : detail::kActivityFields) act[f.name] = ms((*a).*f.value);
+        act["mean_curve_deg"] = a->mean_curve_deg;
+        act["sd_curve_deg"] = a->sd_curve_deg;
+    }
     j["stair_activities"] = acts;
     ordered_json bouts = ordered_json::array();
     for (const auto& b : s.stair_bouts)

@@ -38,4 +38,28 @@ inline constexpr GaitSetting kGaitSettings[] = {
     {"min_stair_bout_strides", nullptr, &GaitParams::min_stair_bout_strides},
 };
 
+/// A sit-to-stand repetition's fields, in the file's order.
+struct RepetitionField {
+    const char* name;
+    double SitToStandRep::*value;
+};
+inline constexpr RepetitionField kRepetitionFields[] = {
+    {"start_s", &SitToStandRep::start_s},       {"standing_s", &SitToStandRep::standing_s},
+    {"sit_down_start_s", &SitToStandRep::sit_down_start_s}, {"end_s", &SitToStandRep::end_s},
+    {"duration_s", &SitToStandRep::duration_s}, {"stand_up_duration_s", &SitToStandRep::stand_up_duration_s},
+    {"peak_flexion_deg", &SitToStandRep::peak_flexion_deg}, {"standing_flexion_deg", &SitToStandRep::standing_flexion_deg},
+};
+
+/// The mean/SD objects of a stair activity's summary, in the file's order.
+struct ActivityField {
+    const char* name;
+    MeanSd ActivitySummary::*value;
+};
+inline constexpr ActivityField kActivityFields[] = {
+    {"stride_time_s", &ActivitySummary::stride_time_s},
+    {"flexion_initial_contact_deg", &ActivitySummary::flexion_initial_contact_deg},
+    {"peak_swing_flexion_deg", &ActivitySummary::peak_swing_flexion_deg},
+    {"range_of_motion_deg", &ActivitySummary::range_of_motion_deg},
+};
+
 }  // namespace kneeimu::detail

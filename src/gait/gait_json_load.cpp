@@ -137,19 +137,16 @@ Stride load_stride(const Obj& o) {
 
 void load_activity(const Obj& o, ActivitySummary& a) {
     a.stride_count = o.count("stride_count");
-    a.stride_time_s = o.mean_sd("stride_time_s");
-    a.flexion_initial_contact_deg = o.mean_sd("flexion_initial_contact_deg");
-    a.peak_swing_flexion_deg = o.mean_sd("peak_swing_flexion_deg");
-    a.range_of_motion_deg = o.mean_sd("range_of_motion_deg");
+    for (const auto& f : detail::kActivityFields) a.*f.value = o.mean_sd(f.name);
     a.mean_curve_deg = o.reals("mean_curve_deg");
     a.sd_curve_deg = o.reals("sd_curve_deg");
 }
 
 void load_sit_to_stand(const Obj& o, SitToStandResult& r) {
     o.each("repetitions", [&](const Obj& x) {
-        r.repetitions.push_back({x.real("start_s"), x.real("standing_s"), x.real("sit_down_start_s"), x.real("end_s"),
-                                 x.real("duration_s"), x.real("stand_up_duration_s"), x.real("peak_flexion_deg"),
-                                 x.real("standing_flexion_deg")});
+        SitToStandRep rep;
+        for (const auto& f : detail::kRepetitionFields) rep.*f.value = x.real(f.name);
+        r.repetitions.push_back(rep);
     });
     o.check_count("repetition_count", r.repetitions.size(), "repetitions");
     r.chair_stand_30s_count = o.count("chair_stand_30s_count");
