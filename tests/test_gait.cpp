@@ -542,12 +542,7 @@ TEST_F(AnglesFile, CommandLine) {
 // The simulated stair course (4 level, 6 ascent, 4 level, 6 descent, level strides): every
 // truth stride (transitions included) is found with the truth's activity; one ascent and one descent bout
 // within 0.1 stride of the truth's, peak flexion within 3 deg of the truth's over the bout.
-struct StairCase {
-    double stride_s;
-    SimMounting mounting;
-    std::uint64_t seed;
-    const char* name;
-};
+using StairCase = WalkCase;
 class SimStairs : public ::testing::TestWithParam<StairCase> {};
 
 TEST_P(SimStairs, StridesClassifiedAndBoutsAgainstTruth) {

@@ -186,6 +186,7 @@ private:
     bool is_local_min(std::uint64_t k, std::uint64_t newest) const;
     GaitEvent make_event(GaitEventType type, std::uint64_t k) const;
     void close_bout(std::vector<GaitEvent>& out);
+    void forget_bout();  // the current bout's swings and adaptive thresholds, after its end
     void emit_ready(std::vector<GaitEvent>& out);
 
     GaitParams params_;

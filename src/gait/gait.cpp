@@ -61,12 +61,7 @@ void GaitEventDetector::reset() {
     flex_.clear();
     smooth_.clear();
     raw_count_ = smoothed_count_ = 0;
-    run_.clear();
-    recent_peak_.clear();
-    recent_excursion_.clear();
-    recent_stride_.clear();
-    emitted_ = 0;
-    confirmed_ = false;
+    forget_bout();
     bout_ = 0;
     next_peak_candidate_ = 0;
 }
@@ -192,6 +187,10 @@ void GaitEventDetector::close_bout(std::vector<GaitEvent>& out) {
         emit_ready(out);
         ++bout_;
     }
+    forget_bout();
+}
+
+void GaitEventDetector::forget_bout() {
     run_.clear();
     recent_peak_.clear();
     recent_excursion_.clear();

@@ -194,15 +194,9 @@ GaitSide load_side(const Obj& o) {
     load_activity(acts.object("stair_ascent"), s.stair_ascent);
     load_activity(acts.object("stair_descent"), s.stair_descent);
     o.each("stair_bouts", [&](const Obj& x) {
-        StairBout b;
-        b.type = x.word("type", StrideActivity::StairAscent);
-        b.bout = x.count("bout");
-        b.start_s = x.real("start_s");
-        b.end_s = x.real("end_s");
-        b.stride_count = x.count("stride_count");
-        b.peak_flexion_deg = x.real("peak_flexion_deg");
-        b.peak_swing_flexion_deg = x.mean_sd("peak_swing_flexion_deg");
-        s.stair_bouts.push_back(b);
+        s.stair_bouts.push_back({x.word("type", StrideActivity::StairAscent), x.count("bout"), x.real("start_s"),
+                                 x.real("end_s"), x.count("stride_count"), x.real("peak_flexion_deg"),
+                                 x.mean_sd("peak_swing_flexion_deg")});
     });
     return s;
 }
