@@ -8,11 +8,10 @@
 
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
+#include "kneeimu/units.hpp"
 
 namespace kneeimu {
 namespace {
-
-constexpr double kDeg = 180.0 / std::numbers::pi;
 
 std::size_t samples_of(double s, double rate_hz) {
     return static_cast<std::size_t>(std::max(0.0, std::round(s * rate_hz)));
@@ -39,15 +38,6 @@ void check_params(const GaitParams& p, double rate_hz) {
 
 }  // namespace
 
-const char* to_string(GaitEventType t) {
-    switch (t) {
-    case GaitEventType::ToeOff: return "toe_off";
-    case GaitEventType::MidSwing: return "mid_swing";
-    case GaitEventType::HeelStrike: return "heel_strike";
-    }
-    return "?";
-}
-
 GaitEventDetector::GaitEventDetector(double rate_hz, const GaitParams& params) : params_(params), rate_hz_(rate_hz) {
     check_params(params_, rate_hz_);
     sign_ = params_.polarity == SwingPolarity::Negative ? -1.0 : 1.0;
@@ -71,12 +61,7 @@ void GaitEventDetector::reset() {
     flex_.clear();
     smooth_.clear();
     raw_count_ = smoothed_count_ = 0;
-    run_.clear();
-    recent_peak_.clear();
-    recent_excursion_.clear();
-    recent_stride_.clear();
-    emitted_ = 0;
-    confirmed_ = false;
+    forget_bout();
     bout_ = 0;
     next_peak_candidate_ = 0;
 }
@@ -202,6 +187,10 @@ void GaitEventDetector::close_bout(std::vector<GaitEvent>& out) {
         emit_ready(out);
         ++bout_;
     }
+    forget_bout();
+}
+
+void GaitEventDetector::forget_bout() {
     run_.clear();
     recent_peak_.clear();
     recent_excursion_.clear();
@@ -246,7 +235,7 @@ void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>
         const double v = ys(c);
         // Absolute floor, then the walker's own level: a share of the bout's recent peaks (after
         // the bout's timeout the bout is over before this candidate is judged by its levels).
-        if (v < params_.min_swing_peak_deg_s / kDeg || c == n) continue;
+        if (v < params_.min_swing_peak_deg_s / kDegPerRad || c == n) continue;
         if (!run_.empty() && c > run_.back().peak + bout_timeout_samples()) close_bout(out);
         if (!recent_peak_.empty() && v < params_.relative_swing_peak * median_of(recent_peak_)) continue;
         bool peak = true;
@@ -263,7 +252,7 @@ void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>
         const std::uint64_t lo_min = std::max<std::uint64_t>(c >= to_win_ ? c - to_win_ : 0, oldest_raw);
         for (std::uint64_t i = lo_min; i <= c; ++i) min_flex = std::min(min_flex, fl(i));
         const double excursion = max_flex - min_flex;
-        if (excursion < params_.min_swing_flexion_deg / kDeg) continue;
+        if (excursion < params_.min_swing_flexion_deg / kDegPerRad) continue;
         if (!recent_excursion_.empty() && excursion < params_.relative_swing_flexion * median_of(recent_excursion_))
             continue;
 
@@ -307,6 +296,25 @@ void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>
     emit_ready(out);
 }
 
+void GaitEventDetector::smooth_and_process(std::uint64_t k, std::vector<GaitEvent>& out) {
+    // The Hann kernel centred on sample k over the raw samples held, truncated (and renormalised)
+    // where the recording starts or, at finish(), ends.
+    const std::size_t w = kernel_.size();
+    const std::uint64_t first_raw = raw_count_ - raw_.size();
+    double s = 0.0, ws = 0.0;
+    for (std::size_t i = 0; i < w; ++i) {
+        const std::int64_t idx =
+            static_cast<std::int64_t>(k) - static_cast<std::int64_t>(half_smooth_) + static_cast<std::int64_t>(i);
+        if (idx < static_cast<std::int64_t>(first_raw) || idx >= static_cast<std::int64_t>(raw_count_)) continue;
+        s += kernel_[i] * raw_[static_cast<std::size_t>(idx - static_cast<std::int64_t>(first_raw))];
+        ws += kernel_[i];
+    }
+    smooth_.push_back(s / ws);
+    ++smoothed_count_;
+    while (smooth_.size() > cap_) smooth_.pop_front();
+    process_smoothed(k, out, false);
+}
+
 std::vector<GaitEvent> GaitEventDetector::update(double time_s, double shank_rate_rad_s, double knee_flexion_rad) {
     std::vector<GaitEvent> out;
     raw_.push_back(sign_ * shank_rate_rad_s);
@@ -318,45 +326,14 @@ std::vector<GaitEvent> GaitEventDetector::update(double time_s, double shank_rat
     while (time_.size() > cap_ + w + 2) time_.pop_front();
     while (flex_.size() > cap_ + w + 2) flex_.pop_front();
     // Smoothed value of the sample half_smooth_ back (truncated kernel at the start).
-    if (raw_count_ > half_smooth_) {
-        const std::uint64_t k = raw_count_ - 1 - half_smooth_;
-        const std::uint64_t first_raw = raw_count_ - raw_.size();
-        double s = 0.0, ws = 0.0;
-        for (std::size_t i = 0; i < w; ++i) {
-            const std::int64_t idx = static_cast<std::int64_t>(k) - static_cast<std::int64_t>(half_smooth_) +
-                                     static_cast<std::int64_t>(i);
-            if (idx < static_cast<std::int64_t>(first_raw)) continue;
-            s += kernel_[i] * raw_[static_cast<std::size_t>(idx - static_cast<std::int64_t>(first_raw))];
-            ws += kernel_[i];
-        }
-        smooth_.push_back(s / ws);
-        ++smoothed_count_;
-        while (smooth_.size() > cap_) smooth_.pop_front();
-        process_smoothed(k, out, false);
-    }
+    if (raw_count_ > half_smooth_) smooth_and_process(raw_count_ - 1 - half_smooth_, out);
     return out;
 }
 
 std::vector<GaitEvent> GaitEventDetector::finish() {
     std::vector<GaitEvent> out;
-    const std::size_t w = kernel_.size();
-    const std::uint64_t first_raw = raw_count_ - raw_.size();
     // The last half_smooth_ samples, with the kernel truncated at the end.
-    while (smoothed_count_ < raw_count_) {
-        const std::uint64_t k = smoothed_count_;
-        double s = 0.0, ws = 0.0;
-        for (std::size_t i = 0; i < w; ++i) {
-            const std::int64_t idx = static_cast<std::int64_t>(k) - static_cast<std::int64_t>(half_smooth_) +
-                                     static_cast<std::int64_t>(i);
-            if (idx < static_cast<std::int64_t>(first_raw) || idx >= static_cast<std::int64_t>(raw_count_)) continue;
-            s += kernel_[i] * raw_[static_cast<std::size_t>(idx - static_cast<std::int64_t>(first_raw))];
-            ws += kernel_[i];
-        }
-        smooth_.push_back(s / ws);
-        ++smoothed_count_;
-        while (smooth_.size() > cap_) smooth_.pop_front();
-        process_smoothed(k, out, false);
-    }
+    while (smoothed_count_ < raw_count_) smooth_and_process(smoothed_count_, out);
     if (smoothed_count_ > 0) process_smoothed(smoothed_count_ - 1, out, true);
     close_bout(out);
     return out;
