@@ -36,7 +36,7 @@ function(kneeimu_stage name)
 endfunction()
 
 # Each stage's sources are the .cpp files in its folder.
-foreach(stage util read align simulate calibrate angle gait report stream)
+foreach(stage util read align simulate calibrate angle gait report stream pipeline)
   file(GLOB KNEEIMU_${stage}_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${stage}/*.cpp)
 endforeach()
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -58,11 +58,14 @@ kneeimu_stage(report SOURCES ${KNEEIMU_report_SOURCES} DEPS kneeimu_gait
 # Live processing: reads samples as they arrive and drives the angle and gait stages.
 kneeimu_stage(stream SOURCES ${KNEEIMU_stream_SOURCES} DEPS kneeimu_gait kneeimu_read PRIVATE_DEPS FastFloat::fast_float)
 include(cmake/report_assets.cmake)
+# The top: the one trial run, input resolution, the study manifest and summary, the demo. The
+# command line and bench_large call it; nothing below links it.
+kneeimu_stage(pipeline SOURCES ${KNEEIMU_pipeline_SOURCES} DEPS kneeimu_report kneeimu_simulate)
 
 # The whole toolkit as one target.
 add_library(kneeimu INTERFACE)
 add_library(kneeimu::kneeimu ALIAS kneeimu)
-target_link_libraries(kneeimu INTERFACE kneeimu_report kneeimu_simulate kneeimu_stream)
+target_link_libraries(kneeimu INTERFACE kneeimu_pipeline kneeimu_report kneeimu_simulate kneeimu_stream)
 
 file(GLOB KNEEIMU_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(kneeimu_cli ${KNEEIMU_APP_SOURCES})

@@ -1,10 +1,6 @@
 // kneeimu simulate: the project's own ground truth, as files.
-#include <cmath>
-#include <filesystem>
-#include <numbers>
-#include <optional>
+#include <memory>
 #include <string>
-#include <vector>
 
 #include <fmt/format.h>
 
@@ -34,11 +30,14 @@ SimMounting parse_mounting(const std::string& s) {
 }  // namespace
 
 void register_simulate(CLI::App& app) {
-    // simulate
     auto* sim = app.add_subcommand("simulate", "Write a simulated thigh+shank recording and its truth");
-    static SimConfig sc;
-    static std::string motion = "walking", mounting = "upright", side = "left", prefix;
-    static bool realistic = false;
+    struct Options {
+        SimConfig sc;
+        std::string motion = "walking", mounting = "upright", side = "left", prefix;
+        bool realistic = false;
+    };
+    auto o = std::make_shared<Options>();  // owned by the callback: lives as long as the command
+    auto& [sc, motion, mounting, side, prefix, realistic] = *o;
     sim->add_option("--motion", motion, "calibration | walking | sit-to-stand | static-hold | stairs")
         ->capture_default_str()->check(one_of({"calibration", "walking", "sit-to-stand", "static-hold", "stairs"}));
     sim->add_option("--duration", sc.duration_s, "Length [s]")->capture_default_str()->check(in_range(0.01, 86400.0, "s"));
@@ -71,7 +70,8 @@ void register_simulate(CLI::App& app) {
     sim->add_option("-o,--output", prefix, "Output prefix: PREFIX_thigh.txt, PREFIX_shank.txt, PREFIX_truth.*")
         ->required();
 
-    sim->callback([] {
+    sim->callback([o] {
+        auto& [sc, motion, mounting, side, prefix, realistic] = *o;
         // The whole recording is held in memory: at most 10^7 samples (27 h at 100 Hz).
         if (sc.duration_s * sc.rate_hz > 1e7)
             throw Error("--duration", fmt::format("{} s at {} Hz is {:.3g} samples; at most 1e7 are simulated",

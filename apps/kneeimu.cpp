@@ -108,8 +108,8 @@ std::string usage_message(CLI::App& app, const CLI::ParseError& e) {
     if (std::string u = unknown_argument(app); !u.empty()) return u;
     std::string m = one_line(e.what());
     // CLI11's IsMember/CheckedTransformer text ("--x: Check V value in {a,b} FAILED"), as a list.
-    static const std::regex member(R"re(^(\S+): Check (.*) value in \{([^}]*)\}(?: OR \{[^}]*\})? FAILED$)re");
-    static const std::regex not_in(R"re(^(\S+): (.*) not in \{([^}]*)\}$)re");
+    const std::regex member(R"re(^(\S+): Check (.*) value in \{([^}]*)\}(?: OR \{[^}]*\})? FAILED$)re");
+    const std::regex not_in(R"re(^(\S+): (.*) not in \{([^}]*)\}$)re");
     std::smatch mm;
     if (std::regex_match(m, mm, member) || std::regex_match(m, mm, not_in)) {
         std::string list;

@@ -1,0 +1,123 @@
+// The batch summary's columns: ONE table per source (the trial's row, its calibration, its
+// recording, its gait), each column's name next to the value it takes, in summary.csv's order.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "pipeline/batch_internal.hpp"
+
+namespace kneeimu::detail {
+
+std::string num(double x) { return std::isfinite(x) ? fmt::format("{}", x) : std::string(); }
+
+std::string one_line(std::string s) {
+    for (auto& c : s)
+        if (c == '\n' || c == '\r') c = ' ';
+    return s;
+}
+
+namespace {
+
+template <class T>
+struct Column {
+    const char* name;
+    std::string (*value)(const T&);
+};
+
+std::string count(std::size_t n) { return std::to_string(n); }
+
+// Written by base_row and by the trial's outcome (status, error).
+const char* const kTrialColumns[] = {"row",   "patient", "visit", "trial",           "status",
+                                     "error", "thigh",   "shank", "calibration_from"};
+
+const Column<Calibration> kCalibrationColumns[] = {
+    {"calibration_verdict", [](const Calibration& c) { return c.quality.verdict; }},
+    {"calibration_method", [](const Calibration& c) { return c.quality.axis_method; }},
+    {"j_thigh_sd_deg", [](const Calibration& c) { return num(c.quality.j_thigh_sd_deg); }},
+    {"j_shank_sd_deg", [](const Calibration& c) { return num(c.quality.j_shank_sd_deg); }},
+    {"o_thigh_sd_m", [](const Calibration& c) { return num(c.quality.o_thigh_sd_m); }},
+    {"o_shank_sd_m", [](const Calibration& c) { return num(c.quality.o_shank_sd_m); }},
+    {"axis_rms_rad_s", [](const Calibration& c) { return num(c.quality.axis_rms_rad_s); }},
+    {"calibration_samples_used", [](const Calibration& c) { return count(c.quality.samples_used); }},
+    {"calibration_problems",
+     [](const Calibration& c) {
+         std::string p;
+         for (const auto& x : c.quality.problems) p += (p.empty() ? "" : "; ") + one_line(x);
+         return p;
+     }},
+};
+
+const Column<TrialStats> kRecordingColumns[] = {
+    {"rate_hz", [](const TrialStats& s) { return num(s.rate_hz); }},
+    {"duration_s", [](const TrialStats& s) { return num(s.duration_s); }},
+    {"samples", [](const TrialStats& s) { return count(s.samples); }},
+    {"segments", [](const TrialStats& s) { return count(s.segments); }},
+    {"lost_packets", [](const TrialStats& s) { return count(s.lost_packets); }},
+    {"bad_values", [](const TrialStats& s) { return count(s.bad_values); }},
+    {"acc_undefined_samples", [](const TrialStats& s) { return count(s.acc_undefined_samples); }},
+};
+
+// docs/gait.md; means over the accepted strides.
+const Column<GaitSide> kGaitColumns[] = {
+    {"bout_count", [](const GaitSide& s) { return std::to_string(s.bout_count); }},
+    {"stride_count", [](const GaitSide& s) { return count(s.strides.size()); }},
+    {"excluded_stride_count", [](const GaitSide& s) { return count(s.excluded.size()); }},
+    {"cadence_steps_per_min", [](const GaitSide& s) { return num(s.cadence_steps_per_min); }},
+    {"stride_time_s_mean", [](const GaitSide& s) { return num(s.stride_time_s.mean); }},
+    {"stride_time_s_sd", [](const GaitSide& s) { return num(s.stride_time_s.sd); }},
+    {"stance_percent_mean", [](const GaitSide& s) { return num(s.stance_percent.mean); }},
+    {"stance_percent_sd", [](const GaitSide& s) { return num(s.stance_percent.sd); }},
+    {"swing_percent_mean", [](const GaitSide& s) { return num(s.swing_percent.mean); }},
+    {"flexion_initial_contact_deg_mean", [](const GaitSide& s) { return num(s.flexion_initial_contact_deg.mean); }},
+    {"loading_response_peak_deg_mean", [](const GaitSide& s) { return num(s.loading_response_peak_deg.mean); }},
+    {"stance_min_flexion_deg_mean", [](const GaitSide& s) { return num(s.stance_min_flexion_deg.mean); }},
+    {"flexion_toe_off_deg_mean", [](const GaitSide& s) { return num(s.flexion_toe_off_deg.mean); }},
+    {"peak_swing_flexion_deg_mean", [](const GaitSide& s) { return num(s.peak_swing_flexion_deg.mean); }},
+    {"peak_swing_flexion_deg_sd", [](const GaitSide& s) { return num(s.peak_swing_flexion_deg.sd); }},
+    {"peak_swing_time_percent_mean", [](const GaitSide& s) { return num(s.peak_swing_time_percent.mean); }},
+    {"range_of_motion_deg_mean", [](const GaitSide& s) { return num(s.range_of_motion_deg.mean); }},
+    {"range_of_motion_deg_sd", [](const GaitSide& s) { return num(s.range_of_motion_deg.sd); }},
+    {"sit_to_stand_count", [](const GaitSide& s) { return count(s.sit_to_stand.repetitions.size()); }},
+};
+
+template <class T, std::size_t N>
+void fill(SummaryRow& r, const Column<T> (&cols)[N], const T& x) {
+    for (const auto& c : cols) r[c.name] = c.value(x);
+}
+
+}  // namespace
+
+SummaryRow base_row(const BatchTrial& t) {
+    SummaryRow r;
+    r["row"] = std::to_string(t.row);
+    r["patient"] = t.patient;
+    r["visit"] = t.visit;
+    r["trial"] = t.name;
+    r["thigh"] = t.thigh;
+    r["shank"] = t.shank;
+    r["calibration_from"] = !t.calibration.empty() ? "file" : !t.cal_thigh.empty() ? "recording" : "trial";
+    return r;
+}
+
+void fill_calibration(SummaryRow& r, const Calibration& c) { fill(r, kCalibrationColumns, c); }
+void fill_recording(SummaryRow& r, const TrialStats& s) { fill(r, kRecordingColumns, s); }
+void fill_gait(SummaryRow& r, const GaitSide& s) { fill(r, kGaitColumns, s); }
+
+}  // namespace kneeimu::detail
+
+namespace kneeimu {
+
+const std::vector<std::string>& summary_columns() {
+    static const std::vector<std::string> cols = [] {
+        std::vector<std::string> c(std::begin(detail::kTrialColumns), std::end(detail::kTrialColumns));
+        for (const auto& x : detail::kCalibrationColumns) c.push_back(x.name);
+        for (const auto& x : detail::kRecordingColumns) c.push_back(x.name);
+        for (const auto& x : detail::kGaitColumns) c.push_back(x.name);
+        return c;
+    }();
+    return cols;
+}
+
+}  // namespace kneeimu

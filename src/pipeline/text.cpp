@@ -1,0 +1,146 @@
+// The text the commands print about their results (the library formats, the command prints).
+#include <cmath>
+#include <iterator>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "kneeimu/pipeline.hpp"
+
+namespace kneeimu {
+namespace {
+
+std::string fmt_sd_deg(double x) { return std::isfinite(x) ? fmt::format("{:.2f} deg", x) : "undetermined"; }
+std::string fmt_sd_cm(double x) { return std::isfinite(x) ? fmt::format("{:.2f} cm", 100 * x) : "undetermined"; }
+std::string json_num(double v) { return std::isfinite(v) ? fmt::format("{}", v) : "null"; }
+
+}  // namespace
+
+std::string calibration_text(const Calibration& c) {
+    const auto& q = c.quality;
+    std::string s;
+    auto out = std::back_inserter(s);
+    fmt::format_to(out, "  axis thigh  [{:+.4f} {:+.4f} {:+.4f}]  +- {}\n", c.j_thigh.x(), c.j_thigh.y(), c.j_thigh.z(),
+                   fmt_sd_deg(q.j_thigh_sd_deg));
+    fmt::format_to(out, "  axis shank  [{:+.4f} {:+.4f} {:+.4f}]  +- {}\n", c.j_shank.x(), c.j_shank.y(), c.j_shank.z(),
+                   fmt_sd_deg(q.j_shank_sd_deg));
+    fmt::format_to(out, "  pos thigh   [{:+.1f} {:+.1f} {:+.1f}] cm  +- {}\n", 100 * c.o_thigh_m.x(),
+                   100 * c.o_thigh_m.y(), 100 * c.o_thigh_m.z(), fmt_sd_cm(q.o_thigh_sd_m));
+    fmt::format_to(out, "  pos shank   [{:+.1f} {:+.1f} {:+.1f}] cm  +- {}\n", 100 * c.o_shank_m.x(),
+                   100 * c.o_shank_m.y(), 100 * c.o_shank_m.z(), fmt_sd_cm(q.o_shank_sd_m));
+    fmt::format_to(out, "  residual    gyroscope {:.3f} rad/s of {:.3f} rad/s motion, accelerometer {:.3f} m/s^2\n",
+                   q.axis_rms_rad_s, q.motion_rms_rad_s, q.position_rms_m_s2);
+    fmt::format_to(out, "  motion      thigh {:.2f} rad/s, shank {:.2f} rad/s, knee's own rotation {:.2f} rad/s (RMS)\n",
+                   q.thigh_motion_rms_rad_s, q.shank_motion_rms_rad_s, q.relative_motion_rms_rad_s);
+    fmt::format_to(out, "  used        {} of {} samples ({:.0f} %); zero from {:.2f} s to {:.2f} s\n", q.samples_used,
+                   q.samples_total,
+                   100.0 * static_cast<double>(q.samples_used) / static_cast<double>(q.samples_total), q.zero_start_s,
+                   q.zero_end_s);
+    fmt::format_to(out, "  axes by     {} ({})\n", q.axis_method,
+                   q.axis_method == "level"
+                       ? fmt::format("the plain hinge fit tilted {:.0f} deg from horizontal in standing: not anatomical",
+                                     q.hinge_tilt_deg)
+                       : std::string("Seel's gyroscope constraint"));
+    fmt::format_to(out,
+                   "  checks      hinge residual {:.0f} % of the motion; halves of the motion agree within {:.1f} deg "
+                   "(axes) and {:.1f} cm (positions); relative sign {} (agreement {:.2f}); zero period {:.0f} % still; "
+                   "knee range {:.0f} to {:.0f} deg\n",
+                   100 * q.residual_ratio, q.split_axis_deg, 100 * q.split_position_m,
+                   !q.relative_sign_confirmed   ? "undetermined"
+                   : q.relative_sign_from_range ? "from the knee's range"
+                                                : "from the accelerations",
+                   q.sign_agreement, 100 * q.zero_still_fraction, q.flexion_p02_deg, q.flexion_p98_deg);
+    fmt::format_to(out, "  verdict     {}\n", q.verdict);
+    for (const auto& p : q.problems) fmt::format_to(out, "    - {}\n", p);
+    return s;
+}
+
+std::string gait_side_text(const GaitSide& s, const std::string& name) {
+    std::string t = fmt::format(
+        "{}{} strides in {} walking bout(s) ({} excluded), cadence {:.1f} steps/min, stride time {:.3f} s, "
+        "stance {:.1f} %, peak swing flexion {:.1f} deg; {} sit-to-stand repetition(s)\n",
+        name, s.strides.size(), s.bout_count, s.excluded.size(), s.cadence_steps_per_min, s.stride_time_s.mean,
+        s.stance_percent.mean, s.peak_swing_flexion_deg.mean, s.sit_to_stand.repetitions.size());
+    if (s.strides.size() != static_cast<std::size_t>(s.level_stride_count))
+        t += fmt::format("{}summaries over the {} level strides; {} stair-ascent, {} stair-descent stride(s)\n", name,
+                         s.level_stride_count, s.stair_ascent.stride_count, s.stair_descent.stride_count);
+    for (const auto& b : s.stair_bouts)
+        t += fmt::format("{}{} {:.2f}-{:.2f} s: {} strides, peak flexion {:.1f} deg\n", name, to_string(b.type),
+                         b.start_s, b.end_s, b.stride_count, b.peak_flexion_deg);
+    return t;
+}
+
+std::string angle_result_text(const std::string& angles_path, const TrialStats& s) {
+    return fmt::format("angles written to {}: {} samples in {} segment(s); {} lost packets and {} bad values "
+                       "interpolated; {} samples gyroscope-only\n",
+                       angles_path, s.samples, s.segments, s.lost_packets, s.bad_values, s.acc_undefined_samples);
+}
+
+std::string report_text(const ReportFiles& f) {
+    return fmt::format("report written to {} (figures {}{}{})\n", f.html, f.angle_svg, f.cycle_svg.empty() ? "" : ", ",
+                       f.cycle_svg);
+}
+
+// By hand, not nlohmann-json: `info --json`'s numbers are the shortest round-trip text ("100", not
+// "100.0") and its layout is what scripts already parse.
+std::string json_string(const std::string& s) {
+    std::string r = "\"";
+    for (unsigned char c : s) {
+        if (c == '"') r += "\\\"";
+        else if (c == '\\') r += "\\\\";
+        else if (c == '\n') r += "\\n";
+        else if (c == '\t') r += "\\t";
+        else if (c < 0x20) r += fmt::format("\\u{:04x}", c);
+        else r += static_cast<char>(c);
+    }
+    return r + "\"";
+}
+
+std::string file_summary_json(const FileSummary& s) {
+    std::string j = fmt::format("{{\"path\": {}, \"format\": {}, \"notes\": [", json_string(s.path),
+                                json_string(format_name(s.format)));
+    for (std::size_t i = 0; i < s.notes.size(); ++i) j += (i ? ", " : "") + json_string(s.notes[i]);
+    j += "], \"devices\": [";
+    for (std::size_t i = 0; i < s.devices.size(); ++i) {
+        const auto& d = s.devices[i];
+        j += fmt::format("{}{{\"device_id\": {}, \"label\": {}, \"rate_hz\": {}, \"rate_origin\": {}, \"channels\": [",
+                         i ? ", " : "", json_string(d.device_id), json_string(d.label), json_num(d.rate_hz),
+                         json_string(d.rate_origin));
+        for (std::size_t k = 0; k < d.channels.size(); ++k) j += (k ? ", " : "") + json_string(d.channels[k]);
+        j += fmt::format("], \"samples\": {}, \"first_counter\": {}, \"last_counter\": {}, \"duration_s\": {}, "
+                         "\"lost_packets\": {}, \"bad_values\": {}, \"readable\": {}, \"note\": {}}}",
+                         d.samples, d.first_counter, d.last_counter, json_num(d.duration_s), d.lost_packets,
+                         d.bad_values, d.readable ? "true" : "false", json_string(d.note));
+    }
+    return j + "]}";
+}
+
+std::string file_summary_text(const FileSummary& s) {
+    std::string t = fmt::format("{}: {}, {} device(s)\n", s.path, format_name(s.format), s.devices.size());
+    for (const auto& n : s.notes) t += fmt::format("  {}\n", n);
+    for (const auto& d : s.devices) {
+        t += fmt::format("  device {}{}: {:g} Hz{}\n", d.device_id.empty() ? "(no id)" : d.device_id,
+                         d.label.empty() || d.label == d.device_id ? "" : " \"" + d.label + "\"", d.rate_hz,
+                         d.rate_origin.empty() ? "" : " (from " + d.rate_origin + ")");
+        for (const auto& c : d.channels) t += fmt::format("    channel: {}\n", c);
+        t += fmt::format("    samples: {}, counters {}..{}, time span {:.3f} s\n", d.samples, d.first_counter,
+                         d.last_counter, d.duration_s);
+        t += fmt::format("    lost packets: {}, bad values (NaN/Inf): {}\n", d.lost_packets, d.bad_values);
+        if (!d.readable) t += "    NOT readable for angles\n";
+        if (!d.note.empty()) t += fmt::format("    note: {}\n", d.note);
+    }
+    return t;
+}
+
+std::string batch_trial_line(const BatchTrialDone& d) {
+    if (!d.ok) return fmt::format("{} (row {}) failed: {}", d.trial->name, d.trial->row, d.message);
+    const auto get = [&](const char* k) { return d.row->count(k) ? d.row->at(k) : std::string(); };
+    const std::string cad = get("cadence_steps_per_min");
+    std::string line = fmt::format("{} ok: {} strides, cadence {} steps/min, calibration {}", d.trial->name,
+                                   get("stride_count"), cad.empty() ? "-" : fmt::format("{:.1f}", std::stod(cad)),
+                                   get("calibration_verdict"));
+    if (d.resumed) line += " (kept from the earlier run: --resume)";
+    return line;
+}
+
+}  // namespace kneeimu
