@@ -99,6 +99,19 @@ using ChunkSource = std::function<bool(std::vector<AlignedChunk>& chunks)>;
 /// Called with each chunk's segment and its angles, in time order.
 using AngleSink = std::function<void(const AlignedChunk& chunk, const std::vector<KneeAngleSample>& angles)>;
 
+/// Counts TrialStats over the chunks of a recording as they pass (acc_undefined_samples aside).
+class TrialCounter {
+public:
+    void add(const AlignedSegment& segment, bool continues);  ///< continues: AlignedChunk::continues
+    TrialStats stats;
+
+private:
+    double first_t0_s_ = 0.0, segment_t0_s_ = 0.0;
+    std::size_t segment_samples_ = 0;
+};
+/// A recording's stats without its angles (acc_undefined_samples 0): every chunk of `source`.
+TrialStats count_aligned(const ChunkSource& source);
+
 /// The angle step of the one trial run: chunk by chunk, the estimator restarting at each new
 /// segment (as estimate_angles does), memory bounded by the chunk size.
 class TrialAngles {
@@ -106,16 +119,14 @@ public:
     TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz, const KneeAngleParams& params);
     /// One step of the source; false at the end. Throws what the source throws.
     bool next(const AngleSink& sink);
-    const TrialStats& stats() const { return stats_; }
+    const TrialStats& stats() const { return counter_.stats; }
 
 private:
     ChunkSource source_;
     KneeAngleEstimator estimator_;
-    TrialStats stats_;
+    TrialCounter counter_;
     std::vector<AlignedChunk> chunks_;
     std::vector<KneeAngleSample> angles_;
-    double first_t0_s_ = 0.0, segment_t0_s_ = 0.0;
-    std::size_t segment_samples_ = 0;
 };
 
 /// Segments already in memory as a ChunkSource (each a new segment); they are moved out.

@@ -160,20 +160,37 @@ struct TrialOutcome {
     std::string message;    ///< the one line reported for a failure
 };
 
-/// Stats of segments in memory before their angles (acc_undefined_samples is known only after).
-void fill_recording_of(SummaryRow& row, const std::vector<AlignedSegment>& segs) {
-    TrialStats st;
-    st.rate_hz = segs.front().rate_hz;
-    st.duration_s = static_cast<double>(segs.back().size() - 1) / segs.back().rate_hz + segs.back().t0_s -
-                    segs.front().t0_s;
-    st.segments = segs.size();
-    for (const auto& seg : segs) {
-        st.samples += seg.size();
-        st.lost_packets += count_flag(seg, kFlagLostPacket);
-        st.bad_values += count_flag(seg, kFlagBadValue);
-    }
+/// A failed row shows what its recording held, as when batch read the whole trial first
+/// (acc_undefined_samples is known only with the angles).
+void fill_recording_before_angles(SummaryRow& row, const TrialStats& st) {
     detail::fill_recording(row, st);
     row.erase("acc_undefined_samples");
+}
+
+/// A trial's calibration from a calibration.json (checked against the trial's sensors) or a
+/// calibration recording (calibrated once however many trials share it), staged as its output.
+Calibration trial_calibration(const BatchTrial& t, const TrialRun& ctx, const PairSources& src,
+                              detail::StagedOutputs& staged) {
+    const std::string cal_out = (ctx.outdir / t.name / "calibration.json").string();
+    std::error_code ec;
+    if (!t.calibration.empty()) {
+        Calibration cal = load_calibration(t.calibration_path);
+        check_calibration_matches(cal, src.thigh_source(), src.shank_source(), t.calibration_path,
+                                  ctx.s.calibration.force);
+        staged.stage_file(cal_out, [&](const std::string& tmp) {
+            fs::copy_file(t.calibration_path, tmp, fs::copy_options::overwrite_existing, ec);
+            if (ec) throw Error(cal_out, "cannot copy the calibration: " + ec.message());
+        });
+        return cal;
+    }
+    const std::string key = fs::weakly_canonical(t.cal_thigh_path, ec).string() + "\n" +
+                            fs::weakly_canonical(t.cal_shank_path, ec).string();
+    Calibration cal = ctx.cache.get(key, [&] {
+        return calibrate(longest(read_aligned(trial_input(t.cal_thigh_path, t.cal_shank_path, ctx.s))),
+                         ctx.s.calibration, {t.cal_thigh_path, t.cal_shank_path});
+    });
+    staged.stage_file(cal_out, [&](const std::string& tmp) { save_calibration(tmp, cal); });
+    return cal;
 }
 
 /// One trial: calibration (a calibration.json, a calibration recording calibrated once however
@@ -217,7 +234,9 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         if (t.calibration.empty() && t.cal_thigh.empty()) {
             // From the trial itself: calibrate() needs its whole motion in memory anyway.
             auto segs = read_aligned(input);
-            fill_recording_of(row, segs);
+            TrialCounter counted;
+            for (const auto& seg : segs) counted.add(seg, false);
+            fill_recording_before_angles(row, counted.stats);
             ctx.stop_point();
             cal = calibrate(longest(segs), s.calibration, {t.thigh_path, t.shank_path});
             staged.stage_file(cal_out, [&](const std::string& tmp) { save_calibration(tmp, cal); });
@@ -225,22 +244,14 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
             chunks = chunks_of(std::move(segs));
         } else {
             src = open_pair(input);
-            if (!t.calibration.empty()) {
-                cal = load_calibration(t.calibration_path);
-                check_calibration_matches(cal, src.thigh_source(), src.shank_source(), t.calibration_path,
-                                          s.calibration.force);
-                staged.stage_file(cal_out, [&](const std::string& tmp) {
-                    fs::copy_file(t.calibration_path, tmp, fs::copy_options::overwrite_existing, ec);
-                    if (ec) throw Error(cal_out, "cannot copy the calibration: " + ec.message());
-                });
-            } else {
-                const std::string key = fs::weakly_canonical(t.cal_thigh_path, ec).string() + "\n" +
-                                        fs::weakly_canonical(t.cal_shank_path, ec).string();
-                cal = ctx.cache.get(key, [&] {
-                    return calibrate(longest(read_aligned(trial_input(t.cal_thigh_path, t.cal_shank_path, s))),
-                                     s.calibration, {t.cal_thigh_path, t.cal_shank_path});
-                });
-                staged.stage_file(cal_out, [&](const std::string& tmp) { save_calibration(tmp, cal); });
+            try {
+                cal = trial_calibration(t, ctx, src, staged);
+            } catch (const Error&) {
+                // The trial's own errors come first and a failed row still shows what its
+                // recording held, as when batch read the whole trial before its calibration.
+                AlignStream all(*src.thigh, *src.shank, src.align);
+                fill_recording_before_angles(row, count_aligned([&](std::vector<AlignedChunk>& c) { return all.next(c); }));
+                throw;
             }
             stream.emplace(*src.thigh, *src.shank, src.align);
             rate_hz = stream->rate_hz();

@@ -24,27 +24,37 @@ TrialAngles::TrialAngles(ChunkSource source, const Calibration& calibration, dou
                          const KneeAngleParams& params)
     : source_(std::move(source)), estimator_(calibration, rate_hz, params) {}
 
+void TrialCounter::add(const AlignedSegment& seg, bool continues) {
+    if (!continues) {
+        if (stats.segments == 0) first_t0_s_ = seg.t0_s;
+        ++stats.segments;
+        segment_t0_s_ = seg.t0_s;
+        segment_samples_ = 0;
+    }
+    segment_samples_ += seg.size();
+    stats.rate_hz = seg.rate_hz;
+    // The span as align() on the whole recording gives it: the last segment's end from its start.
+    stats.duration_s = static_cast<double>(segment_samples_ - 1) / seg.rate_hz + segment_t0_s_ - first_t0_s_;
+    stats.samples += seg.size();
+    stats.lost_packets += count_flag(seg, kFlagLostPacket);
+    stats.bad_values += count_flag(seg, kFlagBadValue);
+}
+
+TrialStats count_aligned(const ChunkSource& source) {
+    TrialCounter c;
+    std::vector<AlignedChunk> chunks;
+    while (source(chunks))
+        for (const auto& ch : chunks) c.add(ch.segment, ch.continues);
+    return c.stats;
+}
+
 bool TrialAngles::next(const AngleSink& sink) {
     if (!source_(chunks_)) return false;
     for (const auto& ch : chunks_) {
-        const AlignedSegment& seg = ch.segment;
-        if (!ch.continues) {
-            estimator_.reset();  // a new segment starts afresh, as estimate_angles does
-            if (stats_.segments == 0) first_t0_s_ = seg.t0_s;
-            ++stats_.segments;
-            segment_t0_s_ = seg.t0_s;
-            segment_samples_ = 0;
-        }
-        estimate_angles(seg, estimator_, angles_);
-        segment_samples_ += seg.size();
-        stats_.rate_hz = seg.rate_hz;
-        // The span as the whole-recording align() gives it: last segment's end from its own start.
-        stats_.duration_s =
-            static_cast<double>(segment_samples_ - 1) / seg.rate_hz + segment_t0_s_ - first_t0_s_;
-        stats_.samples += seg.size();
-        stats_.lost_packets += count_flag(seg, kFlagLostPacket);
-        stats_.bad_values += count_flag(seg, kFlagBadValue);
-        for (const auto& a : angles_) stats_.acc_undefined_samples += (a.flags & kFlagAccUndefined) ? 1 : 0;
+        if (!ch.continues) estimator_.reset();  // a new segment starts afresh, as estimate_angles does
+        counter_.add(ch.segment, ch.continues);
+        estimate_angles(ch.segment, estimator_, angles_);
+        for (const auto& a : angles_) counter_.stats.acc_undefined_samples += (a.flags & kFlagAccUndefined) ? 1 : 0;
         if (sink) sink(ch, angles_);
     }
     return true;
