@@ -21,33 +21,18 @@
 
 #include <nlohmann/json.hpp>
 
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-struct Result {
-    int status;
-    std::string out;  // stdout and stderr
-};
+using kneeimu::test::slurp;
 
-Result run(const std::string& args) {
-    const std::string cmd = std::string(KNEEIMU_CLI) + " " + args + " 2>&1";
-    Result r{0, {}};
-    FILE* p = popen(cmd.c_str(), "r");
-    char buf[4096];
-    while (std::size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-    const int st = pclose(p);
-    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
-
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-}
+// kneeimu ARGS, stdout and stderr merged in order.
+kneeimu::test::CommandResult run(const std::string& args) { return kneeimu::test::run_cli(args); }
 
 json read_json(const fs::path& p) {
     std::ifstream f(p);
@@ -127,20 +112,13 @@ double truth_mean_peak_flexion_deg(const fs::path& truth_csv, const std::vector<
     return sum / n;
 }
 
-class Batch : public ::testing::Test {
+class Batch : public kneeimu::test::TempDirTest {
 protected:
     void SetUp() override {
-        dir = fs::temp_directory_path() / ("kneeimu_batch_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir);
+        TempDirTest::SetUp();
         fs::create_directories(dir / "data");
         fs::create_directories(dir / "cal");
     }
-    void TearDown() override {
-        if (!HasFailure()) fs::remove_all(dir);
-    }
-    std::string p(const std::string& name) const { return (dir / name).string(); }
-    fs::path dir;
 };
 
 constexpr double kStride = 1.1;  // the simulator's default stride time [s]

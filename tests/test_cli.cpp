@@ -11,37 +11,19 @@
 #include <string>
 #include <vector>
 
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-    int status;
-    std::string out;  // stdout and stderr
-};
+using kneeimu::test::slurp;
 
-Result run(const std::string& args) {
-    const std::string cmd = std::string(KNEEIMU_CLI) + " " + args + " 2>&1";
-    Result r{0, {}};
-    FILE* p = popen(cmd.c_str(), "r");
-    char buf[4096];
-    while (std::size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-    const int st = pclose(p);
-    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
+// kneeimu ARGS, stdout and stderr merged in order.
+kneeimu::test::CommandResult run(const std::string& args) { return kneeimu::test::run_cli(args); }
 
-class Cli : public ::testing::Test {
-protected:
-    void SetUp() override {
-        dir = fs::temp_directory_path() / ("kneeimu_cli_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::create_directories(dir);
-    }
-    void TearDown() override { fs::remove_all(dir); }
-    std::string p(const std::string& name) const { return (dir / name).string(); }
-    fs::path dir;
-};
+class Cli : public kneeimu::test::TempDirTest {};
 
 TEST_F(Cli, SimulateCalibrateAngle) {
     ASSERT_EQ(run("simulate --motion calibration --duration 15 --mounting random --mounting-seed 4 -o " + p("cal")).status, 0);
@@ -173,10 +155,7 @@ TEST_F(Cli, UsageErrorsAreOneLineWithExitStatus2) {
     const auto r = run("angle --side left --calibration " + p("c.json") + " --thigh " + p("c_thigh.txt") + " --shank " +
                        p("c_shank.txt") + " -o " + p("a.mot"));
     ASSERT_EQ(r.status, 0) << r.out;
-    std::ifstream f(p("a.mot"));
-    std::stringstream ss;
-    ss << f.rdbuf();
-    EXPECT_NE(ss.str().find("knee_angle_l"), std::string::npos);
+    EXPECT_NE(slurp(p("a.mot")).find("knee_angle_l"), std::string::npos);
 }
 
 }  // namespace
