@@ -18,7 +18,7 @@ add_dependencies(bench_stream kneeimu_cli)
 # Large input (issue 8): time and peak RSS of the streamed calibrate -> angle path and of gait on a generated
 # 24-hour recording (run by hand: build/bench/bench_large [--hours H]; ~1.1 GB of temp files).
 add_executable(bench_large bench_large.cpp)
-target_link_libraries(bench_large PRIVATE kneeimu::kneeimu fmt::fmt)
+target_link_libraries(bench_large PRIVATE kneeimu::pipeline fmt::fmt)
 
 # Calibration checks (issue 12): distributions of every refusal criterion over good and bad cases.
 add_executable(bench_calibration bench_calibration.cpp)

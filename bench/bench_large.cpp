@@ -8,9 +8,11 @@
 // files are written row by row (no recording of that length is held in memory while writing).
 // Then, as `kneeimu calibrate` + `kneeimu angle` + `kneeimu gait` do it:
 //   1. calibrate on the first 2 minutes, read through XsensTextReader + AlignStream (streamed);
-//   2. XsensTextReader x 2 -> AlignStream -> KneeAngleEstimator -> angles.csv, chunk by chunk:
-//      bounded memory, whatever the length (the figure to read: peak RSS after this stage);
-//   3. gait: read_angles_csv + analyse_gait (in memory: grows with the recording).
+//   2. kneeimu::run_angle (the pipeline's trial run: Xsens text readers -> AlignStream ->
+//      KneeAngleEstimator -> angles.csv, chunk by chunk): bounded memory, whatever the length
+//      (the figure to read: peak RSS after this stage);
+//   3. kneeimu::run_gait: read_angles_csv + analyse_gait + gait.json (in memory: grows with the
+//      recording).
 // With --in-memory, afterwards also the whole-recording path (read_imu both -> align ->
 // estimate_angles), to compare. After each stage: wall time and peak resident set size
 // (getrusage ru_maxrss, which never decreases), and the peak in bytes per sample of one sensor.
@@ -28,7 +30,7 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/gait.hpp"
-#include "kneeimu/report.hpp"
+#include "kneeimu/pipeline.hpp"
 #include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
 
@@ -139,35 +141,26 @@ int main(int argc, char** argv) {
         cal = calibrate(chunks.front().segment, {}, {thigh, shank});
     }
     lap("calibrate (first 2 min)", 0);
-    // 2. The angle, streamed into angles.csv.
+    // 2. The angle, streamed into angles.csv: the library's trial run, as `kneeimu angle` calls it.
     const std::string angles_csv = dir + "/angles.csv";
-    std::size_t n = 0;
-    {
-        XsensTextReader t(thigh), s(shank);
-        AlignStream stream(t, s);
-        KneeAngleEstimator est(cal, stream.rate_hz());
-        std::vector<AlignedChunk> chunks;
-        std::vector<KneeAngleSample> angles;
-        write_angles_csv_streamed(angles_csv, [&](std::string& rows) {
-            if (!stream.next(chunks)) return false;
-            for (const auto& ch : chunks) {
-                if (!ch.continues) est.reset();
-                estimate_angles(ch.segment, est, angles);
-                append_angles_csv_rows(rows, ch.segment, angles);
-                n += angles.size();
-            }
-            return true;
-        });
-    }
+    AngleParams ap;
+    ap.input.thigh_path = thigh;
+    ap.input.shank_path = shank;
+    ap.calibration_path = "(calibrated above)";
+    ap.angles_path = angles_csv;
+    const std::size_t n = run_angle(ap, cal).stats.samples;
     lap("read+align+angle+write (streamed)", n);
     fmt::print("angles.csv: {} rows, {:.1f} MB\n", n, fs::file_size(angles_csv) / 1048576.0);
-    // 3. Gait on the whole angles.csv.
+    // 3. Gait on the whole angles.csv (read, analysed and written as `kneeimu gait` does).
     {
-        const auto tracks = read_angles_csv(angles_csv);
-        lap("read angles.csv", n);
-        const GaitSide side = analyse_gait(tracks);
-        lap("gait", n);
-        fmt::print("gait: {} strides, cadence {:.1f} steps/min\n", side.strides.size(), side.cadence_steps_per_min);
+        GaitRunParams gp;
+        gp.angles_path = angles_csv;
+        gp.gait_json_path = dir + "/gait.json";
+        const GaitRunResult g = run_gait(gp);
+        lap("read angles.csv + gait", n);
+        fmt::print("gait: {} strides, cadence {:.1f} steps/min\n", g.left.strides.size(), g.left.cadence_steps_per_min);
+        fs::remove(gp.gait_json_path);
+        fs::remove(g.strides_path);
     }
     fs::remove(angles_csv);
     if (in_memory) {
