@@ -3,8 +3,6 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <csignal>
-#include <filesystem>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -39,14 +37,7 @@ public:
 
 private:
     void draw(std::size_t done, std::size_t failed) const {
-        constexpr int width = 30;
-        const int fill = total_ ? static_cast<int>(width * done / total_) : width;
-        const double t = elapsed_s();
-        std::string eta;
-        if (done > 0 && done < total_)
-            eta = fmt::format(", ~{:.0f} s left", t / static_cast<double>(done) * static_cast<double>(total_ - done));
-        fmt::print(stderr, "\r\033[K[{}{}] {}/{} trials, {} failed, {:.0f} s{}", std::string(fill, '#'),
-                   std::string(width - fill, '.'), done, total_, failed, t, eta);
+        fmt::print(stderr, "\r\033[K{}", batch_progress_bar(done, total_, failed, elapsed_s()));
     }
     std::size_t total_;
     bool tty_;
@@ -90,21 +81,10 @@ void run(Options& o) {
     Progress progress(p.only_row ? 1 : m.trials.size());
     const BatchResult r = run_batch(m, p, [&](const BatchTrialDone& d) { progress.done(d); });
     if (r.stopped_by != 0) {
-        const std::string where = r.summary_path.empty() ? "no summary.csv (--only-row)"
-                                                         : "summary of the finished trials written to " + r.summary_path;
-        fmt::print(stderr, "\nkneeimu: batch interrupted by {}: {} of {} trials finished ({} failed); {}; rerun with "
-                   "--resume to process the rest\n",
-                   r.stopped_by == SIGINT ? "SIGINT" : "SIGTERM", r.finished, r.total, r.failed, where);
+        fmt::print(stderr, "\nkneeimu: {}\n", batch_interrupted_text(r));
         throw CLI::RuntimeError(128 + r.stopped_by);
     }
-    if (p.only_row) {  // one Slurm array task: the trial's folder only; --summarize writes summary.csv
-        const auto& t = m.trials[p.only_row - 1];
-        fmt::print("batch: row {} ({}) {}; results in {}\n", p.only_row, t.name, r.failed ? "failed" : "ok",
-                   (std::filesystem::path(p.outdir) / t.name).string());
-    } else {
-        fmt::print("batch: {} of {} trials ok, {} failed ({:.1f} s, {} job(s)); summary written to {}\n",
-                   r.total - r.failed, r.total, r.failed, progress.elapsed_s(), r.jobs, r.summary_path);
-    }
+    fmt::print("{}\n", batch_end_text(m, p, r, progress.elapsed_s()));
     if (r.failed) throw CLI::RuntimeError(1);
 }
 

@@ -25,37 +25,6 @@ namespace {
 
 constexpr int kExitError = 1, kExitUsage = 2, kExitInternal = 70;
 
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-    std::vector<std::size_t> row(b.size() + 1);
-    for (std::size_t k = 0; k <= b.size(); ++k) row[k] = k;
-    for (std::size_t i = 1; i <= a.size(); ++i) {
-        std::size_t diag = row[0];
-        row[0] = i;
-        for (std::size_t k = 1; k <= b.size(); ++k) {
-            const std::size_t up = row[k];
-            row[k] = std::min({row[k] + 1, row[k - 1] + 1, diag + (a[i - 1] == b[k - 1] ? 0 : 1)});
-            diag = up;
-        }
-    }
-    return row[b.size()];
-}
-
-/// The closest of `names` to `word`: the only one it is a prefix of, else the nearest by edit
-/// distance if that is small (at most 2, or a third of the word); "" if none is close.
-std::string suggestion(const std::string& word, const std::vector<std::string>& names) {
-    std::vector<std::string> prefixed;
-    for (const auto& n : names)
-        if (n.size() > word.size() && n.compare(0, word.size(), word) == 0) prefixed.push_back(n);
-    if (prefixed.size() == 1) return prefixed.front();
-    std::string best;
-    std::size_t best_d = std::max<std::size_t>(2, word.size() / 3) + 1;
-    for (const auto& n : names) {
-        const std::size_t d = edit_distance(word, n);
-        if (d < best_d) best_d = d, best = n;
-    }
-    return best;
-}
-
 std::vector<std::string> option_names(const CLI::App& cmd) {
     std::vector<std::string> names;
     for (const CLI::Option* o : cmd.get_options()) {
@@ -79,7 +48,7 @@ std::string one_line(std::string s) {
 }
 
 std::string with_suggestion(const std::string& what, const std::string& word, const std::vector<std::string>& names) {
-    const std::string s = suggestion(word, names);
+    const std::string s = kneeimu::closest_name(word, names);
     return s.empty() ? what : fmt::format("{} (did you mean {}?)", what, s);
 }
 

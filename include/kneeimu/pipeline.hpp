@@ -193,6 +193,9 @@ std::string report_text(const ReportFiles& f);                     ///< "report 
 std::string file_summary_text(const FileSummary& s);               ///< `kneeimu info`
 std::string file_summary_json(const FileSummary& s);               ///< `kneeimu info --json`, one file
 std::string json_string(const std::string& s);                     ///< a JSON string literal
+/// The closest of `names` to a mistyped `word`: the only one it is a prefix of, else the nearest
+/// by edit distance if that is small (at most 2, or a third of the word); "" if none is close.
+std::string closest_name(const std::string& word, const std::vector<std::string>& names);
 
 // ---- The demo ----------------------------------------------------------------------------------
 
@@ -282,6 +285,12 @@ BatchResult run_batch(const Manifest& m, const BatchParams& params,
 BatchResult summarize_batch(const Manifest& m, const std::string& outdir);
 /// "NAME ok: N strides, cadence C steps/min, calibration V" or "NAME (row R) failed: WHY".
 std::string batch_trial_line(const BatchTrialDone& d);
+/// "[####....] D/T trials, F failed, S s, ~E s left" (a terminal's progress bar).
+std::string batch_progress_bar(std::size_t done, std::size_t total, std::size_t failed, double elapsed_s);
+/// "batch interrupted by SIGINT: ..." (after a stop).
+std::string batch_interrupted_text(const BatchResult& r);
+/// "batch: N of T trials ok, ..." or, with only_row, "batch: row R (NAME) ok; results in DIR".
+std::string batch_end_text(const Manifest& m, const BatchParams& p, const BatchResult& r, double elapsed_s);
 
 /// SIGINT and SIGTERM set `flag` while this lives (a second signal removes the live temporary
 /// files and ends the process); the previous handlers come back after.

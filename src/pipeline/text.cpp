@@ -1,7 +1,11 @@
 // The text the commands print about their results (the library formats, the command prints).
+#include <csignal>
+#include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <iterator>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -132,6 +136,40 @@ std::string file_summary_text(const FileSummary& s) {
     return t;
 }
 
+namespace {
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+    std::vector<std::size_t> row(b.size() + 1);
+    for (std::size_t k = 0; k <= b.size(); ++k) row[k] = k;
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+        std::size_t diag = row[0];
+        row[0] = i;
+        for (std::size_t k = 1; k <= b.size(); ++k) {
+            const std::size_t up = row[k];
+            row[k] = std::min({row[k] + 1, row[k - 1] + 1, diag + (a[i - 1] == b[k - 1] ? 0 : 1)});
+            diag = up;
+        }
+    }
+    return row[b.size()];
+}
+
+}  // namespace
+
+/// The closest of `names` to `word`: the only one it is a prefix of, else the nearest by edit
+/// distance if that is small (at most 2, or a third of the word); "" if none is close.
+std::string closest_name(const std::string& word, const std::vector<std::string>& names) {
+    std::vector<std::string> prefixed;
+    for (const auto& n : names)
+        if (n.size() > word.size() && n.compare(0, word.size(), word) == 0) prefixed.push_back(n);
+    if (prefixed.size() == 1) return prefixed.front();
+    std::string best;
+    std::size_t best_d = std::max<std::size_t>(2, word.size() / 3) + 1;
+    for (const auto& n : names) {
+        const std::size_t d = edit_distance(word, n);
+        if (d < best_d) best_d = d, best = n;
+    }
+    return best;
+}
+
 std::string batch_trial_line(const BatchTrialDone& d) {
     if (!d.ok) return fmt::format("{} (row {}) failed: {}", d.trial->name, d.trial->row, d.message);
     const auto get = [&](const char* k) { return d.row->count(k) ? d.row->at(k) : std::string(); };
@@ -141,6 +179,39 @@ std::string batch_trial_line(const BatchTrialDone& d) {
                                    get("calibration_verdict"));
     if (d.resumed) line += " (kept from the earlier run: --resume)";
     return line;
+}
+
+}  // namespace kneeimu
+
+namespace kneeimu {
+
+std::string batch_progress_bar(std::size_t done, std::size_t total, std::size_t failed, double elapsed_s) {
+    constexpr int width = 30;
+    const int fill = total ? static_cast<int>(width * done / total) : width;
+    std::string eta;
+    if (done > 0 && done < total)
+        eta = fmt::format(", ~{:.0f} s left",
+                          elapsed_s / static_cast<double>(done) * static_cast<double>(total - done));
+    return fmt::format("[{}{}] {}/{} trials, {} failed, {:.0f} s{}", std::string(fill, '#'),
+                       std::string(width - fill, '.'), done, total, failed, elapsed_s, eta);
+}
+
+std::string batch_interrupted_text(const BatchResult& r) {
+    const std::string where = r.summary_path.empty() ? "no summary.csv (--only-row)"
+                                                     : "summary of the finished trials written to " + r.summary_path;
+    return fmt::format("batch interrupted by {}: {} of {} trials finished ({} failed); {}; rerun with --resume to "
+                       "process the rest",
+                       r.stopped_by == SIGINT ? "SIGINT" : "SIGTERM", r.finished, r.total, r.failed, where);
+}
+
+std::string batch_end_text(const Manifest& m, const BatchParams& p, const BatchResult& r, double elapsed_s) {
+    if (p.only_row) {  // one Slurm array task: the trial's folder only; --summarize writes summary.csv
+        const auto& t = m.trials[p.only_row - 1];
+        return fmt::format("batch: row {} ({}) {}; results in {}", p.only_row, t.name, r.failed ? "failed" : "ok",
+                           (std::filesystem::path(p.outdir) / t.name).string());
+    }
+    return fmt::format("batch: {} of {} trials ok, {} failed ({:.1f} s, {} job(s)); summary written to {}",
+                       r.total - r.failed, r.total, r.failed, elapsed_s, r.jobs, r.summary_path);
 }
 
 }  // namespace kneeimu
