@@ -2,6 +2,8 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -17,6 +19,9 @@ enum SampleFlag : std::uint8_t {
     kFlagBadValue = 2,      ///< a NaN/Inf/blank value of either sensor was bridged by interpolation
     kFlagAccUndefined = 4,  ///< accelerometer angle undefined here: the gyroscope alone carried it
 };
+
+/// Xsens PacketCounter: a uint16, wrapping 65535 -> 0.
+inline constexpr std::int64_t kCounterWrap = 65536;
 
 struct AlignOptions {
     /// Longest run of lost or bad samples bridged by linear interpolation [s]. Longer runs are an
@@ -57,20 +62,116 @@ struct AlignedSegment {
 /// - The shank's counters are shifted by the multiple of 65536 that brings its first counter
 ///   closest to the thigh's (two files unwrapped from first values on either side of a
 ///   65535 -> 0 wrap); first_counter is on the thigh's counter scale.
-/// - A "hole" of one sensor is a missing counter (kFlagLostPacket) or a row with any non-finite
-///   acc/gyr component (kFlagBadValue). Each component is interpolated linearly between the
-///   nearest finite values of that component of that sensor; finite components of a bad row are
-///   kept. Holes at the ends are trimmed: every segment starts and ends on a sample where both
-///   sensors are fully finite.
-/// - A run of more than max_gap_s * rate consecutive holes of one sensor is an error naming the
-///   file, line and counters; with options.split the grid is cut there instead and every part of
-///   at least 2 samples is returned. An empty result is an error, never returned.
+/// - Repair (GapBridge, the same for the live stream): a missing counter of one sensor is a lost
+///   packet (kFlagLostPacket), a non-finite acc/gyr component a bad value (kFlagBadValue). Each
+///   component is interpolated linearly between the nearest finite values of that component of
+///   that sensor; the finite components of a bad row are kept (they are measurements). Every
+///   segment starts and ends on a sample where both sensors are fully finite.
+/// - Between two such samples at most max_gap_s * rate samples are bridged. A longer stretch is
+///   an error naming the file, line and counters; with options.split the grid is cut there
+///   instead and every part of at least 2 samples is returned. An empty result is an error.
+/// Built on AlignStream (one chunk): the streamed and the in-memory path are one code.
 std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
                                   const AlignOptions& options = {});
 
 /// Appends `more` (which starts one sample period after `to` ends, e.g. an AlignedChunk that
 /// continues) to `to`.
 void append_segment(AlignedSegment& to, const AlignedSegment& more);
+
+// ---- The one gap-bridging mechanism: offline align(), AlignStream and the live stream -------
+
+/// One sensor's reading at one grid slot, as it arrives. NaN/Inf components are bad values.
+struct SensorReading {
+    Eigen::Vector3d acc_m_s2 = Eigen::Vector3d::Zero(), gyr_rad_s = Eigen::Vector3d::Zero();
+    std::size_t line = 0;  ///< its line in the input (0: unknown), for messages
+    bool valid() const { return acc_m_s2.allFinite() && gyr_rad_s.allFinite(); }
+};
+
+/// A sample of both sensors on the grid as GapBridge hands it out: repaired, in slot order.
+struct BridgedSample {
+    std::int64_t slot = 0;  ///< grid index (e.g. packet counter - first common counter)
+    double time_s = 0.0;    ///< the time pushed with this slot, else interpolated (NaN if none given)
+    Eigen::Vector3d thigh_acc_m_s2, thigh_gyr_rad_s, shank_acc_m_s2, shank_gyr_rad_s;
+    std::uint8_t flags = 0;       ///< kFlagLostPacket, kFlagBadValue (of either sensor)
+    bool repaired = false;        ///< some component was interpolated
+    bool starts_segment = false;  ///< the first sample, or the first after a gap too long to bridge
+};
+
+/// One sensor's run of consecutive slots without a fully finite reading.
+struct HoleRun {
+    std::int64_t first = 0, last = -1;  ///< slots
+    bool lost = false, bad = false;     ///< it holds missing readings / readings with NaN/Inf
+    std::size_t line_before = 0;        ///< line of this sensor's valid reading just before it
+    std::size_t first_bad_line = 0, last_bad_line = 0;
+    std::int64_t length() const { return last - first + 1; }
+};
+
+/// A stretch between two fully valid samples longer than the limit, for a message.
+struct LongGap {
+    std::int64_t first = 0, last = 0;  ///< its slots (no sample of both sensors valid in them)
+    /// The sensor (0 thigh, 1 shank) whose own run in it is longer than the limit (the earliest
+    /// such); -1: each sensor's runs are short, they only follow each other.
+    int sensor = -1;
+    HoleRun run;                      ///< that sensor's run
+    std::size_t line_before[2] = {0, 0};  ///< each sensor's line of the valid sample before
+    std::int64_t length() const { return last - first + 1; }
+};
+
+/// Receives GapBridge's output.
+class BridgeSink {
+public:
+    virtual ~BridgeSink() = default;
+    virtual void bridged(const BridgedSample& s) = 0;
+    /// A gap too long to bridge ended a segment; called before the next segment's first sample.
+    virtual void long_gap(const LongGap& gap) { (void)gap; }
+};
+
+/// Fed one grid slot at a time in increasing slot order, with each sensor's reading or none
+/// (a lost packet; slots never pushed are lost packets of both). A sample is handed out as soon
+/// as its repair is known: at once when both sensors are fully finite and nothing waits, else
+/// when the next slot with both sensors fully finite arrives, every component of the slots in
+/// between interpolated from its own nearest finite values. That is causal: each value is
+/// final once the next valid value of its own component exists. A stretch of more than
+/// max_gap_samples slots without both sensors valid is not bridged: its slots are dropped and
+/// the next valid slot starts a new segment (after long_gap()). Memory: at most
+/// max_gap_samples + 1 waiting slots; no allocation per slot once those were reserved.
+class GapBridge {
+public:
+    GapBridge(std::int64_t max_gap_samples, BridgeSink& sink);
+    /// thigh/shank: nullptr for a lost packet. time_s: the slot's time if known (else NaN).
+    void push(std::int64_t slot, const SensorReading* thigh, const SensorReading* shank,
+              double time_s = std::numeric_limits<double>::quiet_NaN());
+    /// What waits is dropped and the next valid slot starts a new segment (a clock jump).
+    void break_segment();
+    /// End of input: slots after the last valid one are dropped (trimmed, as at the start).
+    void finish() { break_segment(); }
+    bool started() const { return started_; }
+    std::int64_t max_gap_samples() const { return max_gap_; }
+
+private:
+    struct Waiting {
+        std::int64_t slot = 0;
+        double time_s = 0.0;
+        double v[2][6];  // per sensor acc xyz, gyr xyz; NaN where missing or bad
+        std::uint8_t flags = 0;
+    };
+    void extend_run(int sensor, std::int64_t from, std::int64_t to, const SensorReading* r);
+    void close_run(int sensor);
+    void interpolate_waiting(const Waiting& next);
+    void emit(const Waiting& e, bool repaired, bool starts);
+    std::int64_t max_gap_;
+    BridgeSink* sink_;
+    bool started_ = false, cutting_ = false, forced_ = false;
+    Waiting last_{};                 // the last slot pushed with both sensors valid
+    std::size_t last_line_[2] = {0, 0};     // line of each sensor's last valid reading
+    std::size_t line_at_last_[2] = {0, 0};  // ... as it was at last_
+    BridgedSample out_;
+    std::int64_t next_slot_ = 0;     // the slot after the last one pushed
+    std::vector<Waiting> waiting_;   // slots after last_, not handed out yet
+    HoleRun run_[2];                 // each sensor's current run (empty: last < first)
+    bool have_long_[2] = {false, false};
+    HoleRun long_[2];                // each sensor's first long run since last_
+};
 
 /// A part of the aligned recording handed out by AlignStream.
 struct AlignedChunk {
@@ -82,35 +183,25 @@ struct AlignedChunk {
 
 /// align() over two row sources in chunks of bounded size, so that a recording of any length is
 /// aligned in bounded memory, with the same grid, repairs, flags, errors and times as align() on
-/// the whole recordings. How: rows before the common start are dropped as they are read; a chunk
-/// is cut at a packet counter near chunk_samples where both sensors have a finite sample, and
-/// that sample ends one chunk and starts the next (handed out once), so no interpolation spans a
-/// cut; each chunk is aligned by align(). Memory: about chunk_samples rows per sensor, more only
-/// where no counter near the cut has finite samples of both (then the chunk grows to the next).
+/// the whole recordings (align() is this with one chunk). Rows are paired by packet counter and
+/// fed to a GapBridge as they are read; a chunk is handed out once it holds chunk_samples
+/// samples. Memory: about chunk_samples samples plus max_gap_s of waiting rows.
 class AlignStream {
 public:
     AlignStream(ImuRowSource& thigh, ImuRowSource& shank, const AlignOptions& options = {},
                 std::size_t chunk_samples = 16384);
+    ~AlignStream();
+    AlignStream(const AlignStream&) = delete;
+    AlignStream& operator=(const AlignStream&) = delete;
     /// The next chunk's segments (one; more with options.split), in time order; false at the end.
     /// Throws kneeimu::Error as align() does (a too long gap, no common packets, ...).
     bool next(std::vector<AlignedChunk>& out);
     double rate_hz() const { return rate_hz_; }
 
 private:
-    bool read_row(int sensor);
-    ImuRowSource* src_[2];
-    AlignOptions options_;
-    std::size_t chunk_;
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
     double rate_hz_ = 0.0;
-    ImuRecording buf_[2];       // rows not yet handed out (thigh, shank), shank on its own scale
-    bool eof_[2] = {false, false};
-    bool started_ = false, done_ = false;
-    std::int64_t shift_ = 0;    // shank counter + shift_ = thigh counter
-    std::int64_t lo_ = 0;       // first common counter (thigh scale): time 0
-    std::int64_t cut_ = 0;      // counter of the last chunk's last sample (thigh scale)
-    bool have_cut_ = false;
-    bool cut_output_ = false;   // that sample was handed out (ended a segment)
-    ImuRecording first_[2];     // first and last row seen of each sensor (for align()'s messages)
 };
 
 }  // namespace kneeimu

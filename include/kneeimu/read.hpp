@@ -33,6 +33,9 @@ struct XsensReadOptions {
 ///   name, else empty.
 ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& options = {});
 
+/// The Xsens device id in a file name `..._XXXXXXXX.txt` (8 hex digits, as written), else empty.
+std::string device_id_from_file_name(const std::string& path);
+
 /// The same reader one row at a time, in bounded memory: a 1 MiB block buffer and one line,
 /// whatever the file's size (read_xsens_text is built on it). The rate, device id and header
 /// checks are done by the constructor; the rate from SampleTimeFine comes from the first 65536

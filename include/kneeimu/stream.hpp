@@ -66,12 +66,16 @@ inline constexpr std::string_view kStreamCsvHeader =
 
 /// Parses one CSV line (fields split on ',', spaces around fields and a trailing '\r' allowed).
 /// On NotANumber/NonFinite/FieldCount/OutOfRange, `out.time_s` is the first field's value when
-/// that is a finite number within kStreamMaxAbsTime_s, else NaN. Numbers: fast_float
+/// that is a finite number within kStreamMaxAbsTime_s, else NaN. On NonFinite/OutOfRange of
+/// sensor values with a valid time, `out` holds the line's values with each bad component NaN:
+/// the others are measurements, kept (usable_values()), as align() keeps a bad row's finite ones. Numbers: fast_float
 /// (locale-independent, '.' decimal point). Sensor values beyond kMaxAbsAcc_m_s2 /
 /// kMaxAbsGyr_rad_s (recording.hpp) are OutOfRange, as the file readers make them bad values.
 /// `fields`, when given, receives the number of fields the line has (for messages).
 LineStatus parse_stream_csv(std::string_view line, StreamCsvSample& out, std::size_t* fields = nullptr);
 inline constexpr std::size_t kStreamCsvFields = 13;
+/// A line whose parsed values are used (Ok; NonFinite or OutOfRange: bad components are NaN).
+bool usable_values(LineStatus s);
 inline constexpr std::size_t kStreamInterleavedFields = 8;
 
 /// One line of the interleaved station format:
@@ -81,6 +85,7 @@ struct SensorPacket {
     std::uint16_t counter = 0;   ///< Xsens PacketCounter (wraps at 65536)
     Eigen::Vector3d acc_m_s2, gyr_rad_s;
 };
+/// As parse_stream_csv: on NonFinite/OutOfRange values `out` holds the packet, bad components NaN.
 LineStatus parse_interleaved_line(std::string_view line, SensorPacket& out, std::size_t* fields = nullptr);
 
 /// A sample of both sensors on the stream's uniform grid.
@@ -109,9 +114,9 @@ public:
 struct StreamCounts {
     std::uint64_t lines = 0;       ///< lines given to push_line (skipped ones included)
     std::uint64_t samples = 0;     ///< grid samples passed on (bridged ones included)
-    std::uint64_t bridged = 0;     ///< grid samples made by interpolation or holding (lost)
+    std::uint64_t bridged = 0;     ///< grid samples with an interpolated component (lost or bad)
     std::uint64_t bad_lines = 0;   ///< lines rejected (any status but Ok and Skip)
-    std::uint64_t restarts = 0;    ///< gaps longer than the bridge limit
+    std::uint64_t restarts = 0;    ///< gaps longer than the bridge limit (new segments after the first)
     std::size_t last_fields = 0;   ///< fields of the last line (for "expected N, got M")
 };
 
@@ -127,52 +132,83 @@ struct StreamOptions {
     std::size_t reorder_window = 8;
 };
 
-/// Default format: one line per sample with its time. Time steps of more than 1.5 sample periods
-/// are lost samples: on the next good line, those within max_gap_s are bridged by linear
-/// interpolation between the last good sample and this one (flag kFlagLostPacket; this is what
-/// the align stage does offline, so the result is the same), longer gaps restart the estimator.
-/// A bad line is passed on at once as carried(); its instant is bridged (flag kFlagBadValue,
-/// written = true) when the next good line arrives.
+/// Both live assemblers: text lines in, grid samples out to a StreamSink. Each parses its format
+/// and hands every sample to the align stage's GapBridge, which repairs lost samples and bad
+/// values exactly as align() does offline (per component; a stretch longer than max_gap_s
+/// restarts: GridSample::restart).
+class StreamAssembler : private BridgeSink {
+public:
+    ~StreamAssembler() override = default;
+    StreamAssembler(const StreamAssembler&) = delete;
+    StreamAssembler& operator=(const StreamAssembler&) = delete;
+    virtual LineStatus push_line(std::string_view line) = 0;
+    /// End of input: what waits is handed out (or trimmed, as offline), then the sink's finish().
+    void finish();
+    const StreamCounts& counts() const { return counts_; }
+    /// A line found bad only after a later one arrived (CSV: a glitched time): its 1-based index
+    /// among the lines pushed and its status. False when there is none; each is given once.
+    virtual bool take_deferred(std::uint64_t& line_index, LineStatus& status);
+    /// Fields a line of this format has (for "expected N, got M").
+    virtual std::size_t fields_expected() const = 0;
+
+protected:
+    StreamAssembler(const StreamOptions& options, StreamSink& sink);
+    /// Before the bridge is finished (interleaved: the reorder window is emptied).
+    virtual void drain() {}
+    /// The format's part of a grid sample: its time and flags.
+    virtual void complete(const BridgedSample& b, GridSample& g) = 0;
+    StreamOptions opt_;
+    StreamSink* sink_;
+    std::int64_t max_bridge_;  ///< max_gap_s in samples
+    GapBridge bridge_;
+    StreamCounts counts_;
+    bool started_output_ = false;  ///< a sample was handed out
+
+private:
+    void bridged(const BridgedSample& b) override;
+};
+
+/// Default format: one line per sample with its time. A time step of n sample periods puts the
+/// line n slots after the last one: the slots between are lost samples. A line with NaN/Inf or
+/// impossible sensor values (and a valid time) keeps its finite components; a line that cannot
+/// be read at all stands for the next slot, all its values bad. Either is passed on at once as
+/// carried() (a line written now, last angle) and its repaired sample later (written = true).
 ///
 /// A time that jumps (beyond max_gap_s ahead, or not forward) is held for one line: if the next
 /// line continues from the time before it, it was one glitched time, i.e. one bad line (reported
 /// through take_deferred()); if the next line continues from it, the clock really jumped and the
-/// estimator restarts there. A glitch therefore never freezes the stream.
+/// estimator restarts there (flag kFlagLostPacket). A glitch therefore never freezes the stream.
 ///
 /// The first 64 time steps are checked against the rate: a median step outside [0.75, 1.5]
 /// sample periods means the times disagree with the rate (e.g. --rate 50 on a 100 Hz stream);
 /// that is an Error naming the rate the times show, not a stream of bad lines.
-class CsvStreamAssembler {
+class CsvStreamAssembler final : public StreamAssembler {
 public:
     CsvStreamAssembler(const StreamOptions& options, StreamSink& sink);
-    LineStatus push_line(std::string_view line);
-    void finish();
-    const StreamCounts& counts() const { return counts_; }
-    /// A line found bad only after the next one arrived (a glitched time): its 1-based index among
-    /// the lines pushed and its status. False when there is none; each is given once.
-    bool take_deferred(std::uint64_t& line_index, LineStatus& status);
+    LineStatus push_line(std::string_view line) override;
+    bool take_deferred(std::uint64_t& line_index, LineStatus& status) override;
+    std::size_t fields_expected() const override { return kStreamCsvFields; }
 
 private:
+    void drain() override;
+    void complete(const BridgedSample& b, GridSample& g) override;
     void bad(double time_s, bool slot);
     bool successor(const StreamCsvSample& from, const StreamCsvSample& to) const;
-    void accept(const StreamCsvSample& s, bool restart);
+    void accept(const StreamCsvSample& s, bool restart, bool partial);
     void check_rate(double step_s);
     void glitch();
-    StreamOptions opt_;
-    StreamSink* sink_;
     double dt_s_;
-    std::int64_t max_bridge_;
     bool have_last_ = false;
     StreamCsvSample last_, cur_;
-    std::int64_t pending_bad_ = 0;
-    bool have_candidate_ = false;
+    std::int64_t last_slot_ = 0;
+    std::int64_t pending_bad_ = 0;  // unreadable lines since last_: the slots after it
+    bool have_candidate_ = false, candidate_partial_ = false;
     StreamCsvSample candidate_;
     std::uint64_t candidate_line_ = 0;
     std::uint64_t deferred_line_ = 0;
     LineStatus deferred_status_ = LineStatus::Ok;
     std::array<double, 64> steps_{};
     std::size_t n_steps_ = 0;
-    StreamCounts counts_;
 };
 
 /// Which sensor is which in the interleaved format: a line's first field is compared with
@@ -182,52 +218,41 @@ struct SensorIds {
     std::string thigh, shank;
 };
 
-/// Xsens device ids found as `_XXXXXXXX.txt` in the calibration's sources (thigh first).
+/// Xsens device ids of the calibration's sources (device_id_from_file_name, thigh first).
 SensorIds sensor_ids_from_sources(const std::vector<std::string>& sources);
 
-/// Interleaved format: packets of both sensors paired by packet counter (wrap-aware). A counter
-/// that only one sensor delivered is a lost packet of the other: bridged by linear interpolation
-/// with the next packet of that sensor already in the window (else its last values held), flag
-/// kFlagLostPacket. Lines older than the window (Late), duplicates and bad lines are dropped and
-/// flag the next sample output with kFlagBadValue. A sensor silent for longer than max_gap_s:
-/// its samples are not output and the estimator restarts when it is back. Counter gaps of both
-/// sensors longer than max_gap_s restart too. Sample time = (counter - first counter) / rate.
-class InterleavedStreamAssembler {
+/// Interleaved format: packets of both sensors paired by packet counter (wrap-aware) in a
+/// reorder window; a counter leaves the window (to the GapBridge) once both sensors delivered
+/// it or `reorder_window` newer counters arrived. A counter only one sensor delivered is a lost
+/// packet of the other, bridged when its next packet arrives. Lines older than the window
+/// (Late), duplicates and unreadable lines are dropped and flag the next sample output with
+/// kFlagBadValue; a packet with NaN/Inf or impossible values keeps its finite components.
+/// Sample time = (counter - first counter output) / rate.
+class InterleavedStreamAssembler final : public StreamAssembler {
 public:
     InterleavedStreamAssembler(const StreamOptions& options, SensorIds ids, StreamSink& sink);
-    LineStatus push_line(std::string_view line);
-    void finish();
-    const StreamCounts& counts() const { return counts_; }
+    LineStatus push_line(std::string_view line) override;
+    std::size_t fields_expected() const override { return kStreamInterleavedFields; }
     const SensorIds& ids() const { return ids_; }
 
 private:
     struct Slot {
         std::int64_t counter = -1;
         bool has[2] = {false, false};
-        Eigen::Vector3d acc[2], gyr[2];
-    };
-    struct Last {
-        bool valid = false;
-        std::int64_t counter = 0;
-        Eigen::Vector3d acc, gyr;
+        SensorReading reading[2];
     };
     int sensor_index(std::string_view id);
     Slot& slot(std::int64_t c) { return ring_[static_cast<std::size_t>(c) % ring_.size()]; }
     void emit(std::int64_t c);
-    void drain_all();
+    void drain() override;
+    void complete(const BridgedSample& b, GridSample& g) override;
 
-    StreamOptions opt_;
     SensorIds ids_;
-    StreamSink* sink_;
-    std::int64_t max_bridge_;
     std::vector<Slot> ring_;
     bool started_ = false;
-    std::int64_t base_ = 0, newest_ = 0, first_ = 0;
-    Last last_[2];
-    std::int64_t hole_run_[2] = {0, 0};
-    bool restart_pending_ = false, bad_pending_ = false;
+    std::int64_t base_ = 0, newest_ = 0, first_ = -1;
+    bool bad_pending_ = false;
     std::int64_t late_run_ = 0;
-    StreamCounts counts_;
 };
 
 /// One output line `time_s,knee_flexion_deg,flags` ("%.4f,%.4f,%u\n"; angle `nan` when there is
@@ -337,5 +362,30 @@ private:
     std::size_t begin_ = 0, end_ = 0;
     bool truncated_ = false, skip_ = false, skip_lf_ = false;
 };
+
+/// What `kneeimu stream` was asked (docs/stream.md: each option's meaning and range).
+struct StreamRunOptions {
+    std::string calibration_path;       ///< --calibration: calibration.json, or empty with calibrate_s
+    double calibrate_s = 0.0;           ///< --calibrate-seconds [s]: calibrate on the stream's start instead
+    std::string save_calibration_path;  ///< --save-calibration: with calibrate_s, where to write it
+    std::string output_path;            ///< -o: the angle lines into this file; empty: stdout
+    std::string format = "csv";         ///< --format: csv | xsens-interleaved
+    std::string columns = "basic";      ///< --columns: basic | full
+    std::string thigh_id, shank_id;     ///< --thigh-id/--shank-id (xsens-interleaved)
+    bool force = false;                 ///< --force: ids other than the calibration's accepted
+    double rate_hz = 0.0;               ///< --rate [Hz]; 0: the calibration's
+    double max_gap_s = StreamOptions{}.max_gap_s;                 ///< --max-gap [s]
+    std::size_t reorder_window = StreamOptions{}.reorder_window;  ///< --window [packets]
+    KneeAngleParams params;             ///< --time-constant and the estimator's defaults
+    bool events = false;                ///< --events: gait event lines too
+};
+
+/// Every option in its range and the combinations allowed, before anything is read: an Error
+/// naming the option otherwise. (The output files' own checks are the caller's.)
+void check_stream_options(const StreamRunOptions& o);
+
+/// `kneeimu stream`: stdin to the output until end of input, SIGINT/SIGTERM or a closed output;
+/// every line written before waiting for more input; messages and the summary on stderr.
+void run_stream(const StreamRunOptions& o);
 
 }  // namespace kneeimu

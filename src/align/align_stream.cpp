@@ -1,6 +1,9 @@
-// Align stage, streaming: align() chunk by chunk over two row sources, in bounded memory.
+// Align stage, streaming: two row sources paired by packet counter and fed to the GapBridge as
+// they are read; the repaired samples handed out in chunks (align() is one chunk of this).
 #include <algorithm>
 #include <cmath>
+
+#include <fmt/format.h>
 
 #include "align/align_internal.hpp"
 #include "kneeimu/align.hpp"
@@ -9,49 +12,9 @@
 namespace kneeimu {
 namespace {
 
-constexpr std::int64_t kCounterWrap = 65536;
-
-void push(ImuRecording& r, const ImuRow& row) {
-    r.counter.push_back(row.counter);
-    r.acc_m_s2.push_back(row.acc_m_s2);
-    r.gyr_rad_s.push_back(row.gyr_rad_s);
-    r.line.push_back(row.line);
+std::string at_line(const std::string& source, std::size_t line) {
+    return line > 0 ? source + ":" + std::to_string(line) : source;
 }
-
-// Rows [0, n) of r as a recording (same source, rate, device).
-ImuRecording head(const ImuRecording& r, std::size_t n) {
-    ImuRecording h;
-    h.source = r.source;
-    h.device_id = r.device_id;
-    h.rate_hz = r.rate_hz;
-    const auto e = static_cast<std::ptrdiff_t>(n);
-    h.counter.assign(r.counter.begin(), r.counter.begin() + e);
-    h.acc_m_s2.assign(r.acc_m_s2.begin(), r.acc_m_s2.begin() + e);
-    h.gyr_rad_s.assign(r.gyr_rad_s.begin(), r.gyr_rad_s.begin() + e);
-    h.line.assign(r.line.begin(), r.line.begin() + e);
-    return h;
-}
-
-void drop_front(ImuRecording& r, std::size_t n) {
-    const auto e = static_cast<std::ptrdiff_t>(n);
-    r.counter.erase(r.counter.begin(), r.counter.begin() + e);
-    r.acc_m_s2.erase(r.acc_m_s2.begin(), r.acc_m_s2.begin() + e);
-    r.gyr_rad_s.erase(r.gyr_rad_s.begin(), r.gyr_rad_s.begin() + e);
-    r.line.erase(r.line.begin(), r.line.begin() + e);
-}
-
-void drop_first_sample(AlignedSegment& s) {
-    auto drop = [](auto& v) { v.erase(v.begin()); };
-    drop(s.thigh_acc_m_s2);
-    drop(s.thigh_gyr_rad_s);
-    drop(s.shank_acc_m_s2);
-    drop(s.shank_gyr_rad_s);
-    drop(s.flags);
-    ++s.first_counter;
-    s.t0_s += 1.0 / s.rate_hz;
-}
-
-bool finite_row(const ImuRecording& r, std::size_t i) { return r.acc_m_s2[i].allFinite() && r.gyr_rad_s[i].allFinite(); }
 
 }  // namespace
 
@@ -64,138 +27,244 @@ void append_segment(AlignedSegment& to, const AlignedSegment& more) {
     cat(to.flags, more.flags);
 }
 
-AlignStream::AlignStream(ImuRowSource& thigh, ImuRowSource& shank, const AlignOptions& options,
-                         std::size_t chunk_samples)
-    : src_{&thigh, &shank}, options_(options), chunk_(std::max<std::size_t>(chunk_samples, 16)) {
-    for (int k = 0; k < 2; ++k) {
-        buf_[k].source = first_[k].source = src_[k]->source();
-        buf_[k].device_id = first_[k].device_id = src_[k]->device_id();
-        buf_[k].rate_hz = first_[k].rate_hz = src_[k]->rate_hz();
-    }
-    // Mismatched rates are known before any row is read: said at once, as align() says it.
-    rate_hz_ = detail::common_rate(buf_[0], buf_[1]);
-}
+struct AlignStream::Impl final : BridgeSink {
+    ImuRowSource* src[2];
+    AlignOptions options;
+    std::size_t chunk;
+    double rate_hz = 0.0;
+    GapBridge bridge;
+    SensorSource sensor[2];
+    const char* role[2] = {"thigh", "shank"};
 
-bool AlignStream::read_row(int k) {
-    if (eof_[k]) return false;
-    ImuRow row;
-    if (!src_[k]->next(row)) {
-        eof_[k] = true;
-        return false;
-    }
-    push(buf_[k], row);
-    // First and last row seen: enough for align()'s "no common packets" message.
-    if (first_[k].size() < 2) {
-        push(first_[k], row);
-    } else {
-        first_[k].counter[1] = row.counter;
-        first_[k].line[1] = row.line;
-    }
-    return true;
-}
+    bool started = false, done = false;
+    std::int64_t shift = 0;  // shank counter + shift = thigh counter
+    std::int64_t lo = 0;     // first common counter (thigh scale): slot 0, time 0
+    ImuRow row[2];           // the next row of each sensor, not yet fed
+    bool have[2] = {false, false};
+    std::int64_t first_counter[2] = {0, 0}, last_counter[2] = {0, 0};  // own scale
+    std::size_t first_line[2] = {0, 0}, last_line[2] = {0, 0};
+    std::size_t rows_read[2] = {0, 0};
 
-bool AlignStream::next(std::vector<AlignedChunk>& out) {
-    out.clear();
-    if (done_) return false;
-    const auto to_thigh = [&](int k, std::int64_t c) { return k == 1 ? c + shift_ : c; };
-    if (!started_) {
-        started_ = true;
-        const bool a = read_row(0), b = read_row(1);
-        if (!a || !b) {  // an empty source: align() says which
-            done_ = true;
-            (void)align(buf_[0], buf_[1], options_);
-            return false;
+    std::vector<AlignedChunk> pending;  // the chunk being filled
+    std::size_t pending_samples = 0;
+    bool segment_open = false;   // the last segment may continue (no gap since its last sample)
+    bool handed_out_any = false;
+
+    Impl(ImuRowSource& t, ImuRowSource& s, const AlignOptions& o, std::size_t c, double rate)
+        : src{&t, &s}, options(o), chunk(std::max<std::size_t>(c, 16)), rate_hz(rate),
+          bridge(static_cast<std::int64_t>(std::floor(o.max_gap_s * rate + 1e-9)), *this) {
+        for (int k = 0; k < 2; ++k) sensor[k] = {src[k]->source(), src[k]->device_id(), src[k]->rate_hz()};
+    }
+
+    std::int64_t to_thigh(int k, std::int64_t c) const { return k == 1 ? c + shift : c; }
+
+    // The next row of sensor k into row[k]; counters must increase.
+    bool read(int k) {
+        ImuRow r;
+        if (!src[k]->next(r)) return have[k] = false;
+        if (rows_read[k] > 0 && r.counter <= last_counter[k])
+            throw Error(at_line(sensor[k].file, r.line),
+                        fmt::format("packet counter {} does not increase (previous row {})", r.counter,
+                                    last_counter[k]));
+        if (rows_read[k]++ == 0) {
+            first_counter[k] = r.counter;
+            first_line[k] = r.line;
         }
-        const std::int64_t d = buf_[0].counter.front() - buf_[1].counter.front();
-        shift_ = static_cast<std::int64_t>(std::llround(static_cast<double>(d) / static_cast<double>(kCounterWrap))) *
-                 kCounterWrap;
-        lo_ = std::max(buf_[0].counter.front(), buf_[1].counter.front() + shift_);
-        // The rows before the common start are never used: drop them as they are read.
-        for (int k = 0; k < 2; ++k) {
-            while (to_thigh(k, buf_[k].counter.back()) < lo_) {
-                drop_front(buf_[k], buf_[k].size());
-                if (!read_row(k)) {
-                    // No common packets: align() on the first and last rows gives the message.
-                    done_ = true;
-                    while (read_row(1 - k)) drop_front(buf_[1 - k], buf_[1 - k].size());
-                    (void)align(first_[0], first_[1], options_);
-                    return false;
-                }
-            }
-        }
+        last_counter[k] = r.counter;
+        last_line[k] = r.line;
+        row[k] = r;
+        return have[k] = true;
     }
 
-    // Read until both sensors reach the target counter, then cut at the latest counter at or
-    // before it where both have a finite sample; none there: a longer chunk.
-    const std::int64_t start = have_cut_ ? cut_ : lo_;
-    std::int64_t target = start + static_cast<std::int64_t>(chunk_);
-    std::size_t cut_rows[2] = {0, 0};
-    bool final = false;
-    std::int64_t cut = 0;
-    while (true) {
+    static std::int64_t raw(std::int64_t c) { return ((c % kCounterWrap) + kCounterWrap) % kCounterWrap; }
+
+    [[noreturn]] void no_common_packets() {
         for (int k = 0; k < 2; ++k)
-            while (!eof_[k] && (buf_[k].size() == 0 || to_thigh(k, buf_[k].counter.back()) < target)) read_row(k);
-        if (eof_[0] || eof_[1]) {
-            if ((eof_[0] && (buf_[0].size() == 0 || buf_[0].counter.back() < target)) ||
-                (eof_[1] && (buf_[1].size() == 0 || to_thigh(1, buf_[1].counter.back()) < target))) {
-                final = true;
+            while (read(k)) {
+            }
+        const std::int64_t f0 = first_counter[0], l0 = last_counter[0], f1 = first_counter[1], l1 = last_counter[1];
+        throw Error(sensor[0].file,
+                    fmt::format("no common packets with {}: PacketCounter {}..{} here, {}..{} there (raw {:05d}..{:05d} "
+                                "and {:05d}..{:05d}); the files are not from the same recording",
+                                sensor[1].file, f0, l0, f1, l1, raw(f0), raw(l0), raw(f1), raw(l1)));
+    }
+
+    void start() {
+        started = true;
+        for (int k = 0; k < 2; ++k)
+            if (!read(k)) throw Error(sensor[k].file, fmt::format("{} recording has no samples", role[k]));
+        // Counters restart from the file's first uint16 value when read, so two sensors that
+        // started on different sides of a 65535 -> 0 wrap differ by a multiple of 65536: undo that.
+        const double d = static_cast<double>(row[0].counter - row[1].counter);
+        shift = static_cast<std::int64_t>(std::llround(d / kCounterWrap)) * kCounterWrap;
+        lo = std::max(row[0].counter, row[1].counter + shift);
+        for (int k = 0; k < 2; ++k)  // the rows before the common start are never used
+            while (to_thigh(k, row[k].counter) < lo)
+                if (!read(k)) no_common_packets();
+    }
+
+    // Feeds the rows of the next common counter; false when either sensor has ended.
+    bool feed() {
+        if (!have[0] || !have[1]) return false;
+        const std::int64_t c = std::min(row[0].counter, to_thigh(1, row[1].counter));
+        SensorReading r[2];
+        const SensorReading* p[2] = {nullptr, nullptr};
+        for (int k = 0; k < 2; ++k) {
+            if (to_thigh(k, row[k].counter) != c) continue;
+            r[k] = {row[k].acc_m_s2, row[k].gyr_rad_s, row[k].line};
+            p[k] = &r[k];
+        }
+        bridge.push(c - lo, p[0], p[1]);
+        for (int k = 0; k < 2; ++k)
+            if (p[k]) read(k);
+        return true;
+    }
+
+    void bridged(const BridgedSample& s) override {
+        if (s.starts_segment) {
+            drop_single_sample_segment();
+            segment_open = false;
+        }
+        if (!segment_open || pending.empty()) {
+            AlignedChunk ch;
+            ch.continues = segment_open;
+            AlignedSegment& seg = ch.segment;
+            seg.rate_hz = rate_hz;
+            seg.t0_s = static_cast<double>(s.slot) / rate_hz;
+            seg.first_counter = lo + s.slot;
+            seg.thigh_sensor = sensor[0];
+            seg.shank_sensor = sensor[1];
+            pending.push_back(std::move(ch));
+            segment_open = true;
+        }
+        AlignedSegment& seg = pending.back().segment;
+        seg.thigh_acc_m_s2.push_back(s.thigh_acc_m_s2);
+        seg.thigh_gyr_rad_s.push_back(s.thigh_gyr_rad_s);
+        seg.shank_acc_m_s2.push_back(s.shank_acc_m_s2);
+        seg.shank_gyr_rad_s.push_back(s.shank_gyr_rad_s);
+        seg.flags.push_back(s.flags);
+        ++pending_samples;
+    }
+
+    // A segment of one sample is no segment (nothing to estimate on): dropped once it is known
+    // to stay alone.
+    void drop_single_sample_segment() {
+        if (!pending.empty() && !pending.back().continues && pending.back().segment.size() == 1) {
+            pending.pop_back();
+            --pending_samples;
+        }
+    }
+
+    void long_gap(const LongGap& g) override {
+        if (options.split) return;
+        const std::string tail = fmt::format("({:.2f} s at {:g} Hz), too long to bridge (limit {:g} s); use --split "
+                                             "to process the parts separately",
+                                             static_cast<double>(g.sensor >= 0 ? g.run.length() : g.length()) / rate_hz,
+                                             rate_hz, options.max_gap_s);
+        if (g.sensor < 0) {
+            throw Error(at_line(sensor[0].file, g.line_before[0]),
+                        fmt::format("{} samples between PacketCounter {} and {} without a sample where both sensors "
+                                    "are valid (lost or bad values of this file and {} in turn) {}",
+                                    g.length(), raw(lo + g.first - 1), raw(lo + g.last + 1), sensor[1].file, tail));
+        }
+        const int k = g.sensor;
+        const HoleRun& h = g.run;
+        const std::int64_t own = k == 1 ? shift : 0;  // counters on this file's own scale
+        const std::int64_t before = lo + h.first - 1 - own, after = lo + h.last + 1 - own;
+        const std::string& file = sensor[k].file;
+        if (h.lost && !h.bad)
+            throw Error(at_line(file, h.line_before),
+                        fmt::format("{} packets lost between PacketCounter {} and {} {}", h.length(), raw(before),
+                                    raw(after), tail));
+        if (!h.lost)
+            throw Error(at_line(file, h.first_bad_line),
+                        fmt::format("{} bad values (NaN/Inf) from line {} to {} {}", h.length(), h.first_bad_line,
+                                    h.last_bad_line, tail));
+        throw Error(at_line(file, h.line_before),
+                    fmt::format("{} samples lost or bad (NaN/Inf) between PacketCounter {} and {} (bad values on lines "
+                                "{} to {}) {}",
+                                h.length(), raw(before), raw(after), h.first_bad_line, h.last_bad_line, tail));
+    }
+
+    // Hands out the pending chunk (a lone first sample of a segment waits for its second).
+    void hand_out(std::vector<AlignedChunk>& out) {
+        AlignedChunk held;
+        bool hold = false;
+        if (!done && !pending.empty() && !pending.back().continues && pending.back().segment.size() == 1) {
+            held = std::move(pending.back());
+            pending.pop_back();
+            hold = true;
+        }
+        for (auto& ch : pending) {
+            const AlignedSegment& s = ch.segment;
+            // Two copies of one sensor's file under other names and ids.
+            if (s.thigh_gyr_rad_s == s.shank_gyr_rad_s && s.thigh_acc_m_s2 == s.shank_acc_m_s2)
+                throw Error(sensor[0].file, fmt::format("thigh and shank hold identical samples (this file and {}): "
+                                                        "one sensor was given twice",
+                                                        sensor[1].file));
+            out.push_back(std::move(ch));
+        }
+        handed_out_any = handed_out_any || !out.empty();
+        pending.clear();
+        pending_samples = 0;
+        if (hold) {
+            pending.push_back(std::move(held));
+            pending_samples = 1;
+        }
+    }
+
+    [[noreturn]] void nothing_aligned() {
+        if (!bridge.started()) {
+            for (int k = 0; k < 2; ++k)
+                while (read(k)) {
+                }
+            const std::int64_t hi = std::min(last_counter[0], to_thigh(1, last_counter[1]));
+            throw Error(sensor[0].file, fmt::format("no sample in the common PacketCounter range {}..{} where both "
+                                                    "this file and {} have finite values",
+                                                    lo, hi, sensor[1].file));
+        }
+        throw Error(sensor[0].file, fmt::format("after splitting at the gaps longer than {:g} s, no part of at least "
+                                                "2 samples is left in common with {}",
+                                                options.max_gap_s, sensor[1].file));
+    }
+
+    bool next(std::vector<AlignedChunk>& out) {
+        out.clear();
+        if (done) return false;
+        if (!started) start();
+        while (pending_samples < chunk || (pending.size() == 1 && !pending.back().continues &&
+                                           pending.back().segment.size() == 1)) {
+            if (!feed()) {
+                bridge.finish();  // trailing holes: trimmed
+                drop_single_sample_segment();
+                done = true;
                 break;
             }
         }
-        bool found = false;
-        const auto& ct = buf_[0].counter;
-        const auto& cs = buf_[1].counter;
-        for (std::size_t i = ct.size(); i-- > 0;) {
-            const std::int64_t c = ct[i];
-            if (c > target) continue;
-            if (c <= start + 1) break;
-            if (!finite_row(buf_[0], i)) continue;
-            const auto it = std::lower_bound(cs.begin(), cs.end(), c - shift_);
-            if (it == cs.end() || *it != c - shift_) continue;
-            const auto j = static_cast<std::size_t>(it - cs.begin());
-            if (!finite_row(buf_[1], j)) continue;
-            cut = c;
-            cut_rows[0] = i + 1;
-            cut_rows[1] = j + 1;
-            found = true;
-            break;
-        }
-        if (found) break;
-        target += static_cast<std::int64_t>(chunk_);
+        hand_out(out);
+        if (done && !handed_out_any) nothing_aligned();
+        return !out.empty() || !done;
     }
+};
 
-    ImuRecording part[2];
-    if (final) {
-        part[0] = std::move(buf_[0]);
-        part[1] = std::move(buf_[1]);
-        done_ = true;
-    } else {
-        for (int k = 0; k < 2; ++k) {
-            part[k] = head(buf_[k], cut_rows[k]);
-            drop_front(buf_[k], cut_rows[k] - 1);  // the cut's row starts the next chunk
-        }
-    }
-    // After a cut the chunk may hold nothing new (trailing holes the batch trims too).
-    std::vector<AlignedSegment> segs = detail::align_segments(part[0], part[1], options_, have_cut_);
-    const bool cut_was_output = have_cut_ && cut_output_;
-    for (auto& seg : segs) {
-        seg.t0_s = static_cast<double>(seg.first_counter - lo_) / seg.rate_hz;
-        AlignedChunk ch;
-        if (have_cut_ && seg.first_counter == cut_ && cut_was_output) {
-            drop_first_sample(seg);
-            ch.continues = true;
-            if (seg.size() == 0) continue;
-        }
-        ch.segment = std::move(seg);
-        out.push_back(std::move(ch));
-    }
-    if (!final) {
-        cut_output_ = !out.empty() &&
-                      out.back().segment.first_counter + static_cast<std::int64_t>(out.back().segment.size()) - 1 == cut;
-        cut_ = cut;
-        have_cut_ = true;
-    }
-    return true;
+AlignStream::AlignStream(ImuRowSource& thigh, ImuRowSource& shank, const AlignOptions& options,
+                         std::size_t chunk_samples) {
+    if (!std::isfinite(options.max_gap_s) || options.max_gap_s < 0.0)
+        throw Error("", fmt::format("invalid maximum gap {} s: give a duration >= 0", options.max_gap_s));
+    ImuRecording t, s;
+    t.source = thigh.source();
+    t.device_id = thigh.device_id();
+    t.rate_hz = thigh.rate_hz();
+    s.source = shank.source();
+    s.device_id = shank.device_id();
+    s.rate_hz = shank.rate_hz();
+    // Mismatched rates and one sensor given twice are known before any row is read.
+    rate_hz_ = detail::common_rate(t, s);
+    impl_ = std::make_unique<Impl>(thigh, shank, options, chunk_samples, rate_hz_);
 }
+
+AlignStream::~AlignStream() = default;
+
+bool AlignStream::next(std::vector<AlignedChunk>& out) { return impl_->next(out); }
 
 }  // namespace kneeimu

@@ -38,7 +38,9 @@ using detail::trim;
 constexpr double kTicksPerSecond = 10000.0;  // SampleTimeFine unit: 100 us
 constexpr double kMaxRateHz = 10000.0;
 
-std::string file_name_device_id(const std::string& path) {
+}  // namespace
+
+std::string device_id_from_file_name(const std::string& path) {
     const std::string name = std::filesystem::path(path).filename().string();
     // ..._XXXXXXXX.txt with 8 hex digits
     if (name.size() < 13) return {};
@@ -51,6 +53,8 @@ std::string file_name_device_id(const std::string& path) {
         if (!std::isxdigit(static_cast<unsigned char>(c))) return {};
     return id;
 }
+
+namespace {
 
 struct Column {
     const char* name;
@@ -304,7 +308,7 @@ XsensTextReader::XsensTextReader(const std::string& path, const XsensReadOptions
     impl_ = std::make_unique<Impl>(path, options);
     impl_->read_header();
     impl_->determine_rate();
-    impl_->device_id = !impl_->header_device_id.empty() ? impl_->header_device_id : file_name_device_id(path);
+    impl_->device_id = !impl_->header_device_id.empty() ? impl_->header_device_id : device_id_from_file_name(path);
 }
 
 XsensTextReader::~XsensTextReader() = default;
