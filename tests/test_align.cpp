@@ -61,14 +61,7 @@ std::vector<std::int64_t> range(std::int64_t a, std::int64_t b) {
 
 template <class F>
 Error expect_error(F&& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e;
-    } catch (const std::exception& e) {
-        ADD_FAILURE() << "expected kneeimu::Error, got std::exception: " << e.what();
-        return Error("", "");
-    }
+    try { f(); } catch (const Error& e) { return e; }  // any other exception fails the test as it is
     ADD_FAILURE() << "expected kneeimu::Error, nothing was thrown";
     return Error("", "");
 }
@@ -165,6 +158,29 @@ TEST(Align, LongGapIsAnErrorNamingTheCounters) {
     AlignOptions opt;
     opt.max_gap_s = 0.6;
     EXPECT_EQ(align(thigh, shank, opt).size(), 1u);
+}
+
+// The limit is on the stretch without a sample where both sensors are valid (what a live path can
+// hold): two short holes of the two sensors in turn, 31 samples together, are one gap too long.
+TEST(Align, HolesOfTheTwoSensorsInTurnAreOneGap) {
+    const auto thigh = make("thigh.txt", 100, 199, 1, range(130, 145));  // 16 lost
+    const auto shank = make("shank.txt", 100, 199, 2, range(146, 160));  // 15 lost, right after
+    EXPECT_EQ(align(thigh, make("shank.txt", 100, 199, 2)).size(), 1u);   // each alone is bridged
+    EXPECT_EQ(align(make("thigh.txt", 100, 199, 1), shank).size(), 1u);
+    const Error e = expect_error([&] { align(thigh, shank); });
+    EXPECT_EQ(e.where(), "thigh.txt:35");  // the valid sample before it: counter 129
+    EXPECT_TRUE(contains(e.reason(), "31 samples between PacketCounter 129 and 161 without a sample where both "
+                                     "sensors are valid"))
+        << e.what();
+    AlignOptions opt;
+    opt.split = true;
+    const auto segs = align(thigh, shank, opt);
+    ASSERT_EQ(segs.size(), 2u);
+    EXPECT_EQ(segs[0].first_counter, 100);
+    EXPECT_EQ(segs[0].size(), 30u);
+    EXPECT_EQ(segs[1].first_counter, 161);
+    EXPECT_EQ(segs[1].size(), 39u);
+    for (const auto& seg : segs) expect_signal(seg);
 }
 
 TEST(Align, LongBadRunIsAnErrorNamingTheLines) {
@@ -293,11 +309,16 @@ TEST(Align, MalformedRecordings) {
     EXPECT_THROW(align(make("thigh.txt", 0, 9, 1), nan_shank), Error);
 }
 
+// Reads a shared recording's thigh and shank files (relative to ../shared).
+std::pair<ImuRecording, ImuRecording> read_shared(const std::string& thigh_file, const std::string& shank_file) {
+    return {kneeimu::read_xsens_text(kneeimu::test::shared_path(thigh_file)),
+            kneeimu::read_xsens_text(kneeimu::test::shared_path(shank_file))};
+}
+
 TEST(AlignShared, Trial031ThighShank) {
     const std::string dir = "data/xsens-formats/trial031/";
     KNEEIMU_REQUIRE_SHARED(dir + "MT_012005D6_031-000_00B4227B.txt");
-    const auto thigh = kneeimu::read_xsens_text(kneeimu::test::shared_path(dir + "MT_012005D6_031-000_00B4227B.txt"));
-    const auto shank = kneeimu::read_xsens_text(kneeimu::test::shared_path(dir + "MT_012005D6_031-000_00B421AF.txt"));
+    const auto [thigh, shank] = read_shared(dir + "MT_012005D6_031-000_00B4227B.txt", dir + "MT_012005D6_031-000_00B421AF.txt");
     const auto segs = align(thigh, shank);
     ASSERT_EQ(segs.size(), 1u);
     EXPECT_EQ(segs[0].first_counter, 3583);
@@ -310,8 +331,7 @@ TEST(AlignShared, Trial031ThighShank) {
 TEST(AlignShared, NeuraWalkLeft) {
     const std::string dir = "data/neura-walk-left/";
     KNEEIMU_REQUIRE_SHARED(dir + "S02-Trial-Walk-1-000_00B40C45.txt");
-    const auto thigh = kneeimu::read_xsens_text(kneeimu::test::shared_path(dir + "S02-Trial-Walk-1-000_00B40C45.txt"));
-    const auto shank = kneeimu::read_xsens_text(kneeimu::test::shared_path(dir + "S02-Trial-Walk-1-000_00B40C44.txt"));
+    const auto [thigh, shank] = read_shared(dir + "S02-Trial-Walk-1-000_00B40C45.txt", dir + "S02-Trial-Walk-1-000_00B40C44.txt");
     const auto segs = align(thigh, shank);
     ASSERT_EQ(segs.size(), 1u);
     EXPECT_EQ(segs[0].size(), 2503u);

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <new>
 #include <set>
@@ -36,6 +37,8 @@
 #include "kneeimu/stream.hpp"
 #include "shared_data.hpp"
 #include "sim_pipeline.hpp"
+#include "support/command.hpp"
+#include "support/temp_dir.hpp"
 
 // ---- Allocation counting: every operator new of this program goes through here. -------------
 namespace {
@@ -68,18 +71,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-    int status = -1;
-    std::string out, err;
-};
-
-std::string slurp(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
 std::vector<std::string> split_lines(const std::string& s) {
     std::vector<std::string> v;
     std::stringstream ss(s);
@@ -88,32 +79,14 @@ std::vector<std::string> split_lines(const std::string& s) {
     return v;
 }
 
-class Stream : public ::testing::Test {
+class Stream : public TempDirTest {
 protected:
-    void SetUp() override {
-        dir = fs::temp_directory_path() / ("kneeimu_stream_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::create_directories(dir);
+    // Runs the CLI with `args`, `input` on stdin (from a file: a megabyte through the runner's
+    // stdin pipe can deadlock against the program's own output); stdout and stderr apart.
+    CommandResult cli(const std::string& args, const std::string& input = "") const {
+        write_file(p("stdin.txt"), input);
+        return run_cli_split(args + " < '" + p("stdin.txt") + "'");
     }
-    void TearDown() override { fs::remove_all(dir); }
-    std::string p(const std::string& name) const { return (dir / name).string(); }
-
-    // Runs the CLI with `args`, `input` on stdin.
-    CliRun cli(const std::string& args, const std::string& input = "") const {
-        {
-            std::ofstream f(p("stdin.txt"), std::ios::binary);
-            f << input;
-        }
-        const std::string cmd = fmt::format("{} {} < '{}' > '{}' 2> '{}'", KNEEIMU_CLI, args, p("stdin.txt"),
-                                            p("stdout.txt"), p("stderr.txt"));
-        const int st = std::system(cmd.c_str());
-        CliRun r;
-        r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-        r.out = slurp(p("stdout.txt"));
-        r.err = slurp(p("stderr.txt"));
-        return r;
-    }
-    fs::path dir;
 };
 
 // One default-format line per aligned sample, values exact (shortest round-trip).
@@ -143,7 +116,7 @@ std::vector<std::string> offline_rows(const std::string& angles_csv) {
     return rows;
 }
 
-std::vector<std::string> stream_rows(const CliRun& r) {
+std::vector<std::string> stream_rows(const CommandResult& r) {
     auto lines = split_lines(r.out);
     EXPECT_FALSE(lines.empty());
     if (lines.empty()) return {};
@@ -236,21 +209,26 @@ TEST_F(Stream, GapsAreBridgedAndBadLinesFlaggedNeverFatal) {
     const auto seg = align(th, sh).front();
     ASSERT_EQ(seg.size(), th.size());
 
-    // Lost samples (both sensors) at 300 and 500..502; bad lines at 400 (not a number), 401 (NaN),
-    // 600 (field count). Offline: the same rows removed / NaN in the files.
-    const std::set<std::size_t> lost = {300, 500, 501, 502}, bad = {400, 401, 600};
+    // Lost samples (both sensors) at 300 and 500..502; bad lines at 400 (not a number), 401 (one
+    // NaN component, the other twelve values real), 600 (field count). Offline: the same rows
+    // removed / NaN in the files (401: only that component; per-component repair keeps the rest,
+    // live as offline).
+    const std::set<std::size_t> lost = {300, 500, 501, 502}, bad = {400, 401, 600}, unreadable = {400, 600};
     std::string in = std::string(kStreamCsvHeader) + "\n";
     for (std::size_t k = 0; k < seg.size(); ++k) {
         if (lost.count(k)) continue;
+        Eigen::Vector3d acc = seg.thigh_acc_m_s2[k];
+        acc.x() = std::nan("");
         if (k == 400) in += "0.4x,1,2,3,4,5,6,7,8,9,10,11,12\n";
-        else if (k == 401) in += fmt::format("{},nan,1,2,3,4,5,6,7,8,9,10,11\n", seg.time_s(k));
+        else if (k == 401) in += csv_line(seg.time_s(k), acc, seg.thigh_gyr_rad_s[k], seg.shank_acc_m_s2[k], seg.shank_gyr_rad_s[k]);
         else if (k == 600) in += "6.00,1,2,3\n";
         else in += csv_line(seg, k);
     }
     in += "garbage that is not a sample\n";  // a bad line at the very end, after the last sample
     ImuRecording th2 = th, sh2 = sh;
     const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::nan(""));
-    for (std::size_t k : bad) th2.acc_m_s2[k] = th2.gyr_rad_s[k] = sh2.acc_m_s2[k] = sh2.gyr_rad_s[k] = nan;
+    for (std::size_t k : unreadable) th2.acc_m_s2[k] = th2.gyr_rad_s[k] = sh2.acc_m_s2[k] = sh2.gyr_rad_s[k] = nan;
+    th2.acc_m_s2[401].x() = std::nan("");
     for (auto* rec : {&th2, &sh2}) {
         for (auto it = lost.rbegin(); it != lost.rend(); ++it) {
             rec->counter.erase(rec->counter.begin() + *it);
@@ -424,15 +402,96 @@ TEST(StreamUnit, InterleavedOneSensorSilentRestartsAndNeverCrashes) {
     }
     as.finish();
     EXPECT_EQ(sink.restarts, 2);  // the start, and after the outage
-    EXPECT_EQ(sink.lost, 25);     // the first 0.25 s of the outage bridged, the rest not output
-    EXPECT_EQ(sink.samples, 400 - 100 + 25);
+    // The outage is not bridged and not output at all: as align() offline, the segment ends on
+    // the last sample both sensors delivered (the first 0.25 s of it were once output as the
+    // shank's held last values, which no later packet confirmed).
+    EXPECT_EQ(sink.lost, 0);
+    EXPECT_EQ(sink.samples, 400 - 100);
     EXPECT_EQ(as.counts().bad_lines, 0u);
     // The whole station silent for 10 s (counter jump), then back: a restart, no bridging.
     as.push_line(fmt::format("thigh,{}{}", (65500 + 1400) % 65536, v));
     as.push_line(fmt::format("shank,{}{}", (65500 + 1400) % 65536, v));
     as.finish();
     EXPECT_EQ(sink.restarts, 3);
-    EXPECT_EQ(sink.samples, 400 - 100 + 25 + 1);
+    EXPECT_EQ(sink.samples, 400 - 100 + 1);
+}
+
+// ---- The repair rule: per component, live as offline ----------------------------------------------
+
+// Captures every grid sample an assembler hands out.
+struct Capture : StreamSink {
+    std::vector<GridSample> samples;
+    void sample(const GridSample& s) override { samples.push_back(s); }
+    void carried(double, std::uint8_t) override {}
+};
+
+// One corrupted component of one sensor (NaN once, a value beyond any sensor's range once, Inf over
+// 5 samples): the other components are measurements and are kept exactly, offline and live in both
+// formats; the corrupted one is interpolated between its own neighbours. (Before, the live paths
+// replaced the whole line / packet by interpolation.)
+TEST(StreamUnit, OneBadComponentKeepsTheOthersExactlyLiveAsOffline) {
+    const SimResult walk = simulate(sim_config(SimMotion::Walking, 6.0, SimMounting::Random, 2, 7));
+    const ImuRecording& th = walk.thigh;
+    const ImuRecording& sh = walk.shank;
+    ASSERT_EQ(th.counter, sh.counter);
+    const AlignedSegment truth = align(th, sh).front();
+    ASSERT_EQ(truth.size(), th.size());
+    const double inf = std::numeric_limits<double>::infinity(), nan = std::nan("");
+    ImuRecording th2 = th, sh2 = sh;  // as the file readers give them: impossible values are NaN
+    th2.gyr_rad_s[200].y() = nan;
+    sh2.acc_m_s2[300].z() = nan;      // live: 1e5 m/s^2, beyond any sensor's range
+    for (std::size_t k = 400; k < 405; ++k) th2.acc_m_s2[k].x() = inf;
+    const AlignedSegment offline = align(th2, sh2).front();
+    ASSERT_EQ(offline.size(), truth.size());
+
+    // Offline against the truth: every good component exact, the bad one linear between its own
+    // neighbours (the same expression), the sample flagged.
+    auto lerp = [](double y0, double y1, double j, double span) { return y0 + (y1 - y0) * j / span; };
+    for (std::size_t k = 0; k < truth.size(); ++k) {
+        const bool g200 = k == 200, a300 = k == 300, a400 = k >= 400 && k < 405;
+        EXPECT_EQ(offline.flags[k], (g200 || a300 || a400) ? kFlagBadValue : 0) << k;
+        for (int d = 0; d < 3; ++d) {
+            if (!(g200 && d == 1)) ASSERT_EQ(offline.thigh_gyr_rad_s[k][d], truth.thigh_gyr_rad_s[k][d]) << k;
+            if (!(a300 && d == 2)) ASSERT_EQ(offline.shank_acc_m_s2[k][d], truth.shank_acc_m_s2[k][d]) << k;
+            if (!(a400 && d == 0)) ASSERT_EQ(offline.thigh_acc_m_s2[k][d], truth.thigh_acc_m_s2[k][d]) << k;
+            ASSERT_EQ(offline.shank_gyr_rad_s[k][d], truth.shank_gyr_rad_s[k][d]) << k;
+        }
+    }
+    EXPECT_EQ(offline.thigh_gyr_rad_s[200].y(), lerp(truth.thigh_gyr_rad_s[199].y(), truth.thigh_gyr_rad_s[201].y(), 1, 2));
+    EXPECT_EQ(offline.shank_acc_m_s2[300].z(), lerp(truth.shank_acc_m_s2[299].z(), truth.shank_acc_m_s2[301].z(), 1, 2));
+    for (std::size_t k = 400; k < 405; ++k)
+        EXPECT_EQ(offline.thigh_acc_m_s2[k].x(),
+                  lerp(truth.thigh_acc_m_s2[399].x(), truth.thigh_acc_m_s2[405].x(), static_cast<double>(k - 399), 6));
+
+    // Live, both formats, the same values to the last bit.
+    ImuRecording sh_live = sh2;
+    sh_live.acc_m_s2[300].z() = 1e5;
+    StreamOptions so;
+    so.rate_hz = truth.rate_hz;
+    Capture csv, il;
+    CsvStreamAssembler ca(so, csv);
+    InterleavedStreamAssembler ia(so, {}, il);
+    for (std::size_t k = 0; k < truth.size(); ++k) {
+        ca.push_line(csv_line(truth.time_s(k), th2.acc_m_s2[k], th2.gyr_rad_s[k], sh_live.acc_m_s2[k],
+                              sh_live.gyr_rad_s[k]));
+        ia.push_line(packet_line("thigh", th.counter[k], th2, k));
+        ia.push_line(packet_line("shank", sh.counter[k], sh_live, k));
+    }
+    ca.finish();
+    ia.finish();
+    EXPECT_EQ(ca.counts().bad_lines, 7u);
+    EXPECT_EQ(ia.counts().bad_lines, 7u);
+    for (const Capture* cap : {&csv, &il}) {
+        ASSERT_EQ(cap->samples.size(), offline.size());
+        for (std::size_t k = 0; k < offline.size(); ++k) {
+            const GridSample& g = cap->samples[k];
+            ASSERT_EQ(g.thigh_acc_m_s2, offline.thigh_acc_m_s2[k]) << k;
+            ASSERT_EQ(g.thigh_gyr_rad_s, offline.thigh_gyr_rad_s[k]) << k;
+            ASSERT_EQ(g.shank_acc_m_s2, offline.shank_acc_m_s2[k]) << k;
+            ASSERT_EQ(g.shank_gyr_rad_s, offline.shank_gyr_rad_s[k]) << k;
+            ASSERT_EQ(g.flags, offline.flags[k]) << k;
+        }
+    }
 }
 
 // ---- Calibration from the start of the stream -----------------------------------------------------
@@ -900,21 +959,19 @@ TEST_F(Stream, OutputOptionAndEarlyChecks) {
     EXPECT_FALSE(fs::exists(p("none.csv")));
     // Unwritable outputs are reported at once: before any input is read (stdin never ends here).
     for (const std::string args : {"-o " + p("no/such/dir/live.csv"), "--save-calibration " + p("no/such/c.json")}) {
-        // stdin never ends: without the early check this runs into the timeout (124).
-        const std::string cmd = fmt::format("timeout 20 {} stream --calibrate-seconds 20 --rate 100 {} < /dev/zero "
-                                            "> /dev/null 2> '{}'",
-                                            KNEEIMU_CLI, args, p("early.err"));
-        const int st = std::system(cmd.c_str());
-        ASSERT_TRUE(WIFEXITED(st));
-        EXPECT_EQ(WEXITSTATUS(st), 1) << args << ": " << slurp(p("early.err"));  // 124: waited for input
-        EXPECT_NE(slurp(p("early.err")).find("no/such"), std::string::npos) << slurp(p("early.err"));
+        // stdin never ends: without the early check this runs into the timeout.
+        const auto e = run_shell(fmt::format("{} stream --calibrate-seconds 20 --rate 100 {} < /dev/zero > /dev/null",
+                                             KNEEIMU_CLI, args),
+                                 {.timeout_s = 20.0});
+        EXPECT_EQ(e.status, 1) << args << ": " << e.err;  // kTimedOut: waited for input
+        EXPECT_NE(e.err.find("no/such"), std::string::npos) << e.err;
     }
     // A write error other than a closed pipe is an error, not exit 0.
-    const std::string cmd = fmt::format("{} stream --calibration '{}' < '{}' > /dev/full 2> '{}'", KNEEIMU_CLI,
-                                        p("c.json"), p("stdin.txt"), p("full.err"));
-    const int st = std::system(cmd.c_str());
-    EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 1) << slurp(p("full.err"));
-    EXPECT_NE(slurp(p("full.err")).find("write error"), std::string::npos) << slurp(p("full.err"));
+    write_file(p("stdin.txt"), csv_of(seg));
+    const auto full = run_shell(
+        fmt::format("{} stream --calibration '{}' < '{}' > /dev/full", KNEEIMU_CLI, p("c.json"), p("stdin.txt")));
+    EXPECT_EQ(full.status, 1) << full.err;
+    EXPECT_NE(full.err.find("write error"), std::string::npos) << full.err;
 }
 
 // --columns full writes angles.csv's columns: the same rows as `kneeimu angle`, and `kneeimu gait`
