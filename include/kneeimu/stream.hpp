@@ -2,11 +2,13 @@
 //
 // Three layers, each usable alone and none allocating per sample after construction:
 //   1. line parsers (parse_stream_csv, parse_interleaved_line): one text line -> numbers;
-//   2. assemblers (CsvStreamAssembler, InterleavedStreamAssembler): parsed lines -> samples on
-//      one uniform grid, lost samples bridged by linear interpolation, bad lines flagged;
+//   2. assemblers (StreamAssembler: CsvStreamAssembler, InterleavedStreamAssembler): parsed
+//      lines -> samples on one uniform grid, repaired by the align stage's GapBridge (the offline
+//      rule: lost samples and bad components interpolated, bad lines flagged);
 //   3. sinks (StreamAngleWriter, StreamCalibrator): grid samples -> KneeAngleEstimator::update()
 //      -> output lines `time_s,knee_flexion_deg,flags`.
-// The command `kneeimu stream` (docs/stream.md) wires them to stdin/stdout.
+// run_stream() (`kneeimu stream`, docs/stream.md) wires them to stdin/stdout. Sources:
+// src/stream/parse.cpp (1), assembler.cpp (2), sinks.cpp (3), run.cpp (the runner).
 #pragma once
 
 #include <array>

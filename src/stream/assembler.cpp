@@ -46,14 +46,8 @@ void StreamAssembler::finish() {
 }
 
 void StreamAssembler::bridged(const BridgedSample& b) {
-    GridSample g;
-    g.time_s = b.time_s;
-    g.thigh_acc_m_s2 = b.thigh_acc_m_s2;
-    g.thigh_gyr_rad_s = b.thigh_gyr_rad_s;
-    g.shank_acc_m_s2 = b.shank_acc_m_s2;
-    g.shank_gyr_rad_s = b.shank_gyr_rad_s;
-    g.flags = b.flags;
-    g.restart = b.starts_segment;
+    GridSample g{b.time_s,  b.thigh_acc_m_s2, b.thigh_gyr_rad_s, b.shank_acc_m_s2, b.shank_gyr_rad_s,
+                 b.flags,   b.starts_segment, false};
     if (b.starts_segment && started_output_) ++counts_.restarts;
     complete(b, g);
     started_output_ = true;
