@@ -98,19 +98,7 @@ void BM_UpdateLatency(benchmark::State& state) {
 }
 BENCHMARK(BM_UpdateLatency)->Arg(1'000'000)->Iterations(1)->Unit(benchmark::kMillisecond);
 
-// update() alone, untimed per call: the mean cost.
-void BM_Update(benchmark::State& state) {
-    const auto& seg = walk();
-    KneeAngleEstimator est(calibration(), seg.rate_hz);
-    std::size_t k = 0;
-    for (auto _ : state) {
-        benchmark::DoNotOptimize(est.update(seg.thigh_acc_m_s2[k], seg.thigh_gyr_rad_s[k], seg.shank_acc_m_s2[k],
-                                            seg.shank_gyr_rad_s[k], seg.flags[k]));
-        if (++k == seg.size()) k = 0;
-    }
-    state.SetItemsProcessed(state.iterations());
-}
-BENCHMARK(BM_Update);
+// update() alone, untimed per call (the mean cost): bench_speed's BM_AngleUpdate.
 
 // One CSV input line through parse -> assemble -> update -> output line, in process.
 void BM_StreamLine(benchmark::State& state) {
