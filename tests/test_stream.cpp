@@ -87,6 +87,11 @@ protected:
         write_file(p("stdin.txt"), input);
         return run_cli_split(args + " < '" + p("stdin.txt") + "'");
     }
+    // `kneeimu angle` on PREFIX_thigh.txt / PREFIX_shank.txt with c.json, into angles.csv.
+    CommandResult offline_angles(const std::string& prefix) const {
+        return cli("angle --calibration " + p("c.json") + " --thigh " + p(prefix + "_thigh.txt") + " --shank " +
+                   p(prefix + "_shank.txt") + " -o " + p("angles.csv"));
+    }
 };
 
 // One default-format line per aligned sample, values exact (shortest round-trip).
@@ -147,8 +152,7 @@ TEST_F(Stream, CsvStreamEqualsOfflineAngleOnSimulatedWalk) {
     save_calibration(p("c.json"), sim_calibration(SimMounting::Random, 4));
     const SimResult walk = simulate(sim_config(SimMotion::Walking, 12.0, SimMounting::Random, 4, 2));
     write_simulation(walk, p("walk"));
-    auto r = cli("angle --calibration " + p("c.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
-                 p("walk_shank.txt") + " -o " + p("angles.csv"));
+    auto r = offline_angles("walk");
     ASSERT_EQ(r.status, 0) << r.err << r.out;
     // The stream gets exactly the values `kneeimu angle` read from the files.
     const auto seg = align(read_xsens_text(p("walk_thigh.txt")), read_xsens_text(p("walk_shank.txt"))).front();
@@ -239,8 +243,7 @@ TEST_F(Stream, GapsAreBridgedAndBadLinesFlaggedNeverFatal) {
     }
     write_xsens_text(p("gap_thigh.txt"), th2);
     write_xsens_text(p("gap_shank.txt"), sh2);
-    auto r = cli("angle --calibration " + p("c.json") + " --thigh " + p("gap_thigh.txt") + " --shank " +
-                 p("gap_shank.txt") + " -o " + p("angles.csv"));
+    auto r = offline_angles("gap");
     ASSERT_EQ(r.status, 0) << r.err << r.out;
     const auto offline = offline_rows(p("angles.csv"));
     ASSERT_EQ(offline.size(), seg.size());
@@ -316,8 +319,7 @@ TEST_F(Stream, InterleavedWithLostPacketsEqualsOffline) {
             break;
     }
     write_simulation(walk, p("walk"));
-    auto r = cli("angle --calibration " + p("c.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
-                 p("walk_shank.txt") + " -o " + p("angles.csv"));
+    auto r = offline_angles("walk");
     ASSERT_EQ(r.status, 0) << r.err << r.out;
     const auto offline = offline_rows(p("angles.csv"));
 
@@ -980,8 +982,7 @@ TEST_F(Stream, FullColumnsAreAnglesCsvAndGaitReadsThem) {
     save_calibration(p("c.json"), sim_calibration(SimMounting::Upright, 1));
     const SimResult walk = simulate(sim_config(SimMotion::Walking, 20.0, SimMounting::Upright, 1, 6));
     write_simulation(walk, p("walk"));
-    auto r = cli("angle --calibration " + p("c.json") + " --thigh " + p("walk_thigh.txt") + " --shank " +
-                 p("walk_shank.txt") + " -o " + p("angles.csv"));
+    auto r = offline_angles("walk");
     ASSERT_EQ(r.status, 0) << r.err;
     const auto seg = align(read_xsens_text(p("walk_thigh.txt")), read_xsens_text(p("walk_shank.txt"))).front();
     r = cli("stream --columns full --calibration " + p("c.json") + " -o " + p("live.csv"), csv_of(seg));
