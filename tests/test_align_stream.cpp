@@ -12,6 +12,7 @@
 #include "kneeimu/align.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/recording.hpp"
+#include "kneeimu/units.hpp"
 
 using namespace kneeimu;
 
@@ -36,7 +37,7 @@ ImuRecording random_recording(std::mt19937& rng, const std::string& name, std::i
             line += static_cast<std::size_t>(len - 1);
             continue;
         }
-        Eigen::Vector3d a(g(rng), g(rng), 9.81 + g(rng)), w(g(rng), g(rng), g(rng));
+        Eigen::Vector3d a(g(rng), g(rng), kNominalGravity_m_s2 + g(rng)), w(g(rng), g(rng), g(rng));
         if (u(rng) < bad) a[static_cast<int>(u(rng) * 3)] = kNaN;
         if (u(rng) < bad) w[static_cast<int>(u(rng) * 3)] = std::numeric_limits<double>::infinity();
         r.counter.push_back(c);

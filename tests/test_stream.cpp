@@ -35,6 +35,7 @@
 #include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
 #include "kneeimu/stream.hpp"
+#include "kneeimu/units.hpp"
 #include "shared_data.hpp"
 #include "sim_pipeline.hpp"
 #include "support/command.hpp"
@@ -397,7 +398,7 @@ TEST(StreamUnit, InterleavedOneSensorSilentRestartsAndNeverCrashes) {
     StreamOptions so;
     so.rate_hz = 100;
     InterleavedStreamAssembler as(so, {}, sink);
-    const std::string v = ",0,0,9.81,0,0,0";
+    const std::string v = fmt::format(",0,0,{},0,0,0", kNominalGravity_m_s2);  // at rest: gravity only
     for (int c = 65500; c < 65500 + 400; ++c) {
         as.push_line(fmt::format("thigh,{}{}", c % 65536, v));
         if (c < 65600 || c >= 65700) as.push_line(fmt::format("shank,{}{}", c % 65536, v));  // 1 s silent
@@ -791,8 +792,8 @@ TEST_F(Stream, AbsurdCalibrationRateIsRefused) {
     Calibration c = sim_calibration(SimMounting::Upright, 1);
     c.rate_hz = 1e9;
     save_calibration(p("c.json"), c);
-    const std::string in = std::string(kStreamCsvHeader) + "\n0,0,0,9.81,0,0,0,0,0,9.81,0,0,0\n"
-                           "0.01,0,0,9.81,0,0,0,0,0,9.81,0,0,0\n0.02,0,0,9.81,0,0,0,0,0,9.81,0,0,0\n";
+    std::string in = std::string(kStreamCsvHeader) + "\n";
+    for (const char* t : {"0", "0.01", "0.02"}) in += fmt::format("{},0,0,{},0,0,0,0,0,{},0,0,0\n", t, kNominalGravity_m_s2, kNominalGravity_m_s2);
     const auto r = cli("stream --calibration " + p("c.json"), in);
     EXPECT_EQ(r.status, 1) << r.err;
     // Refused where the file is read (load_calibration's plausible range), naming the file and field.
