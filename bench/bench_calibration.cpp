@@ -19,6 +19,7 @@
 #include "kneeimu/error.hpp"
 #include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
+#include "kneeimu/units.hpp"
 
 using namespace kneeimu;
 
@@ -63,7 +64,7 @@ Row run(const std::string& cls, bool bad, const AlignedSegment& seg, Calibration
             const Eigen::Vector3d jt = swap_roles ? truth->j_shank : truth->j_thigh;
             const Eigen::Vector3d js = swap_roles ? truth->j_thigh : truth->j_shank;
             auto err = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-                return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / std::numbers::pi;
+                return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDegPerRad;
             };
             r.axis_err_deg = std::max(err(c.j_thigh, jt), err(c.j_shank, js));
         }

@@ -7,10 +7,11 @@
 #include "kneeimu/align.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/simulate.hpp"
+#include "kneeimu/units.hpp"
 
 namespace kneeimu::test {
 
-constexpr double kDeg = 180.0 / std::numbers::pi;
+constexpr double kDeg = kneeimu::kDegPerRad;
 
 inline SimConfig sim_config(SimMotion motion, double duration_s, SimMounting mounting, std::uint64_t mounting_seed,
                             std::uint64_t noise_seed) {

@@ -152,7 +152,7 @@ TEST(Angle, AccelerometerAngleUndefinedWhenAxisIsVerticalIsFlagged) {
     cal.j_thigh = Eigen::Vector3d::UnitZ();
     cal.j_shank = Eigen::Vector3d::UnitZ();
     KneeAngleEstimator est(cal, 100.0);
-    const Eigen::Vector3d up(0, 0, 9.81), level(9.81, 0, 0), still = Eigen::Vector3d::Zero();
+    const Eigen::Vector3d up(0, 0, kNominalGravity_m_s2), level(kNominalGravity_m_s2, 0, 0), still = Eigen::Vector3d::Zero();
     const auto first = est.update(level, still, level, still);
     EXPECT_FALSE(first.flags & kFlagAccUndefined);
     const auto side = est.update(up, Eigen::Vector3d(0, 0, 0.5), up, still);
@@ -191,7 +191,7 @@ TEST(Angle, SwappedThighAndShankFilesAreRefusedAndWithForceStillGiveTheKneeAngle
     CalibrationOptions force;
     force.force = true;
     const Calibration cal = calibrate(aligned(cal_sim), force);
-    EXPECT_EQ(cal.quality.verdict, "poor");
+    EXPECT_EQ(cal.quality.verdict, CalibrationVerdict::Poor);
     TrialRun r{swap(simulate(sim_config(SimMotion::Walking, 20.0, SimMounting::Random, 5, 6))), {}, {}};
     r.seg = aligned(r.trial);
     r.angles = estimate_angles(r.seg, cal);

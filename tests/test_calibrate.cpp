@@ -191,7 +191,7 @@ TEST_P(CalibrationRefusal, IsRefusedWithAReasonAndKeptWithForce) {
     CalibrationOptions o;
     o.force = true;
     const Calibration cal = calibrate(seg, o);
-    EXPECT_EQ(cal.quality.verdict, "poor");
+    EXPECT_EQ(cal.quality.verdict, CalibrationVerdict::Poor);
     ASSERT_FALSE(cal.quality.problems.empty());
 }
 
@@ -207,9 +207,9 @@ TEST(CalibrationRefusal, GoodCalibrationsAreNotRefused) {
     for (std::uint64_t seed = 1; seed <= 8; ++seed) {
         const auto m = seed % 3 == 0 ? SimMounting::Upright : seed % 3 == 1 ? SimMounting::Random : SimMounting::UpsideDown;
         const Calibration cal = calibrate(aligned(simulate(sim_config(SimMotion::Calibration, 15.0, m, seed, seed + 50))));
-        EXPECT_EQ(cal.quality.verdict, "good") << seed;
+        EXPECT_EQ(cal.quality.verdict, CalibrationVerdict::Good) << seed;
         EXPECT_TRUE(cal.quality.problems.empty()) << seed;
-        EXPECT_EQ(cal.quality.axis_method, "hinge") << "a perfect hinge needs no anatomical fallback";
+        EXPECT_EQ(cal.quality.axis_method, AxisMethod::Hinge) << "a perfect hinge needs no anatomical fallback";
     }
 }
 

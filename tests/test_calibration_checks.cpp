@@ -62,7 +62,7 @@ TEST(CalibrationChecks, ZeroPeriodInsideTheWalkIsRefused) {
         EXPECT_TRUE(contains(r, "is not still")) << r;
         o.force = true;
         const Calibration c = calibrate(seg, o);
-        EXPECT_EQ(c.quality.verdict, "poor");
+        EXPECT_EQ(c.quality.verdict, CalibrationVerdict::Poor);
     }
 }
 
@@ -102,7 +102,7 @@ TEST(CalibrationChecks, GoodCalibrationsOverMountingsAndMotionsPass) {
         for (SimMotion m : {SimMotion::Calibration, SimMotion::Walking}) {
             const auto seg = aligned(simulate(sim_config(m, 20.0, kMounts[seed % 3], seed, seed + 30)));
             const Calibration c = calibrate(seg);
-            EXPECT_EQ(c.quality.verdict, "good") << seed;
+            EXPECT_EQ(c.quality.verdict, CalibrationVerdict::Good) << seed;
             EXPECT_LT(c.quality.residual_ratio, 0.2);
             EXPECT_GT(c.quality.thigh_sensor_above_knee, 0.5);
             EXPECT_GT(c.quality.shank_sensor_below_knee, 0.5);

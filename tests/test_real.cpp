@@ -12,13 +12,14 @@
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/read.hpp"
+#include "kneeimu/units.hpp"
 #include "shared_data.hpp"
 
 using namespace kneeimu;
 
 namespace {
 
-constexpr double kDeg = 180.0 / M_PI;
+constexpr double kDeg = kneeimu::kDegPerRad;
 const std::string kDir = "data/neura-walk-left/";
 
 struct Figures {
@@ -73,7 +74,7 @@ TEST(RealWalk, CalibratedFromTheTrialMeetsTheAccuracyTarget) {
     EXPECT_LT(cal.quality.samples_used, cal.quality.samples_total / 2);
     EXPECT_LT(cal.quality.zero_start_s, 1.0);
     EXPECT_GT(cal.quality.zero_end_s, 5.0);
-    EXPECT_EQ(cal.quality.verdict, "good");
+    EXPECT_EQ(cal.quality.verdict, CalibrationVerdict::Good);
 }
 
 TEST(RealWalk, SecondShankSensorAgrees) {
@@ -106,7 +107,7 @@ TEST(RealWalk, PlainHingeFitIsTheThesisBaseline) {
     EXPECT_GT(cal.quality.split_axis_deg, 20.0);
     EXPECT_GT(cal.quality.hinge_tilt_deg, 30.0) << "the plain fit's thigh axis is far from horizontal";
     const Calibration level = calibrate(seg);
-    EXPECT_EQ(level.quality.axis_method, "level");
+    EXPECT_EQ(level.quality.axis_method, AxisMethod::Level);
 }
 
 }  // namespace

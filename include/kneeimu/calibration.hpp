@@ -5,6 +5,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -26,7 +27,47 @@ enum class AxisMethod {
     /// turns most (principal axis of its angular rate in that plane). For gait, where flexion
     /// dominates but the knee is no perfect hinge and the plain fit drifts tens of degrees.
     Level,
+    /// Olsson et al. 2020: the gyroscope constraint and the accelerometer constraint a1.j1 = a2.j2
+    /// in one weighted fit on selected samples (OlssonParams), started from the Hinge fit.
+    Olsson,
+    /// McGrath et al. 2018: each axis is the first principal component of its segment's angular
+    /// rate (gait: the knee turns mostly about its flexion axis).
+    Pca,
 };
+
+/// Olsson et al. 2020's weighting and sample selection (their defaults, as in qmt).
+struct OlssonParams {
+    /// w0 = w_gyr / w_acc, the weight of a gyroscope residual [rad/s] against an accelerometer
+    /// residual [m/s^2]; w_gyr = sqrt(w0), w_acc = 1/sqrt(w0) [(m/s^2)/(rad/s)].
+    double gyr_to_acc_weight = 50.0;
+    /// Most samples per residual type after selection [samples].
+    std::size_t max_samples = 1000;
+    /// Window of the selection filters (21 samples at 100 Hz) [s].
+    double window_s = 0.21;
+    /// Accelerometer residuals only where both segments' mean squared rate over the window is
+    /// below this (rotational accelerations small) [rad^2/s^2].
+    double max_acc_energy_rad2_s2 = 1.0;
+};
+
+/// "auto", "hinge", "level", "olsson", "pca": the names of the command line and of calibration.json.
+std::string_view to_string(AxisMethod m);
+/// The method of a name given by to_string; nullopt for any other text.
+std::optional<AxisMethod> axis_method_from_string(std::string_view name);
+
+/// Whether a calibration passed every check.
+enum class CalibrationVerdict {
+    Good,  ///< every check passed
+    Poor,  ///< a check failed; kept only with CalibrationOptions::force
+};
+/// "good", "poor".
+std::string_view to_string(CalibrationVerdict v);
+/// The verdict of a name given by to_string; nullopt for any other text.
+std::optional<CalibrationVerdict> verdict_from_string(std::string_view name);
+
+/// The accelerometer angle is undefined (the gyroscope alone carries the angle) where the shifted
+/// acceleration's part in the joint plane is below this fraction of its length, i.e. within
+/// ~asin(0.2) = 11.5 deg of the axis. The default of CalibrationOptions and KneeAngleParams [-].
+inline constexpr double kDefaultMinPlaneFraction = 0.2;
 
 struct CalibrationOptions {
     /// Most samples used by each least-squares fit; longer recordings are subsampled evenly
@@ -45,6 +86,7 @@ struct CalibrationOptions {
     double still_gyr_rad_s = 0.15;     ///< "still": |gyr| of both sensors below this [rad/s]
     double still_acc_dev_m_s2 = 0.6;   ///< "still": | |acc| - 9.81 | below this [m/s^2]
     AxisMethod axis_method = AxisMethod::Auto;
+    OlssonParams olsson;  ///< the Olsson method's weighting and sample selection
     /// Huber loss of the accelerometer-constraint fit: residuals beyond this are weighted
     /// linearly, not squared (impacts, skin motion). 0 = plain least squares. Chosen with the
     /// accuracy benchmark: 0.1-0.5 all give real RMSE 4.8 deg against 5.26 for plain least squares,
@@ -96,6 +138,8 @@ struct CalibrationOptions {
     /// Where both sensors lie at least min_upright_offset_m from the axis, the zero pose's own
     /// geometry (CalibrationQuality::zero_pose_flexion_deg) may show at most this flexion [deg].
     double max_zero_pose_flexion_deg = 25.0;
+    /// Accelerometer angles of the zero and of the range checks: see kDefaultMinPlaneFraction [-].
+    double min_plane_fraction = kDefaultMinPlaneFraction;
     bool force = false;                     ///< keep a poor calibration instead of refusing it
 };
 
@@ -114,11 +158,12 @@ struct CalibrationQuality {
     /// RMS of the rotation of shank relative to thigh (|g1 - R g2|, R the best constant rotation):
     /// near 0 when the leg moved as one rigid piece, i.e. the knee did not bend [rad/s].
     double relative_motion_rms_rad_s = 0.0;
-    std::string axis_method;             ///< "hinge" or "level": how the axes were found
+    /// How the axes were found (Hinge or Level; Auto only when read from a file that does not say).
+    AxisMethod axis_method = AxisMethod::Auto;
     double hinge_tilt_deg = 0.0;         ///< largest tilt of the plain hinge-fit axes from horizontal [deg]
     Eigen::Vector3d thigh_gyr_bias_rad_s = Eigen::Vector3d::Zero();  ///< removed, from the zero period
     Eigen::Vector3d shank_gyr_bias_rad_s = Eigen::Vector3d::Zero();  ///< removed, from the zero period
-    std::string verdict = "good";        ///< "good", or "poor" (only with force)
+    CalibrationVerdict verdict = CalibrationVerdict::Good;  ///< Poor only with force
     std::vector<std::string> problems;   ///< why it is poor, in words for the user
     std::size_t samples_total = 0;       ///< aligned samples in the recording
     std::size_t samples_used = 0;        ///< samples that entered the fits
@@ -175,6 +220,19 @@ struct AxisFit {
 /// up1 / up2 (gravity in each sensor in the zero pose), from the samples given. Signs not decided.
 AxisFit fit_level_axes(std::span<const Eigen::Vector3d> gyr1_rad_s, std::span<const Eigen::Vector3d> gyr2_rad_s,
                        const Eigen::Vector3d& up1, const Eigen::Vector3d& up2);
+
+/// RMS of the gyroscope-constraint residual |g1 x j1| - |g2 x j2| at given axes [rad/s].
+double hinge_rms_rad_s(std::span<const Eigen::Vector3d> gyr1_rad_s, std::span<const Eigen::Vector3d> gyr2_rad_s,
+                       const Eigen::Vector3d& j1, const Eigen::Vector3d& j2);
+
+/// Olsson et al. 2020 from whole recordings (bias-removed gyr [rad/s], raw acc [m/s^2]) at rate_hz,
+/// started from `start` (a Hinge fit) with either relative sign. Relative sign from the fit.
+AxisFit fit_olsson_axes(std::span<const Eigen::Vector3d> gyr1_rad_s, std::span<const Eigen::Vector3d> gyr2_rad_s,
+                        std::span<const Eigen::Vector3d> acc1_m_s2, std::span<const Eigen::Vector3d> acc2_m_s2,
+                        double rate_hz, const AxisFit& start, const OlssonParams& params = {});
+
+/// McGrath et al. 2018: first principal component of each segment's angular rate. Signs not decided.
+AxisFit fit_pca_axes(std::span<const Eigen::Vector3d> gyr1_rad_s, std::span<const Eigen::Vector3d> gyr2_rad_s);
 
 /// Fits unit axes j1, j2 to  |g1(t) x j1| = |g2(t) x j2|  on the unit sphere (Ceres), from
 /// `starts` start points; the result is one of the four sign-equivalent minima.

@@ -13,6 +13,7 @@
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/read.hpp"
+#include "kneeimu/units.hpp"
 #include "util/atomic_write.hpp"
 
 namespace kneeimu {
@@ -106,7 +107,7 @@ void save_calibration(const std::string& path, const Calibration& c) {
     j["j_shank"] = vec(c.j_shank);
     j["o_thigh_m"] = vec(c.o_thigh_m);
     j["o_shank_m"] = vec(c.o_shank_m);
-    j["zero_offset_deg"] = c.zero_offset_rad * 180.0 / M_PI;
+    j["zero_offset_deg"] = c.zero_offset_rad * kDegPerRad;
     j["rate_hz"] = c.rate_hz;
     j["sources"] = c.sources;
     j["thigh_sensor"] = sensor_json(c.thigh_sensor);
@@ -123,11 +124,11 @@ void save_calibration(const std::string& path, const Calibration& c) {
         {"thigh_motion_rms_rad_s", num(q.thigh_motion_rms_rad_s)},
         {"shank_motion_rms_rad_s", num(q.shank_motion_rms_rad_s)},
         {"relative_motion_rms_rad_s", num(q.relative_motion_rms_rad_s)},
-        {"axis_method", q.axis_method},
+        {"axis_method", std::string(to_string(q.axis_method))},
         {"hinge_tilt_deg", num(q.hinge_tilt_deg)},
         {"thigh_gyr_bias_rad_s", vec(q.thigh_gyr_bias_rad_s)},
         {"shank_gyr_bias_rad_s", vec(q.shank_gyr_bias_rad_s)},
-        {"verdict", q.verdict},
+        {"verdict", std::string(to_string(q.verdict))},
         {"problems", q.problems},
         {"samples_total", q.samples_total},
         {"samples_used", q.samples_used},
@@ -200,7 +201,7 @@ Calibration load_calibration_json(const std::string& path) {
     const double zero_deg = get_num(j, "zero_offset_deg", path);
     if (!(std::abs(zero_deg) <= 360.0))
         throw Error(path, fmt::format("field 'zero_offset_deg' is {} (an angle within +-360 deg)", zero_deg));
-    c.zero_offset_rad = zero_deg * M_PI / 180.0;
+    c.zero_offset_rad = zero_deg * kRadPerDeg;
     c.rate_hz = get_num(j, "rate_hz", path);
     if (!(c.rate_hz == 0 || (c.rate_hz >= kMinRate_hz && c.rate_hz <= kMaxRate_hz)))  // 0: not known
         throw Error(path, fmt::format("field 'rate_hz' is {} (0 = unknown, or {}-{} Hz)", c.rate_hz, kMinRate_hz,
@@ -226,11 +227,13 @@ Calibration load_calibration_json(const std::string& path) {
         o.thigh_motion_rms_rad_s = opt_num(q, "thigh_motion_rms_rad_s");
         o.shank_motion_rms_rad_s = opt_num(q, "shank_motion_rms_rad_s");
         o.relative_motion_rms_rad_s = opt_num(q, "relative_motion_rms_rad_s");
-        o.axis_method = opt_str(q, "axis_method", "", path);
+        // Not recorded, or a name this kneeimu does not know: shown as "auto" (unknown).
+        o.axis_method = axis_method_from_string(opt_str(q, "axis_method", "", path)).value_or(AxisMethod::Auto);
         o.hinge_tilt_deg = opt_num(q, "hinge_tilt_deg");
         if (q.contains("thigh_gyr_bias_rad_s")) o.thigh_gyr_bias_rad_s = get_vec(q, "thigh_gyr_bias_rad_s", path);
         if (q.contains("shank_gyr_bias_rad_s")) o.shank_gyr_bias_rad_s = get_vec(q, "shank_gyr_bias_rad_s", path);
-        o.verdict = opt_str(q, "verdict", "good", path);  // anything but "good" is shown as not good
+        // Anything but "good" is not good.
+        o.verdict = verdict_from_string(opt_str(q, "verdict", "good", path)).value_or(CalibrationVerdict::Poor);
         if (q.contains("problems") && q["problems"].is_array()) {
             for (const auto& p : q["problems"]) {
                 if (p.is_string()) o.problems.push_back(p.get<std::string>());

@@ -1,0 +1,98 @@
+// Shared pieces of the calibration fits: Jacobian covariance, tangent bases, solver settings.
+#include "calibrate/fit_common.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+
+#include "kneeimu/units.hpp"
+
+namespace kneeimu::detail {
+
+using Eigen::Vector3d;
+
+Eigen::Matrix3d gamma_matrix(const Vector3d& g, const Vector3d& dg) {
+    auto skew = [](const Vector3d& v) {
+        Eigen::Matrix3d s;
+        s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+        return s;
+    };
+    const Eigen::Matrix3d g_x = skew(g);
+    return g_x * g_x + skew(dg);
+}
+
+Eigen::Matrix<double, 3, 2> tangent_basis(const Vector3d& j) {
+    const Vector3d any = std::abs(j.x()) < 0.9 ? Vector3d::UnitX() : Vector3d::UnitY();
+    const Vector3d t1 = j.cross(any).normalized();
+    Eigen::Matrix<double, 3, 2> b;
+    b << t1, j.cross(t1);
+    return b;
+}
+
+// Directions listed in `null_space` (unobservable by construction) are projected out first.
+// Returns +inf entries where the problem is (nearly) singular: the data do not determine that
+// unknown.
+Eigen::MatrixXd covariance(const Eigen::MatrixXd& J, double sigma2, const Eigen::MatrixXd& null_space) {
+    Eigen::MatrixXd JtJ = J.transpose() * J;
+    const auto n = JtJ.rows();
+    Eigen::MatrixXd P = Eigen::MatrixXd::Identity(n, n);
+    if (null_space.cols() > 0) {
+        const Eigen::MatrixXd Q = null_space.householderQr().householderQ() *
+                                  Eigen::MatrixXd::Identity(n, null_space.cols());
+        P -= Q * Q.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P * JtJ * P);
+    const double max_ev = es.eigenvalues().maxCoeff();
+    Eigen::MatrixXd inv = Eigen::MatrixXd::Zero(n, n);
+    const auto keep = n - null_space.cols();
+    // Eigenvalues ascend; the first null_space.cols() belong to the projected-out directions.
+    for (Eigen::Index k = n - keep; k < n; ++k) {
+        const double ev = es.eigenvalues()(k);
+        if (!(ev > 1e-12 * max_ev) || !(ev > 0)) {
+            return Eigen::MatrixXd::Constant(n, n, std::numeric_limits<double>::infinity());
+        }
+        inv += es.eigenvectors().col(k) * es.eigenvectors().col(k).transpose() / ev;
+    }
+    return sigma2 * inv;
+}
+
+double max_sd(const Eigen::MatrixXd& cov_block) {
+    if (!cov_block.allFinite()) return std::numeric_limits<double>::infinity();
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(cov_block);
+    return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
+}
+
+ceres::Solver::Options solver_options() {
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = 100;
+    o.function_tolerance = 1e-12;
+    o.gradient_tolerance = 1e-12;
+    o.parameter_tolerance = 1e-12;
+    o.logging_type = ceres::SILENT;
+    o.num_threads = 1;
+    return o;
+}
+
+Vector3d perpendicular(const Vector3d& v, const Vector3d& j) { return v - v.dot(j) * j; }
+
+double axis_angle_deg(const Vector3d& a, const Vector3d& b) {
+    return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * kDegPerRad;
+}
+
+FitData FitData::part(std::size_t from, std::size_t to) const {
+    FitData d;
+    auto cut = [&](const auto& v, auto& w) { w.assign(v.begin() + from, v.begin() + to); };
+    cut(g1, d.g1);
+    cut(g2, d.g2);
+    cut(a1, d.a1);
+    cut(a2, d.a2);
+    cut(G1, d.G1);
+    cut(G2, d.G2);
+    cut(sample, d.sample);
+    return d;
+}
+
+}  // namespace kneeimu::detail
