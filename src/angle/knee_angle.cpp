@@ -3,10 +3,12 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/Geometry>
 #include <fmt/format.h>
 
 #include "calibrate/derivative.hpp"
 #include "kneeimu/error.hpp"
+#include "kneeimu/units.hpp"
 
 namespace kneeimu {
 
@@ -16,7 +18,9 @@ KneeAngleEstimator::KneeAngleEstimator(const Calibration& calibration, double ra
       planes_(JointPlanes::from(calibration.j_thigh, calibration.j_shank)),
       params_(params),
       rate_hz_(rate_hz),
-      dt_s_(1.0 / rate_hz) {
+      dt_s_(1.0 / rate_hz),
+      incl1_(rate_hz > 0 ? rate_hz : 1.0, params.inclination),
+      incl2_(rate_hz > 0 ? rate_hz : 1.0, params.inclination) {
     if (!(rate_hz > 0) || !std::isfinite(rate_hz)) {
         throw Error("", fmt::format("sample rate must be positive, got {}", rate_hz));
     }
@@ -29,6 +33,17 @@ KneeAngleEstimator::KneeAngleEstimator(const Calibration& calibration, double ra
 }
 
 void KneeAngleEstimator::reset() { state_ = KneeAngleState{}; }
+
+namespace {
+
+// Angle of v in the joint plane (x, y) [rad]; NaN where v lies within the plane fraction of the axis.
+double plane_angle(const Eigen::Vector3d& v, const Eigen::Vector3d& x, const Eigen::Vector3d& y, double min_fraction) {
+    const double u = v.dot(x), w = v.dot(y);
+    if (!(std::hypot(u, w) >= min_fraction * v.norm()) || !(v.squaredNorm() > 0)) return std::numeric_limits<double>::quiet_NaN();
+    return std::atan2(w, u);
+}
+
+}  // namespace
 
 KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Eigen::Vector3d& gyr1,
                                            const Eigen::Vector3d& acc2, const Eigen::Vector3d& gyr2,
@@ -53,6 +68,32 @@ KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Ei
                                           : std::numeric_limits<double>::quiet_NaN();
     out.acc_rad = acc;
     if (!std::isfinite(acc)) out.flags |= kFlagAccUndefined;
+    // The segments' inclinations, from the gyroscopes less the biases learned at rest; their angle
+    // in the joint planes is the knee angle as the accelerometer angle's is (the common vector is
+    // gravity instead of the joint centre's acceleration).
+    double incl = std::numeric_limits<double>::quiet_NaN();
+    if (params_.correction != AngleCorrection::Accelerometer) {
+        incl1_.set_state(s.incl_thigh);
+        incl2_.set_state(s.incl_shank);
+        const Eigen::Vector3d& up1 = incl1_.update(gyr1 - s.gyr1_bias_rad_s, acc1);
+        const Eigen::Vector3d& up2 = incl2_.update(gyr2 - s.gyr2_bias_rad_s, acc2);
+        s.incl_thigh = incl1_.state();
+        s.incl_shank = incl2_.state();
+        const double a1 = plane_angle(up1, planes_.x1, planes_.y1, params_.min_plane_fraction);
+        const double a2 = plane_angle(up2, planes_.x2, planes_.y2, params_.min_plane_fraction);
+        if (std::isfinite(a1) && std::isfinite(a2)) incl = wrap_pi(a2 - a1 - cal_.zero_offset_rad);
+    }
+    out.incl_rad = incl;
+    double target = acc;  // AngleCorrection::Accelerometer
+    if (params_.correction == AngleCorrection::Inclination) {
+        target = incl;
+    } else if (params_.correction == AngleCorrection::Reliability) {
+        const Eigen::Vector3d s1 = acc1 - gyr1.cross(gyr1.cross(cal_.o_thigh_m)) - dg1.cross(cal_.o_thigh_m);
+        const Eigen::Vector3d s2 = acc2 - gyr2.cross(gyr2.cross(cal_.o_shank_m)) - dg2.cross(cal_.o_shank_m);
+        const bool acc_reliable = std::abs(s1.norm() - kNominalGravity_m_s2) < params_.reliable_acc_dev_m_s2 &&
+                                  std::abs(s2.norm() - kNominalGravity_m_s2) < params_.reliable_acc_dev_m_s2;
+        target = acc_reliable && std::isfinite(acc) ? acc : incl;
+    }
 
     // Gyroscope increment (Eq. 4.8, trapezoidal).
     const double rate1 = gyr1.dot(cal_.j_thigh), rate2 = gyr2.dot(cal_.j_shank);
@@ -61,7 +102,7 @@ KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Ei
     // While both segments are still the knee angle cannot change: what the gyroscopes report
     // about the axis is bias. Averaged (1/k, then exponential) and removed from the fused angle.
     if (params_.estimate_bias) {
-        const double g0 = 9.81;
+        const double g0 = kNominalGravity_m_s2;
         const bool still = gyr1.norm() < params_.still_gyr_rad_s && gyr2.norm() < params_.still_gyr_rad_s &&
                            std::abs(acc1.norm() - g0) < params_.still_acc_dev_m_s2 &&
                            std::abs(acc2.norm() - g0) < params_.still_acc_dev_m_s2;
@@ -70,6 +111,8 @@ KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Ei
             const double k = static_cast<double>(++s.bias_samples);
             const double g = std::max(bias_gain_, 1.0 / k);
             s.flex_bias_rad_s += g * (flex_rate - s.flex_bias_rad_s);
+            s.gyr1_bias_rad_s += g * (gyr1 - s.gyr1_bias_rad_s);
+            s.gyr2_bias_rad_s += g * (gyr2 - s.gyr2_bias_rad_s);
         }
     }
     if (s.samples > 0) {
@@ -78,12 +121,12 @@ KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Ei
         s.gyr_rad += step;
     }
 
-    if (std::isfinite(acc)) {
+    if (std::isfinite(target)) {
         // Until tau has passed, average the accelerometer angles seen so far (gain 1/k): the
         // start value is then not one noisy sample. Wrapped difference: never unwrap.
         const double k = static_cast<double>(s.acc_samples + 1);
         const double g = std::max(gain_, 1.0 / k);
-        const double correction = g * wrap_pi(acc - s.fused_rad);
+        const double correction = g * wrap_pi(target - s.fused_rad);
         s.fused_rad += correction;
         if (s.acc_samples == 0) s.gyr_rad = s.fused_rad;
         ++s.acc_samples;
@@ -96,6 +139,7 @@ KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Ei
     s.last_rate_rad_s = Eigen::Vector3d(rate1, rate2, flex_rate);
     ++s.samples;
 
+    out.target_rad = target;
     out.fused_rad = s.fused_rad;
     out.gyr_rad = s.gyr_rad;
     out.shank_rate_rad_s = rate2;
