@@ -6,7 +6,7 @@
 // the fused angle's RMSE and offset-removed RMSE, calibrated from a separate calibration recording
 // and from the walking trial itself, with the cases whose calibration was refused or flipped.
 // Options: --cases N (default 100 per scenario), --quick (20 cases), --jobs N (threads, default 1),
-// --grid-only (skip the fixed cases above), --methods (only the table of axis method x scenario,
+// --grid-only (skip the fixed cases above), --methods (only the table of axis method x scenario; --methods-real its real rows only,
 // issue 13: simulated grid median / p95 / worst and each real trial and shank sensor).
 #include <algorithm>
 #include <array>
@@ -380,7 +380,8 @@ std::vector<MethodRow> methods() {
 struct Scored {
     std::optional<Metrics> m;
     bool refused = false, sign_wrong = false;
-    double axis_err_deg = NAN;
+    double axis_err_deg = NAN;  // real trials: the offset-removed RMSE at the best lag
+    int lag_frames = 0;         // real trials: that lag (reference frame k + lag against estimate k)
 };
 
 struct Fusion {
@@ -400,6 +401,16 @@ std::vector<Fusion> fusions() {
                                  c == AngleCorrection::Accelerometer ? "accelerometer"
                                  : c == AngleCorrection::Inclination ? "inclination"
                                                                      : "reliability");
+            f.push_back(x);
+        }
+    }
+    // The time constant again for the accelerometer correction (chosen at 0.5 s for the causal filter).
+    for (bool zp : {false, true}) {
+        for (double tau : {1.0, 2.0}) {
+            Fusion x;
+            x.p.fusion_time_constant_s = tau;
+            x.zero_phase = zp;
+            x.name = fmt::format("{}accelerometer, tau {} s", zp ? "zero-phase, " : "causal, ", tau);
             f.push_back(x);
         }
     }
@@ -485,6 +496,22 @@ std::optional<std::vector<Scored>> score_real(const std::string& shank_file, con
         }
         out[f] = r;
         out[f].m = compare(e, ref);
+        // Diagnosis only: the offset-removed RMSE against Vicon shifted by -8..+8 frames (a lag between the
+        // two systems favours a filter with the same lag).
+        double best = INFINITY;
+        int best_lag = 0;
+        for (int lag = -8; lag <= 8; ++lag) {
+            std::vector<double> e2, r2;
+            for (std::size_t k = 1119; k < 2074 && k < vicon.size() && k < a.size(); ++k) {
+                e2.push_back(a[k].fused_rad * kDeg);
+                r2.push_back(vicon[static_cast<std::size_t>(static_cast<long>(k) + lag)]);
+            }
+            const double x = compare(e2, r2).rmse_offset_removed;
+            if (x < best) best = x, best_lag = lag;
+        }
+        out[f].axis_err_deg = best;
+        out[f].sign_wrong = false;
+        out[f].lag_frames = best_lag;
     }
     return out;
 }
@@ -537,6 +564,7 @@ void method_table(int cases, int jobs) {
     for (std::size_t m = 0; m < ms.size(); ++m) vs.push_back({"axes " + ms[m].name + ", causal, accelerometer", m, 0});
     for (std::size_t f = 1; f < fs.size(); ++f) vs.push_back({"axes auto, " + fs[f].name, 0, f});
     for (const auto& g : grid) {
+        if (cases == 0) break;  // --methods-real
         for (int which = 0; which < 2; ++which) {
             if (which == 0 && g.motion == SimMotion::SitToStand) continue;
             // results[method][case][fusion]
@@ -555,14 +583,14 @@ void method_table(int cases, int jobs) {
             }
             for (const auto& v : vs) {
                 std::vector<Scored> col;
-                for (const auto& c : res[v.method]) col.push_back(c[v.fusion]);
+                for (const auto& c : res[v.method]) col.push_back(c[v.fusion]);  // NOLINT
                 fmt::print("| {} | {} | {} | {} |\n", g.name, which == 0 ? "calibration rec." : "the trial", v.name,
                            fmt_scored(col));
             }
             std::fflush(stdout);
         }
     }
-    fmt::print("\n| real trial | variant | RMSE | offset-removed | r | verdict |\n|---|---|---|---|---|---|\n");
+    fmt::print("\n| real trial | variant | RMSE | offset-removed | r | verdict | offset-removed at the best lag (frames) |\n|---|---|---|---|---|---|---|\n");
     for (const char* shank : {"S02-Trial-Walk-1-000_00B40C44.txt", "S02-Trial-Walk-1-000_00B40BA5.txt"}) {
         std::vector<std::vector<Scored>> res;
         for (std::size_t m = 0; m < ms.size(); ++m) {
@@ -575,13 +603,13 @@ void method_table(int cases, int jobs) {
         }
         for (const auto& v : vs) {
             const Scored& r = res[v.method][v.fusion];
-            const std::string id = std::string(shank).substr(20, 8);
+            const std::string id = std::string(shank).substr(21, 8);
             if (!r.m) {
                 fmt::print("| neura-walk-left, shank {} | {} | - | - | - | error |\n", id, v.name);
                 continue;
             }
-            fmt::print("| neura-walk-left, shank {} | {} | {:.2f} | {:.2f} | {:.3f} | {} |\n", id, v.name, r.m->rmse,
-                       r.m->rmse_offset_removed, r.m->r, r.refused ? "poor" : "good");
+            fmt::print("| neura-walk-left, shank {} | {} | {:.2f} | {:.2f} | {:.3f} | {} | {:.2f} ({:+d}) |\n", id, v.name, r.m->rmse,
+                       r.m->rmse_offset_removed, r.m->r, r.refused ? "poor" : "good", r.axis_err_deg, r.lag_frames);
         }
     }
 }
@@ -598,8 +626,9 @@ int main(int argc, char** argv) {
         else if (a == "--jobs" && i + 1 < argc) jobs = std::max(1, std::atoi(argv[++i]));
         else if (a == "--grid-only") grid_only = true;
         else if (a == "--methods") methods_only = true;
+        else if (a == "--methods-real") methods_only = true, cases = 0;
         else {
-            std::fprintf(stderr, "usage: bench_accuracy [--cases N | --quick] [--jobs N] [--grid-only] [--methods]\n");
+            std::fprintf(stderr, "usage: bench_accuracy [--cases N | --quick] [--jobs N] [--grid-only] [--methods | --methods-real]\n");
             return 2;
         }
     }
