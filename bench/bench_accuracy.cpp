@@ -273,15 +273,19 @@ void high_frequency_table() {
     }
 }
 
+// Appends the default scenario named `name`, changed by f.
+template <typename F>
+void add_scenario(std::vector<GridScenario>& grid, std::string name, F f) {
+    GridScenario g;
+    g.name = std::move(name);
+    f(g);
+    grid.push_back(g);
+}
+
 void run_grid(int cases, int jobs) {
     high_frequency_table();
     std::vector<GridScenario> grid;
-    auto add = [&](std::string name, auto f) {
-        GridScenario g;
-        g.name = std::move(name);
-        f(g);
-        grid.push_back(g);
-    };
+    auto add = [&](std::string name, auto f) { add_scenario(grid, std::move(name), f); };
     add("walk L random, legacy noise, no tissue (today's simulator)", [](GridScenario& g) { g.realistic_sensors = false, g.tissue_scale = 0.0; });
     add("walk L random, legacy noise, tissue", [](GridScenario& g) { g.realistic_sensors = false; });
     add("walk L random, realistic sensors, no tissue", [](GridScenario& g) { g.tissue_scale = 0.0; });
@@ -535,12 +539,7 @@ std::string fmt_scored(const std::vector<Scored>& v) {
 
 void method_table(int cases, int jobs) {
     std::vector<GridScenario> grid;
-    auto add = [&](std::string name, auto f) {
-        GridScenario g;
-        g.name = std::move(name);
-        f(g);
-        grid.push_back(g);
-    };
+    auto add = [&](std::string name, auto f) { add_scenario(grid, std::move(name), f); };
     add("walk L random, realistic", [](GridScenario&) {});
     add("walk R random, realistic", [](GridScenario& g) { g.side = SimSide::Right; });
     add("walk L random, realistic, 40 Hz", [](GridScenario& g) { g.rate_hz = 40.0; });

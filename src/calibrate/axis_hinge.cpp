@@ -62,18 +62,12 @@ AxisFit fit_joint_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g
     for (const auto& d1 : dirs) {
         for (const auto& d2 : dirs) {
             Vector3d j1 = d1, j2 = d2;
-            ceres::Problem problem;
-            auto* cost = new ceres::AutoDiffCostFunction<AxisCost, ceres::DYNAMIC, 3, 3>(
-                new AxisCost{g1, g2}, n);
-            problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
-            problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
-            problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
-            ceres::Solver::Summary summary;
-            ceres::Solve(detail::solver_options(), &problem, &summary);
-            if (summary.final_cost < best_cost) {
-                best_cost = summary.final_cost;
-                best1 = j1.normalized();
-                best2 = j2.normalized();
+            const double cost = detail::solve_on_spheres(
+                new ceres::AutoDiffCostFunction<AxisCost, ceres::DYNAMIC, 3, 3>(new AxisCost{g1, g2}, n), j1, j2);
+            if (cost < best_cost) {
+                best_cost = cost;
+                best1 = j1;
+                best2 = j2;
             }
         }
     }
@@ -112,22 +106,9 @@ double hinge_rms_rad_s(std::span<const Vector3d> g1, std::span<const Vector3d> g
 
 AxisFit fit_level_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g2, const Vector3d& up1,
                        const Vector3d& up2) {
-    // Principal direction of the angular rate projected into the plane perpendicular to `up`,
-    // with its standard error from the eigenvalue gap (Anderson 1963): var = l1 l2 / (n (l1-l2)^2).
+    // Principal direction of the angular rate projected into the plane perpendicular to `up`.
     auto principal = [](std::span<const Vector3d> g, const Vector3d& up, double& sd_deg) {
-        const Eigen::Matrix<double, 3, 2> B = detail::tangent_basis(up.normalized());
-        Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
-        for (const auto& x : g) {
-            const Eigen::Vector2d p = B.transpose() * x;
-            C += p * p.transpose();
-        }
-        const auto n = static_cast<double>(g.size());
-        C /= std::max(1.0, n);
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
-        const double l1 = es.eigenvalues()(1), l2 = es.eigenvalues()(0);
-        sd_deg = l1 > l2 ? std::sqrt(l1 * l2 / (n * (l1 - l2) * (l1 - l2))) * kDegPerRad
-                         : std::numeric_limits<double>::infinity();
-        return Vector3d((B * es.eigenvectors().col(1)).normalized());
+        return detail::principal_direction<2>(g, detail::tangent_basis(up.normalized()), sd_deg);
     };
     AxisFit fit;
     fit.j1 = principal(g1, up1, fit.j1_sd_deg);

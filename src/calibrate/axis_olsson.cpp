@@ -104,18 +104,13 @@ AxisFit fit_olsson_axes(std::span<const Vector3d> gyr1, std::span<const Vector3d
     AxisFit fit = start;
     for (double s : {1.0, -1.0}) {
         Vector3d j1 = start.j1, j2 = s * start.j2;
-        ceres::Problem problem;
-        auto* cost = new ceres::AutoDiffCostFunction<OlssonCost, ceres::DYNAMIC, 3, 3>(
-            new OlssonCost{g1, g2, a1, a2, wg, wa}, m);
-        problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
-        problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
-        problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
-        ceres::Solver::Summary summary;
-        ceres::Solve(detail::solver_options(), &problem, &summary);
-        if (summary.final_cost < best_cost) {
-            best_cost = summary.final_cost;
-            fit.j1 = j1.normalized();
-            fit.j2 = j2.normalized();
+        const double cost = detail::solve_on_spheres(
+            new ceres::AutoDiffCostFunction<OlssonCost, ceres::DYNAMIC, 3, 3>(new OlssonCost{g1, g2, a1, a2, wg, wa}, m),
+            j1, j2);
+        if (cost < best_cost) {
+            best_cost = cost;
+            fit.j1 = j1;
+            fit.j2 = j2;
         }
     }
     // Uncertainty from the Jacobian of both residuals in the tangent planes.

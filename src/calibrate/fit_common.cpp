@@ -76,6 +76,18 @@ ceres::Solver::Options solver_options() {
     return o;
 }
 
+double solve_on_spheres(ceres::CostFunction* cost, Vector3d& j1, Vector3d& j2) {
+    ceres::Problem problem;
+    problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
+    problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
+    problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options(), &problem, &summary);
+    j1.normalize();
+    j2.normalize();
+    return summary.final_cost;
+}
+
 Vector3d perpendicular(const Vector3d& v, const Vector3d& j) { return v - v.dot(j) * j; }
 
 double axis_angle_deg(const Vector3d& a, const Vector3d& b) {
