@@ -537,7 +537,7 @@ std::string fmt_scored(const std::vector<Scored>& v) {
                        *std::max_element(off.begin(), off.end()), refused, wrong, quantile(ax, 0.5));
 }
 
-void method_table(int cases, int jobs) {
+void method_table(int cases, int jobs, const std::string& only) {
     std::vector<GridScenario> grid;
     auto add = [&](std::string name, auto f) { add_scenario(grid, std::move(name), f); };
     add("walk L random, realistic", [](GridScenario&) {});
@@ -564,8 +564,10 @@ void method_table(int cases, int jobs) {
     for (std::size_t f = 1; f < fs.size(); ++f) vs.push_back({"axes auto, " + fs[f].name, 0, f});
     for (const auto& g : grid) {
         if (cases == 0) break;  // --methods-real
+        if (!only.empty() && g.name.find(only) == std::string::npos) continue;
         for (int which = 0; which < 2; ++which) {
-            if (which == 0 && g.motion == SimMotion::SitToStand) continue;
+            // A sit-to-stand trial starts seated: calibrated from itself it is refused (issue 12).
+            if (which == 1 && g.motion == SimMotion::SitToStand) continue;
             // results[method][case][fusion]
             std::vector<std::vector<std::vector<Scored>>> res(ms.size(), std::vector<std::vector<Scored>>(static_cast<std::size_t>(cases)));
             for (std::size_t m = 0; m < ms.size(); ++m) {
@@ -618,6 +620,7 @@ void method_table(int cases, int jobs) {
 int main(int argc, char** argv) {
     int cases = 100, jobs = 1;
     bool grid_only = false, methods_only = false;
+    std::string only;  // --methods: only the scenarios whose name holds this
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--quick") cases = 20;
@@ -626,13 +629,14 @@ int main(int argc, char** argv) {
         else if (a == "--grid-only") grid_only = true;
         else if (a == "--methods") methods_only = true;
         else if (a == "--methods-real") methods_only = true, cases = 0;
+        else if (a == "--only" && i + 1 < argc) only = argv[++i];
         else {
-            std::fprintf(stderr, "usage: bench_accuracy [--cases N | --quick] [--jobs N] [--grid-only] [--methods | --methods-real]\n");
+            std::fprintf(stderr, "usage: bench_accuracy [--cases N | --quick] [--jobs N] [--grid-only] [--methods [--only TEXT] | --methods-real]\n");
             return 2;
         }
     }
     if (methods_only) {
-        method_table(cases, jobs);
+        method_table(cases, jobs, only);
         return 0;
     }
     if (!grid_only) fixed_cases();
