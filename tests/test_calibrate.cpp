@@ -8,6 +8,7 @@
 #include "kneeimu/error.hpp"
 #include "shared_data.hpp"
 #include "sim_pipeline.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace kneeimu;
 using namespace kneeimu::test;
@@ -137,8 +138,8 @@ TEST(Calibrate, TooLittleMotionIsRefused) {
 TEST(CalibrationFile, RoundTripAndClearErrors) {
     const SimResult sim = simulate(sim_config(SimMotion::Calibration, 15.0, SimMounting::Random, 8, 8));
     const Calibration cal = calibrate(aligned(sim), {}, {"a.txt", "b.txt"});
-    const auto dir = std::filesystem::temp_directory_path() / ("kneeimu_cal_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(dir);
+    const TempDir tmp("cal");
+    const auto& dir = tmp.dir;
     const std::string path = (dir / "calibration.json").string();
     save_calibration(path, cal);
     const Calibration back = load_calibration(path);
@@ -157,7 +158,6 @@ TEST(CalibrationFile, RoundTripAndClearErrors) {
     }
     std::ofstream(dir / "trunc.json") << R"({"format": "kneeim)";
     EXPECT_THROW(load_calibration((dir / "trunc.json").string()), Error);
-    std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
 #include "sim_pipeline.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace kneeimu;
 using namespace kneeimu::test;
@@ -138,7 +139,8 @@ TEST(Provenance, CalibrationRecordsEachSensorAndRefusesOtherDevices) {
 TEST(Provenance, SavedAndLoaded) {
     const SimResult sim = simulate(sim_config(SimMotion::Calibration, 20.0, SimMounting::Random, 3, 3));
     const Calibration c = calibrate(aligned(sim));
-    const std::string path = ::testing::TempDir() + "/prov_cal.json";
+    const TempDir tmp("prov");
+    const std::string path = tmp.p("prov_cal.json");
     save_calibration(path, c);
     const Calibration l = load_calibration(path);
     EXPECT_EQ(l.thigh_sensor.device_id, c.thigh_sensor.device_id);
@@ -183,10 +185,10 @@ namespace {
 // Issue 18.13: absurd calibration files are refused at load, naming the field.
 TEST(CalibrationFile, AbsurdValuesAreRefusedNamingTheField) {
     const SimResult sim = simulate(sim_config(SimMotion::Calibration, 20.0, SimMounting::Random, 3, 3));
-    const std::string good = ::testing::TempDir() + "/absurd_good.json";
+    const TempDir tmp("absurd");
+    const std::string good = tmp.p("absurd_good.json");
     save_calibration(good, calibrate(aligned(sim)));
-    std::ifstream in(good);
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string text = slurp(good);
     struct Case {
         const char* from;
         const char* to;
@@ -208,8 +210,8 @@ TEST(CalibrationFile, AbsurdValuesAreRefusedNamingTheField) {
         {"\"format\":", "\"j_thigh\": [1, 0, 0], \"format\":", "appears twice"},
     };
     for (const auto& c : cases) {
-        const std::string p = ::testing::TempDir() + "/absurd.json";
-        std::ofstream(p) << replaced(c.from, c.to);
+        const std::string p = tmp.p("absurd.json");
+        write_file(p, replaced(c.from, c.to));
         try {
             (void)load_calibration(p);
             ADD_FAILURE() << "accepted: " << c.to;
@@ -259,16 +261,13 @@ namespace {
 // Issue 18.8: a calibration.json, angles.csv or gait.json that is a FIFO with no writer is an
 // error within seconds, not a hang (read once through read_input_file).
 TEST(FifoInputs, CalibrationAnglesAndGaitFifosWithoutAWriterAreErrors) {
-    const std::string dir = ::testing::TempDir() + "/fifo_inputs_" + std::to_string(::getpid());
-    ::mkdir(dir.c_str(), 0700);
-    const std::string fifo = dir + "/in.fifo";
+    const TempDir tmp("fifo_inputs");
+    const std::string fifo = tmp.p("in.fifo");
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     const auto t0 = std::chrono::steady_clock::now();
     EXPECT_THROW((void)load_calibration(fifo), Error);
     EXPECT_THROW((void)read_angles_csv(fifo), Error);
     EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(30));
-    ::unlink(fifo.c_str());
-    ::rmdir(dir.c_str());
 }
 
 }  // namespace
