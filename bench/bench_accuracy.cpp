@@ -6,7 +6,8 @@
 // the fused angle's RMSE and offset-removed RMSE, calibrated from a separate calibration recording
 // and from the walking trial itself, with the cases whose calibration was refused or flipped.
 // Options: --cases N (default 100 per scenario), --quick (20 cases), --jobs N (threads, default 1),
-// --grid-only (skip the fixed cases above).
+// --grid-only (skip the fixed cases above), --methods (only the table of axis method x scenario; --methods-real its real rows only,
+// issue 13: simulated grid median / p95 / worst and each real trial and shank sensor).
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -30,42 +31,11 @@
 #include "kneeimu/error.hpp"
 #include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
+#include "kneeimu/units.hpp"
 
-using namespace kneeimu;
-constexpr double kDeg = 180.0 / std::numbers::pi;
+#include "accuracy_common.hpp"
 
 namespace {
-
-struct Metrics {
-    double rmse = NAN, rmse_offset_removed = NAN, r = NAN;
-};
-
-Metrics compare(const std::vector<double>& est_deg, const std::vector<double>& ref_deg) {
-    const double n = static_cast<double>(est_deg.size());
-    double me = 0, mr = 0, se = 0;
-    for (std::size_t i = 0; i < est_deg.size(); ++i) {
-        me += est_deg[i] / n;
-        mr += ref_deg[i] / n;
-        se += (est_deg[i] - ref_deg[i]) * (est_deg[i] - ref_deg[i]);
-    }
-    double so = 0, cov = 0, ve = 0, vr = 0;
-    for (std::size_t i = 0; i < est_deg.size(); ++i) {
-        const double de = est_deg[i] - me, dr = ref_deg[i] - mr;
-        so += (de - dr) * (de - dr);
-        cov += de * dr;
-        ve += de * de;
-        vr += dr * dr;
-    }
-    return {std::sqrt(se / n), std::sqrt(so / n), cov / std::sqrt(ve * vr)};
-}
-
-struct Scenario {
-    std::string name;
-    AlignedSegment trial;
-    Calibration cal;
-    std::vector<double> ref_deg;  // per trial sample; NaN = not scored
-    double axis_error_deg = NAN;  // simulated: largest angle between estimated and true axis
-};
 
 SimConfig cfg(SimMotion m, double s, SimMounting mount, std::uint64_t seed, std::uint64_t noise) {
     SimConfig c;
@@ -134,40 +104,6 @@ Metrics score(const Scenario& s, double tau, KneeAngleParams p = {}) {
 
 void fixed_cases();
 
-// --- the realistic grid ----------------------------------------------------------------------
-
-struct GridScenario {
-    std::string name;
-    SimMotion motion = SimMotion::Walking;
-    SimSide side = SimSide::Left;
-    SimMounting mounting = SimMounting::Random;
-    double rate_hz = 100.0;
-    bool realistic_sensors = true;  // SimRealism::mtw()'s sensor errors, jitter, variability
-    double tissue_scale = 1.0;      // x SimRealism::mtw()'s wobble (2 mm, 2 deg); 0 = none
-};
-
-SimConfig grid_config(const GridScenario& g, int i, SimMotion motion, double duration_s) {
-    SimConfig c;  // legacy: today's noise (0.005 rad/s, 0.05 m/s^2, bias 0.005 rad/s + walk)
-    if (g.realistic_sensors) {
-        c = SimConfig::realistic();
-    }
-    const SimRealism m = SimRealism::mtw();
-    c.realism.tissue_displacement_m = g.tissue_scale * m.tissue_displacement_m;
-    c.realism.tissue_rotation_rad = g.tissue_scale * m.tissue_rotation_rad;
-    c.motion = motion;
-    c.duration_s = duration_s;
-    c.rate_hz = g.rate_hz;
-    c.side = g.side;
-    c.mounting = g.mounting;
-    c.mounting_seed = 1000 + static_cast<std::uint64_t>(i);
-    c.noise_seed = 5000 + 2 * static_cast<std::uint64_t>(i);
-    // Walkers differ: stride time 0.95-1.35 s, peak swing flexion 0.8-1.1 of the normal curve's.
-    const double u = std::fmod(0.6180339887 * (i + 1), 1.0), v = std::fmod(0.7548776662 * (i + 1), 1.0);
-    c.stride_time_s = 0.95 + 0.4 * u;
-    if (motion == SimMotion::Walking) c.knee_motion_scale = 0.8 + 0.3 * v;
-    return c;
-}
-
 struct CaseResult {
     // [0]: calibrated from the calibration recording, [1]: from the trial itself.
     std::array<std::optional<Metrics>, 2> m;
@@ -218,15 +154,6 @@ CaseResult run_case(const GridScenario& g, int i) {
     return r;
 }
 
-double quantile(std::vector<double> v, double q) {
-    if (v.empty()) return NAN;
-    std::sort(v.begin(), v.end());
-    const double pos = q * static_cast<double>(v.size() - 1);
-    const auto lo = static_cast<std::size_t>(std::floor(pos));
-    const auto hi = std::min(lo + 1, v.size() - 1);
-    return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
 std::string dist(const std::vector<double>& v) {
     if (v.empty()) return "- | - | -";
     return fmt::format("{:.2f} | {:.2f} | {:.2f}", quantile(v, 0.5), quantile(v, 0.95), *std::max_element(v.begin(), v.end()));
@@ -274,12 +201,7 @@ void high_frequency_table() {
 void run_grid(int cases, int jobs) {
     high_frequency_table();
     std::vector<GridScenario> grid;
-    auto add = [&](std::string name, auto f) {
-        GridScenario g;
-        g.name = std::move(name);
-        f(g);
-        grid.push_back(g);
-    };
+    auto add = [&](std::string name, auto f) { add_scenario(grid, std::move(name), f); };
     add("walk L random, legacy noise, no tissue (today's simulator)", [](GridScenario& g) { g.realistic_sensors = false, g.tissue_scale = 0.0; });
     add("walk L random, legacy noise, tissue", [](GridScenario& g) { g.realistic_sensors = false; });
     add("walk L random, realistic sensors, no tissue", [](GridScenario& g) { g.tissue_scale = 0.0; });
@@ -356,21 +278,32 @@ void run_grid(int cases, int jobs) {
     }
 }
 
+
 }  // namespace
+
+#include "accuracy_methods.hpp"
 
 int main(int argc, char** argv) {
     int cases = 100, jobs = 1;
-    bool grid_only = false;
+    bool grid_only = false, methods_only = false;
+    std::string only;  // --methods: only the scenarios whose name holds this
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--quick") cases = 20;
         else if (a == "--cases" && i + 1 < argc) cases = std::max(1, std::atoi(argv[++i]));
         else if (a == "--jobs" && i + 1 < argc) jobs = std::max(1, std::atoi(argv[++i]));
         else if (a == "--grid-only") grid_only = true;
+        else if (a == "--methods") methods_only = true;
+        else if (a == "--methods-real") methods_only = true, cases = 0;
+        else if (a == "--only" && i + 1 < argc) only = argv[++i];
         else {
-            std::fprintf(stderr, "usage: bench_accuracy [--cases N | --quick] [--jobs N] [--grid-only]\n");
+            std::fprintf(stderr, "usage: bench_accuracy [--cases N | --quick] [--jobs N] [--grid-only] [--methods [--only TEXT] | --methods-real]\n");
             return 2;
         }
+    }
+    if (methods_only) {
+        method_table(cases, jobs, only);
+        return 0;
     }
     if (!grid_only) fixed_cases();
     run_grid(cases, jobs);

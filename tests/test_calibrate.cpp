@@ -8,6 +8,7 @@
 #include "kneeimu/error.hpp"
 #include "shared_data.hpp"
 #include "sim_pipeline.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace kneeimu;
 using namespace kneeimu::test;
@@ -137,8 +138,8 @@ TEST(Calibrate, TooLittleMotionIsRefused) {
 TEST(CalibrationFile, RoundTripAndClearErrors) {
     const SimResult sim = simulate(sim_config(SimMotion::Calibration, 15.0, SimMounting::Random, 8, 8));
     const Calibration cal = calibrate(aligned(sim), {}, {"a.txt", "b.txt"});
-    const auto dir = std::filesystem::temp_directory_path() / ("kneeimu_cal_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(dir);
+    const TempDir tmp("cal");
+    const auto& dir = tmp.dir;
     const std::string path = (dir / "calibration.json").string();
     save_calibration(path, cal);
     const Calibration back = load_calibration(path);
@@ -157,7 +158,6 @@ TEST(CalibrationFile, RoundTripAndClearErrors) {
     }
     std::ofstream(dir / "trunc.json") << R"({"format": "kneeim)";
     EXPECT_THROW(load_calibration((dir / "trunc.json").string()), Error);
-    std::filesystem::remove_all(dir);
 }
 
 }  // namespace
@@ -191,7 +191,7 @@ TEST_P(CalibrationRefusal, IsRefusedWithAReasonAndKeptWithForce) {
     CalibrationOptions o;
     o.force = true;
     const Calibration cal = calibrate(seg, o);
-    EXPECT_EQ(cal.quality.verdict, "poor");
+    EXPECT_EQ(cal.quality.verdict, CalibrationVerdict::Poor);
     ASSERT_FALSE(cal.quality.problems.empty());
 }
 
@@ -207,9 +207,9 @@ TEST(CalibrationRefusal, GoodCalibrationsAreNotRefused) {
     for (std::uint64_t seed = 1; seed <= 8; ++seed) {
         const auto m = seed % 3 == 0 ? SimMounting::Upright : seed % 3 == 1 ? SimMounting::Random : SimMounting::UpsideDown;
         const Calibration cal = calibrate(aligned(simulate(sim_config(SimMotion::Calibration, 15.0, m, seed, seed + 50))));
-        EXPECT_EQ(cal.quality.verdict, "good") << seed;
+        EXPECT_EQ(cal.quality.verdict, CalibrationVerdict::Good) << seed;
         EXPECT_TRUE(cal.quality.problems.empty()) << seed;
-        EXPECT_EQ(cal.quality.axis_method, "hinge") << "a perfect hinge needs no anatomical fallback";
+        EXPECT_EQ(cal.quality.axis_method, AxisMethod::Hinge) << "a perfect hinge needs no anatomical fallback";
     }
 }
 
