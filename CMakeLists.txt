@@ -80,3 +80,6 @@ endif()
 if(KNEEIMU_BUILD_FUZZ)
   add_subdirectory(fuzz)
 endif()
+# The Python module `kneeimu` (python/CMakeLists.txt; KNEEIMU_BUILD_PYTHON, on where pybind11,
+# python3-dev and NumPy are found).
+add_subdirectory(python)

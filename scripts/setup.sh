@@ -6,7 +6,8 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build}"
 
 packages=(cmake g++ make libceres-dev libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev
-          libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libhdf5-dev chromium)
+          libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libhdf5-dev chromium
+          pybind11-dev python3-dev python3-numpy python3-pytest python3-pandas python3-matplotlib python3-venv)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -17,6 +17,6 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"  # libhdf5's own leaks
 jobs=$(( $(nproc) < 2 ? $(nproc) : 2 ))
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKNEEIMU_SANITIZE=address,undefined \
-      -DKNEEIMU_BUILD_BENCH=OFF >/dev/null
+      -DKNEEIMU_BUILD_BENCH=OFF -DKNEEIMU_BUILD_PYTHON=OFF >/dev/null
 cmake --build build-asan -j"$jobs"
 ctest --test-dir build-asan --output-on-failure -j"$jobs"

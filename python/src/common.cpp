@@ -1,0 +1,142 @@
+// Arrays in and out, and the enum names (common.hpp).
+#include "common.hpp"
+
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+
+namespace kneeimu::python {
+
+std::string fspath(py::handle p) { return py::module_::import("os").attr("fspath")(p).cast<std::string>(); }
+
+Array as_n3(py::handle a, const char* name) {
+    Array arr = Array::ensure(a);
+    if (!arr) {
+        PyErr_Clear();
+        throw Error(name, "expected an array of numbers of shape (n, 3)");
+    }
+    if (arr.ndim() != 2 || arr.shape(1) != 3)
+        throw Error(name, fmt::format("expected shape (n, 3), got {} dimension(s){}", arr.ndim(),
+                                      arr.ndim() == 2 ? fmt::format(" ({}, {})", arr.shape(0), arr.shape(1)) : ""));
+    return arr;
+}
+
+Array as_n(py::handle a, const char* name, py::ssize_t n) {
+    Array arr = Array::ensure(a);
+    if (!arr) {
+        PyErr_Clear();
+        throw Error(name, "expected a 1-D array of numbers");
+    }
+    if (arr.ndim() != 1) throw Error(name, fmt::format("expected a 1-D array, got {} dimensions", arr.ndim()));
+    if (n >= 0 && arr.shape(0) != n)
+        throw Error(name, fmt::format("{} values, expected {}", arr.shape(0), n));
+    return arr;
+}
+
+Vec3s to_vec3s(py::handle a, const char* name) {
+    const Array arr = as_n3(a, name);
+    const double* p = arr.data();
+    Vec3s v(static_cast<std::size_t>(arr.shape(0)));
+    for (std::size_t k = 0; k < v.size(); ++k) v[k] = Eigen::Vector3d(p[3 * k], p[3 * k + 1], p[3 * k + 2]);
+    return v;
+}
+
+Eigen::Vector3d to_vec3(py::handle a, const char* name) {
+    // Lists and tuples without creating an array: update() is called per sample.
+    if (PyList_Check(a.ptr()) || PyTuple_Check(a.ptr())) {
+        PyObject* seq = a.ptr();
+        if (PySequence_Fast_GET_SIZE(seq) == 3) {
+            PyObject** items = PySequence_Fast_ITEMS(seq);
+            Eigen::Vector3d v(PyFloat_AsDouble(items[0]), PyFloat_AsDouble(items[1]), PyFloat_AsDouble(items[2]));
+            if (!PyErr_Occurred()) return v;
+            PyErr_Clear();
+        }
+        throw Error(name, "expected three numbers");
+    }
+    const Array arr = as_n(a, name, 3);
+    const double* p = arr.data();
+    return {p[0], p[1], p[2]};
+}
+
+py::array_t<double> from_vec3(const Eigen::Vector3d& v) {
+    py::array_t<double> a(3);
+    for (int i = 0; i < 3; ++i) a.mutable_at(i) = v[i];
+    return a;
+}
+
+std::vector<std::uint8_t> to_flags(py::handle a, std::size_t n, const char* name) {
+    if (a.is_none()) return std::vector<std::uint8_t>(n, 0);
+    const Array arr = as_n(a, name, static_cast<py::ssize_t>(n));
+    std::vector<std::uint8_t> f(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        const double v = arr.data()[k];
+        if (!(v >= 0 && v <= 255 && v == static_cast<double>(static_cast<int>(v))))
+            throw Error(name, fmt::format("value {} at index {} is not a flag byte (0..255)", v, k));
+        f[k] = static_cast<std::uint8_t>(v);
+    }
+    return f;
+}
+
+namespace {
+
+/// The enum value named `s` among `names`, else kneeimu::Error naming `what` and the choices.
+template <class E>
+E from_name(const std::string& s, const std::vector<std::pair<const char*, E>>& names, const char* what) {
+    std::string list;
+    for (const auto& [n, e] : names) {
+        if (s == n) return e;
+        list += (list.empty() ? "" : ", ") + std::string(n);
+    }
+    throw Error(what, fmt::format("'{}' is not allowed: use one of {}", s, list));
+}
+template <class E>
+std::string to_name(E e, const std::vector<std::pair<const char*, E>>& names) {
+    for (const auto& [n, v] : names)
+        if (v == e) return n;
+    return "?";
+}
+
+const std::vector<std::pair<const char*, AxisMethod>> kAxisMethods{
+    {"auto", AxisMethod::Auto}, {"hinge", AxisMethod::Hinge}, {"level", AxisMethod::Level}};
+const std::vector<std::pair<const char*, SwingPolarity>> kPolarities{
+    {"auto", SwingPolarity::Auto}, {"positive", SwingPolarity::Positive}, {"negative", SwingPolarity::Negative}};
+// The words of gait.json's "heel_strike_rule" (the command line spells them with '-').
+const std::vector<std::pair<const char*, HeelStrikeRule>> kHeelStrikeRules{
+    {"zero_crossing", HeelStrikeRule::ZeroCrossing}, {"first_minimum", HeelStrikeRule::FirstMinimum}};
+const std::vector<std::pair<const char*, SimMotion>> kMotions{
+    {"calibration", SimMotion::Calibration}, {"walking", SimMotion::Walking}, {"sit_to_stand", SimMotion::SitToStand},
+    {"static_hold", SimMotion::StaticHold}, {"stairs", SimMotion::Stairs}};
+const std::vector<std::pair<const char*, SimMounting>> kMountings{
+    {"upright", SimMounting::Upright}, {"upside_down", SimMounting::UpsideDown}, {"random", SimMounting::Random}};
+const std::vector<std::pair<const char*, SimSide>> kSides{{"left", SimSide::Left}, {"right", SimSide::Right}};
+
+}  // namespace
+
+AxisMethod axis_method_from(const std::string& s) { return from_name(s, kAxisMethods, "method"); }
+std::string axis_method_name(AxisMethod m) { return to_name(m, kAxisMethods); }
+SwingPolarity polarity_from(const std::string& s) { return from_name(s, kPolarities, "polarity"); }
+std::string polarity_name(SwingPolarity p) { return to_name(p, kPolarities); }
+HeelStrikeRule heel_strike_rule_from(const std::string& s) {
+    return from_name(s, kHeelStrikeRules, "heel_strike_rule");
+}
+std::string heel_strike_rule_name(HeelStrikeRule r) { return to_name(r, kHeelStrikeRules); }
+SimMotion motion_from(const std::string& s) { return from_name(s, kMotions, "motion"); }
+std::string motion_name(SimMotion m) { return to_name(m, kMotions); }
+SimMounting mounting_from(const std::string& s) { return from_name(s, kMountings, "mounting"); }
+std::string mounting_name(SimMounting m) { return to_name(m, kMountings); }
+SimSide side_from(const std::string& s) { return from_name(s, kSides, "side"); }
+
+ImuFormat format_from(const std::string& s) {
+    std::vector<std::pair<const char*, ImuFormat>> names;
+    for (ImuFormat f : {ImuFormat::xsens_text, ImuFormat::xsens_mtb, ImuFormat::movella_dot_csv, ImuFormat::apdm_csv,
+                        ImuFormat::apdm_h5, ImuFormat::generic_csv})
+        names.emplace_back(format_name(f), f);
+    return from_name(s, names, "format");
+}
+
+std::string verdict_name(const CalibrationQuality& q) { return q.verdict; }
+std::string quality_axis_method_name(const CalibrationQuality& q) { return q.axis_method; }
+
+}  // namespace kneeimu::python
