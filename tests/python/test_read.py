@@ -91,16 +91,16 @@ def test_align_refuses_one_sensor_twice():
 
 def _cli_info(path):
     _, out, _ = run_cli("info", "--json", path)
-    doc = json.loads(out)
-    return doc[0] if isinstance(doc, list) else doc
+    return json.loads(out)["files"][0]
 
 
 @pytest.mark.parametrize("rel", [
     "data/neura-walk-left/S02-Trial-Walk-1-000_00B40C45.txt",
-    "data/xsens-formats/MT2022_ACC_GYRO_ROT_MAT_SEMICOLON_00B42D4B.txt",
-    "data/xsens-formats/MT2022_ACC_GYRO_ROT_ALL_TAB_NAN_00B42D4B.txt",
+    "data/xsens-formats/MT46_01-000_00B42D4D.txt",
+    "data/xsens-formats/trial031/MT_012005D6_031-000_00B421AF.txt",
     "data/xsens-formats/trial031/MT_012005D6_031.mtb",
     "data/apdm/apdm_format7.csv",
+    "data/apdm/imuData01.csv",
 ])
 def test_every_shared_format_reads_as_the_command_line_sees_it(cli, rel):
     path = shared(rel)
@@ -108,8 +108,12 @@ def test_every_shared_format_reads_as_the_command_line_sees_it(cli, rel):
     mine = kneeimu.info(path)
     assert mine["format"] == ref["format"]
     assert [d["device_id"] for d in mine["devices"]] == [d["device_id"] for d in ref["devices"]]
-    recs = kneeimu.read_all(path)
     readable = [d for d in ref["devices"] if d["readable"]]
+    if not readable:  # an Awinda snapshot .mtb: reported, not converted
+        with pytest.raises(kneeimu.Error, match="export text"):
+            kneeimu.read_all(path)
+        return
+    recs = kneeimu.read_all(path)
     assert len(recs) == len(readable)
     for rec, d in zip(recs, readable):
         assert len(rec) == d["samples"]
@@ -120,12 +124,20 @@ def test_every_shared_format_reads_as_the_command_line_sees_it(cli, rel):
     np.testing.assert_array_equal(one.gyr_rad_s, recs[-1].gyr_rad_s)
 
 
-def test_multi_device_file_needs_a_device():
-    path = shared("data/xsens-formats/trial031/MT_012005D6_031.mtb")
-    if len(kneeimu.read_all(path)) < 2:
-        pytest.skip("single device")
-    with pytest.raises(kneeimu.Error, match="device"):
+def test_a_file_without_rate_needs_rate_hz():
+    path = shared("data/xsens-formats/MT2022_ACC_GYRO_ROT_ALL_TAB_NAN_00B42D4B.txt")
+    with pytest.raises(kneeimu.Error, match="rate"):
         kneeimu.read(path)
+    rec = kneeimu.read(path, rate_hz=100.0)
+    assert rec.rate_hz == 100.0 and np.isnan(rec.acc_m_s2).any()  # its NaN fields stay NaN
+
+
+def test_multi_device_file_needs_a_device():
+    path = shared("data/apdm/apdm_format7.csv")
+    assert len(kneeimu.read_all(path)) >= 2
+    with pytest.raises(kneeimu.Error, match="5718"):
+        kneeimu.read(path)  # the error lists the devices found
+    assert kneeimu.read(path, device="Lumbar").device_id == "5718"
 
 
 def test_real_walk_aligns():
