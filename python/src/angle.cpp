@@ -35,11 +35,16 @@ py::array sample_deg(const Angles& a, const double KneeAngleSample::*field) {
     return out;
 }
 
+// estimate_angles(seg, est, out) written straight into the result (no second copy of a long trial).
 void append_segment_angles(Angles& out, const AlignedSegment& seg, KneeAngleEstimator& est) {
-    std::vector<KneeAngleSample> part;
-    estimate_angles(seg, est, part);
-    out.samples.insert(out.samples.end(), part.begin(), part.end());
-    for (std::size_t k = 0; k < seg.size(); ++k) out.time_s.push_back(seg.time_s(k));
+    const std::size_t n0 = out.samples.size();
+    out.samples.resize(n0 + seg.size());
+    out.time_s.resize(n0 + seg.size());
+    for (std::size_t k = 0; k < seg.size(); ++k) {
+        out.samples[n0 + k] = est.update(seg.thigh_acc_m_s2[k], seg.thigh_gyr_rad_s[k], seg.shank_acc_m_s2[k],
+                                         seg.shank_gyr_rad_s[k], seg.flags[k]);
+        out.time_s[n0 + k] = seg.time_s(k);
+    }
 }
 
 // The batch call on arrays: the buffers are read in place, sample by sample, as from a segment.
