@@ -16,14 +16,18 @@ import kneeimu
 from kneeimu import _kneeimu
 
 
-def best_of(repeats, f):
-    """Smallest wall time of `repeats` calls of f [s]."""
-    times = []
+def best_of(repeats, fs):
+    """Smallest wall time of `repeats` calls of each f in `fs` [s], the calls interleaved (the
+    machine's load changes over a run). The result is freed after the clock stops, as the C++
+    timing leaves its vector's destruction out."""
+    best = [float("inf")] * len(fs)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for i, f in enumerate(fs):
+            t0 = time.perf_counter()
+            result = f()
+            best[i] = min(best[i], time.perf_counter() - t0)
+            del result
+    return best
 
 
 def per_call_ns(calls, block=1000):
@@ -53,12 +57,16 @@ def main():
     params = kneeimu.KneeAngleParams()
     arrays = (seg.thigh_acc_m_s2, seg.thigh_gyr_rad_s, seg.shank_acc_m_s2, seg.shank_gyr_rad_s)
 
-    cpp = min(_kneeimu._time_cpp_batch(seg, cal, params) for _ in range(args.repeats))
-    t_angles = best_of(args.repeats, lambda: kneeimu.angles(cal, seg))
     est = kneeimu.KneeAngleEstimator(cal, seg.rate_hz)
-    t_seg = best_of(args.repeats, lambda: est.estimate(seg))
-    t_arr = best_of(args.repeats, lambda: est.estimate(*arrays, seg.flags))
-    t_deg = best_of(args.repeats, lambda: kneeimu.angles(cal, seg).knee_flexion_deg)
+    cpp_times = []
+    t_angles, t_seg, t_arr, t_deg = best_of(args.repeats, [
+        lambda: cpp_times.append(_kneeimu._time_cpp_batch(seg, cal, params)),
+        lambda: kneeimu.angles(cal, seg),
+        lambda: est.estimate(seg),
+        lambda: est.estimate(*arrays, seg.flags),
+        lambda: kneeimu.angles(cal, seg).knee_flexion_deg,
+    ])[1:]
+    cpp = min(cpp_times)
 
     m = min(n, 200_000)
     est.reset()

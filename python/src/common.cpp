@@ -1,6 +1,7 @@
 // Arrays in and out, and the enum names (common.hpp).
 #include "common.hpp"
 
+#include <cstring>
 #include <utility>
 
 #include <fmt/format.h>
@@ -54,6 +55,17 @@ Eigen::Vector3d to_vec3(py::handle a, const char* name) {
             PyErr_Clear();
         }
         throw Error(name, "expected three numbers");
+    }
+    // A float64 array of three: read in place (no new array object per call).
+    if (py::detail::npy_api::get().PyArray_Check_(a.ptr())) {
+        const auto* arr = py::detail::array_proxy(a.ptr());
+        const auto* d = py::detail::array_descriptor_proxy(arr->descr);
+        if (arr->nd == 1 && arr->dimensions[0] == 3 && d->type_num == py::detail::npy_api::NPY_DOUBLE_ &&
+            d->byteorder != '>') {
+            Eigen::Vector3d v;
+            for (int i = 0; i < 3; ++i) std::memcpy(&v[i], arr->data + i * arr->strides[0], sizeof(double));
+            return v;
+        }
     }
     const Array arr = as_n(a, name, 3);
     const double* p = arr.data();

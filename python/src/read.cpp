@@ -16,32 +16,18 @@ namespace {
 
 ReadOptions read_options(double rate_hz, const std::string& device, const std::string& columns,
                          const std::string& gyr_unit, const std::string& acc_unit, const std::string& time_unit) {
-    ReadOptions o;
-    o.rate_hz = rate_hz;
-    o.device = device;
-    o.columns = columns;
-    o.gyr_unit = gyr_unit;
-    o.acc_unit = acc_unit;
-    o.time_unit = time_unit;
-    return o;
+    return {.rate_hz = rate_hz, .device = device, .columns = columns, .gyr_unit = gyr_unit, .acc_unit = acc_unit,
+            .time_unit = time_unit};
 }
 
+// One device of `kneeimu info --json` (the command line's own writer is in apps/).
 py::dict device_dict(const DeviceSummary& d) {
-    py::dict r;
-    r["device_id"] = d.device_id;
-    r["label"] = d.label;
-    r["rate_hz"] = d.rate_hz;
-    r["rate_origin"] = d.rate_origin;
-    r["channels"] = d.channels;
-    r["samples"] = d.samples;
-    r["duration_s"] = d.duration_s;
-    r["first_counter"] = d.first_counter;
-    r["last_counter"] = d.last_counter;
-    r["lost_packets"] = d.lost_packets;
-    r["bad_values"] = d.bad_values;
-    r["readable"] = d.readable;
-    r["note"] = d.note;
-    return r;
+    using namespace pybind11::literals;
+    return py::dict("device_id"_a = d.device_id, "label"_a = d.label, "rate_hz"_a = d.rate_hz,
+                    "rate_origin"_a = d.rate_origin, "channels"_a = d.channels, "samples"_a = d.samples,
+                    "duration_s"_a = d.duration_s, "first_counter"_a = d.first_counter, "last_counter"_a = d.last_counter,
+                    "lost_packets"_a = d.lost_packets, "bad_values"_a = d.bad_values, "readable"_a = d.readable,
+                    "note"_a = d.note);
 }
 
 // A recording made in Python: copies the arrays into the library's layout.
@@ -171,15 +157,11 @@ void init_read(py::module_& m) {
               return out;
           });
     m.def("_info", [](const std::string& path) {
+        using namespace pybind11::literals;
         const FileSummary s = probe_imu(path);
-        py::dict r;
-        r["path"] = s.path;
-        r["format"] = format_name(s.format);
-        r["notes"] = s.notes;
         py::list devices;
         for (const auto& d : s.devices) devices.append(device_dict(d));
-        r["devices"] = devices;
-        return r;
+        return py::dict("path"_a = s.path, "format"_a = format_name(s.format), "notes"_a = s.notes, "devices"_a = devices);
     });
     m.def("_align", [](const ImuRecording& thigh, const ImuRecording& shank, double max_gap_s, bool split) {
         AlignOptions o;
