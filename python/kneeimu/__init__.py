@@ -33,6 +33,7 @@ from ._kneeimu import (  # noqa: F401  (the public classes)
 )
 
 __version__ = "0.1.0"
+Error.__module__ = "kneeimu"  # shown as kneeimu.Error in tracebacks
 
 # Per-sample flags (bit mask), as in angles.csv and the C++ SampleFlag.
 FLAG_LOST_PACKET = 1  #: a lost packet of either sensor was bridged by interpolation

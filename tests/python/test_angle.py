@@ -67,6 +67,14 @@ def test_live_estimator_equals_the_batch_call():
     est.reset()
     first = est.update(list(ta[0]), tuple(tg[0]), list(sa[0]), list(sg[0]))
     assert first.fused_rad == batch.fused_rad[0]
+    est.reset()  # strided and float32 rows: read in place / converted, the same numbers
+    strided = np.asfortranarray(ta)[0]
+    assert strided.strides[0] > 8
+    again = est.update(strided, tg[0], sa[0], sg[0])
+    assert again.fused_rad == batch.fused_rad[0]
+    est.reset()
+    f32 = est.update(ta[0].astype(np.float32), tg[0], sa[0], sg[0])
+    assert abs(f32.fused_rad - batch.fused_rad[0]) < 1e-5
     est.reset()
     from_arrays = est.estimate(ta, tg, sa, sg, fl, t0_s=seg.t0_s)
     est.reset()
