@@ -165,3 +165,14 @@ def test_no_memory_growth_over_a_million_updates():
     grown = _rss_kib() - before
     assert est.state.samples == 1_100_000
     assert grown < 1024, f"RSS grew {grown} KiB over 10^6 update() calls"  # a leak of 8 bytes/call is 7.8 MiB
+
+
+def test_real_walk_live_estimator_equals_the_batch_call(real_trial):
+    d, thigh, shank = real_trial
+    cal = kneeimu.Calibration.load(d / "calibration.json")
+    seg = kneeimu.align(kneeimu.read(str(thigh)), kneeimu.read(str(shank)))[0]
+    batch = kneeimu.angles(cal, seg)
+    est = kneeimu.KneeAngleEstimator(cal, seg.rate_hz)
+    ta, tg, sa, sg, fl = seg.thigh_acc_m_s2, seg.thigh_gyr_rad_s, seg.shank_acc_m_s2, seg.shank_gyr_rad_s, seg.flags
+    live = np.array([est.update(ta[k], tg[k], sa[k], sg[k], int(fl[k])).fused_rad for k in range(len(seg))])
+    np.testing.assert_array_equal(live, batch.fused_rad)
