@@ -105,9 +105,7 @@ def _cli_info(path):
 def test_every_shared_format_reads_as_the_command_line_sees_it(cli, rel):
     path = shared(rel)
     ref = _cli_info(path)
-    mine = kneeimu.info(path)
-    assert mine["format"] == ref["format"]
-    assert [d["device_id"] for d in mine["devices"]] == [d["device_id"] for d in ref["devices"]]
+    assert kneeimu.info(path) == ref  # every field of `kneeimu info --json`
     readable = [d for d in ref["devices"] if d["readable"]]
     if not readable:  # an Awinda snapshot .mtb: reported, not converted
         with pytest.raises(kneeimu.Error, match="export text"):
