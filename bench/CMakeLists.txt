@@ -28,4 +28,8 @@ target_compile_definitions(bench_calibration PRIVATE KNEEIMU_SHARED_DIR="${KNEEI
 # (tests/gait_signal.hpp) and through the IMU simulator; time of a continuous 1/4/24-hour walk.
 add_executable(bench_gait bench_gait.cpp)
 target_include_directories(bench_gait PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+# The simulated cases the tests use too (tests/support/sim_cases.hpp).
+foreach(b bench_speed bench_stream bench_calibration bench_accuracy)
+  target_include_directories(${b} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+endforeach()
 target_link_libraries(bench_gait PRIVATE kneeimu::kneeimu kneeimu::simulate fmt::fmt)

@@ -20,6 +20,7 @@
 #include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
 #include "kneeimu/units.hpp"
+#include "support/sim_cases.hpp"
 
 using namespace kneeimu;
 
@@ -41,13 +42,7 @@ double pct(std::vector<double> v, double p) {
     return v[static_cast<std::size_t>(std::lround(p * static_cast<double>(v.size() - 1)))];
 }
 
-AlignedSegment swapped(const AlignedSegment& s) {
-    AlignedSegment w = s;
-    std::swap(w.thigh_acc_m_s2, w.shank_acc_m_s2);
-    std::swap(w.thigh_gyr_rad_s, w.shank_gyr_rad_s);
-    std::swap(w.thigh_sensor, w.shank_sensor);
-    return w;
-}
+using test::swapped;
 
 Row run(const std::string& cls, bool bad, const AlignedSegment& seg, CalibrationOptions opt, const SimTruth* truth,
         bool swap_roles = false) {

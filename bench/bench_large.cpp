@@ -11,7 +11,7 @@
 //   2. kneeimu::run_angle (the pipeline's trial run: Xsens text readers -> AlignStream ->
 //      KneeAngleEstimator -> angles.csv, chunk by chunk): bounded memory, whatever the length
 //      (the figure to read: peak RSS after this stage);
-//   3. kneeimu::run_gait: read_angles_csv + analyse_gait + gait.json (in memory: grows with the
+//   3. kneeimu::run_gait: load_gait_inputs + analyse_gait + gait.json (in memory: grows with the
 //      recording).
 // With --in-memory, afterwards also the whole-recording path (read_imu both -> align ->
 // estimate_angles), to compare. After each stage: wall time and peak resident set size

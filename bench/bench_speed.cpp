@@ -14,22 +14,16 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/read.hpp"
-#include "kneeimu/report.hpp"
+#include "kneeimu/angles_csv.hpp"
 #include "kneeimu/simulate.hpp"
+#include "support/sim_cases.hpp"
 
 using namespace kneeimu;
 namespace fs = std::filesystem;
 
 namespace {
 
-SimResult sim(SimMotion m, double s) {
-    SimConfig c;
-    c.motion = m;
-    c.duration_s = s;
-    c.mounting = SimMounting::Random;
-    c.mounting_seed = 3;
-    return simulate(c);
-}
+SimResult sim(SimMotion m, double s) { return simulate(test::sim_config(m, s, SimMounting::Random, 3, 1)); }
 
 const AlignedSegment& segment(SimMotion m, double s) {
     static std::map<std::pair<int, double>, AlignedSegment> cache;

@@ -21,20 +21,14 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/simulate.hpp"
+#include "support/sim_cases.hpp"
 #include "kneeimu/stream.hpp"
 
 using namespace kneeimu;
 
 namespace {
 
-SimResult sim(SimMotion m, double s) {
-    SimConfig c;
-    c.motion = m;
-    c.duration_s = s;
-    c.mounting = SimMounting::Random;
-    c.mounting_seed = 3;
-    return simulate(c);
-}
+SimResult sim(SimMotion m, double s) { return simulate(test::sim_config(m, s, SimMounting::Random, 3, 1)); }
 
 const Calibration& calibration() {
     static const Calibration cal = [] {

@@ -8,35 +8,11 @@
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/simulate.hpp"
 #include "kneeimu/units.hpp"
+#include "support/sim_cases.hpp"
 
 namespace kneeimu::test {
 
 constexpr double kDeg = kneeimu::kDegPerRad;
-
-inline SimConfig sim_config(SimMotion motion, double duration_s, SimMounting mounting, std::uint64_t mounting_seed,
-                            std::uint64_t noise_seed) {
-    SimConfig c;
-    c.motion = motion;
-    c.duration_s = duration_s;
-    c.mounting = mounting;
-    c.mounting_seed = mounting_seed;
-    c.noise_seed = noise_seed;
-    return c;
-}
-
-/// As sim_config, with SimConfig::realistic()'s sensors, soft tissue, jitter and variability.
-inline SimConfig realistic_sim_config(SimMotion motion, double duration_s, SimMounting mounting,
-                                      std::uint64_t mounting_seed, std::uint64_t noise_seed,
-                                      SimSide side = SimSide::Left) {
-    SimConfig c = SimConfig::realistic();
-    c.motion = motion;
-    c.duration_s = duration_s;
-    c.mounting = mounting;
-    c.mounting_seed = mounting_seed;
-    c.noise_seed = noise_seed;
-    c.side = side;
-    return c;
-}
 
 inline AlignedSegment aligned(const SimResult& sim) {
     auto segs = align(sim.thigh, sim.shank);

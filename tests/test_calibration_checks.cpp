@@ -20,13 +20,7 @@ using namespace kneeimu::test;
 
 namespace {
 
-AlignedSegment swapped(const AlignedSegment& s) {
-    AlignedSegment w = s;
-    std::swap(w.thigh_acc_m_s2, w.shank_acc_m_s2);
-    std::swap(w.thigh_gyr_rad_s, w.shank_gyr_rad_s);
-    std::swap(w.thigh_sensor, w.shank_sensor);
-    return w;
-}
+using kneeimu::test::swapped;
 
 // The refusal message of calibrate(seg, opt), or "" when it is accepted.
 std::string refusal(const AlignedSegment& seg, CalibrationOptions opt = {}) {
@@ -266,7 +260,7 @@ TEST(FifoInputs, CalibrationAnglesAndGaitFifosWithoutAWriterAreErrors) {
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     const auto t0 = std::chrono::steady_clock::now();
     EXPECT_THROW((void)load_calibration(fifo), Error);
-    EXPECT_THROW((void)read_angles_csv(fifo), Error);
+    EXPECT_THROW((void)load_gait_inputs(fifo), Error);
     EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(30));
 }
 

@@ -405,7 +405,7 @@ protected:
     std::string error_of(const std::string& text) {
         const std::string p = write("a.csv", text);
         try {
-            read_angles_csv(p);
+            load_gait_inputs(p);
         } catch (const Error& e) {
             return e.what();
         }
@@ -432,14 +432,14 @@ TEST_F(AnglesFile, MalformedFilesNameFileLineAndReason) {
     EXPECT_NE(e.find("0 data rows"), std::string::npos) << e;
 }
 
-// What write_angles_csv writes, read_angles_csv reads back (4 decimals), split at segment gaps.
+// What write_angles_csv writes, load_gait_inputs reads back (4 decimals), split at segment gaps.
 TEST_F(AnglesFile, RoundTripAndSplitAtGaps) {
     const Trial t = run_trial(sim_config(SimMotion::Walking, 12.0, SimMounting::Upright, 1, 3), calibration_for(SimMounting::Upright, 1));
     AlignedSegment later = t.seg;
     later.t0_s = t.seg.time_s(t.seg.size() - 1) + 2.0;
     const std::string p = (dir / "angles.csv").string();
     write_angles_csv(p, {{&t.seg, t.angles}, {&later, t.angles}});
-    const auto tracks = read_angles_csv(p);
+    const auto tracks = load_gait_inputs(p);
     ASSERT_EQ(tracks.size(), 2u);
     ASSERT_EQ(tracks[0].size(), t.in.size());
     EXPECT_NEAR(tracks[0].rate_hz, 100.0, 0.01);

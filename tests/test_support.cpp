@@ -24,6 +24,14 @@ TEST(Support, RunnerFeedsStdinAndReportsSignals) {
     EXPECT_EQ(run_shell("kill -TERM $$").status, 128 + SIGTERM);
 }
 
+TEST(Support, RunnerNeverDeadlocksOnAProgramThatEchoesItsStdin) {
+    // cat fills its stdout pipe while we still write its stdin: the runner must read meanwhile.
+    std::string big(8 << 20, 'y');
+    const auto r = run_shell("cat", {.stdin_data = big, .timeout_s = 60.0});
+    EXPECT_EQ(r.status, 0);
+    EXPECT_EQ(r.out.size(), big.size());
+}
+
 TEST(Support, RunnerKillsAHungCommandAtItsTimeout) {
     const auto r = run_shell("sleep 30 & wait", {.timeout_s = 0.3});
     EXPECT_EQ(r.status, CommandResult::kTimedOut);

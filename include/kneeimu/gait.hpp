@@ -234,8 +234,6 @@ std::vector<GaitInput> gait_inputs(AnglesCsv&& csv);
 inline std::vector<GaitInput> load_gait_inputs(const std::string& path) {
     return gait_inputs(load_angles_csv(path, {.shank_rate = true}));
 }
-/// Old name of load_gait_inputs.
-inline std::vector<GaitInput> read_angles_csv(const std::string& path) { return load_gait_inputs(path); }
 
 /// The polarity the data shows: the sign of the largest excursion of the smoothed shank rate.
 SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& params = {});

@@ -21,7 +21,7 @@
 #include "kneeimu/html_report.hpp"
 #include "kneeimu/mot.hpp"
 #include "kneeimu/read.hpp"
-#include "kneeimu/report.hpp"
+#include "kneeimu/angles_csv.hpp"
 
 namespace kneeimu {
 

@@ -93,62 +93,56 @@ std::vector<std::uint8_t> to_flags(py::handle a, std::size_t n, const char* name
 
 namespace {
 
-/// The enum value named `s` among `names`, else kneeimu::Error naming `what` and the choices.
+/// The enum value among `values` whose library name (to_string) is `s`, else kneeimu::Error naming
+/// `what` and the choices. The words are the library's: no list of names is kept here.
 template <class E>
-E from_name(const std::string& s, const std::vector<std::pair<const char*, E>>& names, const char* what) {
+E from_name(const std::string& s, std::initializer_list<E> values, const char* what) {
     std::string list;
-    for (const auto& [n, e] : names) {
-        if (s == n) return e;
-        list += (list.empty() ? "" : ", ") + std::string(n);
+    for (const E e : values) {
+        const std::string name(to_string(e));
+        if (s == name) return e;
+        list += (list.empty() ? "" : ", ") + name;
     }
     throw Error(what, fmt::format("'{}' is not allowed: use one of {}", s, list));
 }
-template <class E>
-std::string to_name(E e, const std::vector<std::pair<const char*, E>>& names) {
-    for (const auto& [n, v] : names)
-        if (v == e) return n;
-    return "?";
-}
-
-const std::vector<std::pair<const char*, AxisMethod>> kAxisMethods{
-    {"auto", AxisMethod::Auto}, {"hinge", AxisMethod::Hinge}, {"level", AxisMethod::Level}};
-const std::vector<std::pair<const char*, SwingPolarity>> kPolarities{
-    {"auto", SwingPolarity::Auto}, {"positive", SwingPolarity::Positive}, {"negative", SwingPolarity::Negative}};
-// The words of gait.json's "heel_strike_rule" (the command line spells them with '-').
-const std::vector<std::pair<const char*, HeelStrikeRule>> kHeelStrikeRules{
-    {"zero_crossing", HeelStrikeRule::ZeroCrossing}, {"first_minimum", HeelStrikeRule::FirstMinimum}};
-const std::vector<std::pair<const char*, SimMotion>> kMotions{
-    {"calibration", SimMotion::Calibration}, {"walking", SimMotion::Walking}, {"sit_to_stand", SimMotion::SitToStand},
-    {"static_hold", SimMotion::StaticHold}, {"stairs", SimMotion::Stairs}};
-const std::vector<std::pair<const char*, SimMounting>> kMountings{
-    {"upright", SimMounting::Upright}, {"upside_down", SimMounting::UpsideDown}, {"random", SimMounting::Random}};
-const std::vector<std::pair<const char*, SimSide>> kSides{{"left", SimSide::Left}, {"right", SimSide::Right}};
 
 }  // namespace
 
-AxisMethod axis_method_from(const std::string& s) { return from_name(s, kAxisMethods, "method"); }
-std::string axis_method_name(AxisMethod m) { return to_name(m, kAxisMethods); }
-SwingPolarity polarity_from(const std::string& s) { return from_name(s, kPolarities, "polarity"); }
-std::string polarity_name(SwingPolarity p) { return to_name(p, kPolarities); }
-HeelStrikeRule heel_strike_rule_from(const std::string& s) {
-    return from_name(s, kHeelStrikeRules, "heel_strike_rule");
+AxisMethod axis_method_from(const std::string& s) {
+    return from_name(s, {AxisMethod::Auto, AxisMethod::Hinge, AxisMethod::Level, AxisMethod::Olsson, AxisMethod::Pca},
+                     "method");
 }
-std::string heel_strike_rule_name(HeelStrikeRule r) { return to_name(r, kHeelStrikeRules); }
-SimMotion motion_from(const std::string& s) { return from_name(s, kMotions, "motion"); }
-std::string motion_name(SimMotion m) { return to_name(m, kMotions); }
-SimMounting mounting_from(const std::string& s) { return from_name(s, kMountings, "mounting"); }
-std::string mounting_name(SimMounting m) { return to_name(m, kMountings); }
-SimSide side_from(const std::string& s) { return from_name(s, kSides, "side"); }
+std::string axis_method_name(AxisMethod m) { return std::string(to_string(m)); }
+SwingPolarity polarity_from(const std::string& s) {
+    return from_name(s, {SwingPolarity::Auto, SwingPolarity::Positive, SwingPolarity::Negative}, "polarity");
+}
+std::string polarity_name(SwingPolarity p) { return to_string(p); }
+HeelStrikeRule heel_strike_rule_from(const std::string& s) {
+    return from_name(s, {HeelStrikeRule::ZeroCrossing, HeelStrikeRule::FirstMinimum}, "heel_strike_rule");
+}
+std::string heel_strike_rule_name(HeelStrikeRule r) { return to_string(r); }
+SimMotion motion_from(const std::string& s) {
+    return from_name(s, {SimMotion::Calibration, SimMotion::Walking, SimMotion::SitToStand, SimMotion::StaticHold,
+                         SimMotion::Stairs}, "motion");
+}
+std::string motion_name(SimMotion m) { return to_string(m); }
+SimMounting mounting_from(const std::string& s) {
+    return from_name(s, {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random}, "mounting");
+}
+std::string mounting_name(SimMounting m) { return to_string(m); }
+SimSide side_from(const std::string& s) { return from_name(s, {SimSide::Left, SimSide::Right}, "side"); }
 
 ImuFormat format_from(const std::string& s) {
-    std::vector<std::pair<const char*, ImuFormat>> names;
+    std::string list;
     for (ImuFormat f : {ImuFormat::xsens_text, ImuFormat::xsens_mtb, ImuFormat::movella_dot_csv, ImuFormat::apdm_csv,
-                        ImuFormat::apdm_h5, ImuFormat::generic_csv})
-        names.emplace_back(format_name(f), f);
-    return from_name(s, names, "format");
+                        ImuFormat::apdm_h5, ImuFormat::generic_csv}) {
+        if (s == format_name(f)) return f;
+        list += (list.empty() ? "" : ", ") + std::string(format_name(f));
+    }
+    throw Error("format", fmt::format("'{}' is not allowed: use one of {}", s, list));
 }
 
-std::string verdict_name(const CalibrationQuality& q) { return q.verdict; }
-std::string quality_axis_method_name(const CalibrationQuality& q) { return q.axis_method; }
+std::string verdict_name(const CalibrationQuality& q) { return std::string(to_string(q.verdict)); }
+std::string quality_axis_method_name(const CalibrationQuality& q) { return std::string(to_string(q.axis_method)); }
 
 }  // namespace kneeimu::python

@@ -18,42 +18,28 @@
 namespace kneeimu::python {
 namespace {
 
-/// One leg's columns, checked as read_angles_csv checks angles.csv, split into tracks where the
-/// time jumps by more than 1.5 sample periods (one per aligned segment), as read_angles_csv does.
-/// Library change wanted: read_angles_csv's split as a function of its own, called here.
+/// One leg's columns, checked as load_angles_csv checks angles.csv (finite, increasing time), then split
+/// into tracks (one per aligned segment) by the gait stage's own gait_inputs, as for the file.
 std::vector<GaitInput> gait_tracks(py::handle time_s, py::handle flexion_deg, py::handle rate_deg_s, py::handle flags) {
     const Array t = as_n(time_s, "time_s");
     const auto n = static_cast<std::size_t>(t.shape(0));
     const Array fl = as_n(flexion_deg, "knee_flexion_deg", t.shape(0));
     const Array rt = as_n(rate_deg_s, "shank_rate_deg_s", t.shape(0));
-    const std::vector<std::uint8_t> f = to_flags(flags, n, "flags");
+    AnglesCsv csv;
+    csv.path = "time_s";
+    csv.flags = to_flags(flags, n, "flags");
+    csv.has_flags = true;
     if (n < 2) throw Error("time_s", fmt::format("{} samples; at least 2 needed", n));
-    std::vector<double> dt;
     for (std::size_t k = 0; k < n; ++k) {
         for (const auto& [a, name] : {std::pair{&t, "time_s"}, std::pair{&fl, "knee_flexion_deg"}, std::pair{&rt, "shank_rate_deg_s"}})
             if (!std::isfinite(a->data()[k])) throw Error(name, fmt::format("value {} at index {} is not finite", a->data()[k], k));
         if (k > 0 && !(t.data()[k] > t.data()[k - 1]))
             throw Error("time_s", fmt::format("{} at index {} does not increase (previous {})", t.data()[k], k, t.data()[k - 1]));
-        if (k > 0) dt.push_back(t.data()[k] - t.data()[k - 1]);
     }
-    std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
-    const double period = dt[dt.size() / 2];
-    std::vector<GaitInput> tracks;
-    std::size_t a = 0;
-    for (std::size_t k = 1; k <= n; ++k) {
-        if (k < n && t.data()[k] - t.data()[k - 1] <= 1.5 * period) continue;
-        GaitInput in;
-        in.rate_hz = 1.0 / period;
-        for (std::size_t i = a; i < k; ++i) {
-            in.time_s.push_back(t.data()[i]);
-            in.knee_flexion_rad.push_back(fl.data()[i] * kRadPerDeg);
-            in.shank_rate_rad_s.push_back(rt.data()[i] * kRadPerDeg);
-            in.flags.push_back(f[i]);
-        }
-        if (in.size() >= 2) tracks.push_back(std::move(in));
-        a = k;
-    }
-    return tracks;
+    csv.time_s.assign(t.data(), t.data() + n);
+    csv.knee_flexion_deg.assign(fl.data(), fl.data() + n);
+    csv.shank_rate_deg_s.assign(rt.data(), rt.data() + n);
+    return gait_inputs(std::move(csv));
 }
 
 GaitSide analyse(py::handle t, py::handle fl, py::handle rt, py::handle flags, const std::string& source,

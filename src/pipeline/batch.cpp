@@ -274,7 +274,7 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         });
         detail::fill_recording(row, angles.stats());
         ctx.stop_point();
-        GaitSide side = analyse_gait(read_angles_csv(angles_tmp), s.gait, s.sts);
+        GaitSide side = analyse_gait(load_gait_inputs(angles_tmp), s.gait, s.sts);
         side.source = "angles.csv";  // beside gait.json: the folder can be moved or copied
         const auto gait_json = gait_json_output(out("gait.json"), side, nullptr, s.gait);
         staged.stage(gait_json.path, gait_json.write);

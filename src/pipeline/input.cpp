@@ -3,7 +3,6 @@
 #include <cctype>
 #include <filesystem>
 #include <map>
-#include <regex>
 #include <string>
 #include <vector>
 
@@ -12,6 +11,7 @@
 #include "kneeimu/error.hpp"
 #include "kneeimu/output_files.hpp"
 #include "kneeimu/pipeline.hpp"
+#include "kneeimu/read.hpp"
 
 namespace fs = std::filesystem;
 
@@ -41,12 +41,11 @@ std::map<std::string, std::vector<std::string>> recording_files(const std::strin
     const std::string stem = p.filename().string();
     std::map<std::string, std::vector<std::string>> by_id;
     std::error_code ec;
-    const std::regex id_re(R"re(.*_([0-9A-Fa-f]{8})\.txt$)re");
     for (const auto& e : fs::directory_iterator(dir, ec)) {
         const std::string name = e.path().filename().string();
         if (name.compare(0, stem.size(), stem) != 0) continue;
-        std::smatch m;
-        if (std::regex_match(name, m, id_re)) by_id[upper(m[1])].push_back(e.path().string());
+        const std::string id = device_id_from_file_name(name);  // the read stage's one rule
+        if (!id.empty()) by_id[upper(id)].push_back(e.path().string());
     }
     if (ec) throw Error(dir.string(), "cannot list the directory of --recording: " + ec.message());
     return by_id;

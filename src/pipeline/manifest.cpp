@@ -12,6 +12,7 @@
 #include "kneeimu/error.hpp"
 #include "kneeimu/pipeline.hpp"
 #include "pipeline/batch_internal.hpp"
+#include "util/text.hpp"
 
 namespace fs = std::filesystem;
 
@@ -45,16 +46,6 @@ std::string resolve(const fs::path& dir, const std::string& p) {
     if (p.empty()) return {};
     const fs::path x(p);
     return (x.is_absolute() ? x : dir / x).lexically_normal().string();
-}
-
-std::string csv_field(const std::string& s) {
-    if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-    std::string q = "\"";
-    for (char c : s) {
-        if (c == '"') q += '"';
-        q += c;
-    }
-    return q + '"';
 }
 
 }  // namespace

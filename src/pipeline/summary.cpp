@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "kneeimu/gait_parameters.hpp"
 #include "pipeline/batch_internal.hpp"
 
 namespace kneeimu::detail {
@@ -33,8 +34,8 @@ const char* const kTrialColumns[] = {"row",   "patient", "visit", "trial",      
                                      "error", "thigh",   "shank", "calibration_from"};
 
 const Column<Calibration> kCalibrationColumns[] = {
-    {"calibration_verdict", [](const Calibration& c) { return c.quality.verdict; }},
-    {"calibration_method", [](const Calibration& c) { return c.quality.axis_method; }},
+    {"calibration_verdict", [](const Calibration& c) { return std::string(to_string(c.quality.verdict)); }},
+    {"calibration_method", [](const Calibration& c) { return std::string(to_string(c.quality.axis_method)); }},
     {"j_thigh_sd_deg", [](const Calibration& c) { return num(c.quality.j_thigh_sd_deg); }},
     {"j_shank_sd_deg", [](const Calibration& c) { return num(c.quality.j_shank_sd_deg); }},
     {"o_thigh_sd_m", [](const Calibration& c) { return num(c.quality.o_thigh_sd_m); }},
@@ -59,28 +60,35 @@ const Column<TrialStats> kRecordingColumns[] = {
     {"acc_undefined_samples", [](const TrialStats& s) { return count(s.acc_undefined_samples); }},
 };
 
-// docs/gait.md; means over the accepted strides.
-const Column<GaitSide> kGaitColumns[] = {
+// docs/gait.md; means over the accepted strides. The per-stride parameters come from the gait
+// stage's one table (kGaitParameters: NAME_mean, and NAME_sd for those a study compares), between these.
+const Column<GaitSide> kGaitLeadColumns[] = {
     {"bout_count", [](const GaitSide& s) { return std::to_string(s.bout_count); }},
     {"stride_count", [](const GaitSide& s) { return count(s.strides.size()); }},
     {"excluded_stride_count", [](const GaitSide& s) { return count(s.excluded.size()); }},
     {"cadence_steps_per_min", [](const GaitSide& s) { return num(s.cadence_steps_per_min); }},
-    {"stride_time_s_mean", [](const GaitSide& s) { return num(s.stride_time_s.mean); }},
-    {"stride_time_s_sd", [](const GaitSide& s) { return num(s.stride_time_s.sd); }},
-    {"stance_percent_mean", [](const GaitSide& s) { return num(s.stance_percent.mean); }},
-    {"stance_percent_sd", [](const GaitSide& s) { return num(s.stance_percent.sd); }},
-    {"swing_percent_mean", [](const GaitSide& s) { return num(s.swing_percent.mean); }},
-    {"flexion_initial_contact_deg_mean", [](const GaitSide& s) { return num(s.flexion_initial_contact_deg.mean); }},
-    {"loading_response_peak_deg_mean", [](const GaitSide& s) { return num(s.loading_response_peak_deg.mean); }},
-    {"stance_min_flexion_deg_mean", [](const GaitSide& s) { return num(s.stance_min_flexion_deg.mean); }},
-    {"flexion_toe_off_deg_mean", [](const GaitSide& s) { return num(s.flexion_toe_off_deg.mean); }},
-    {"peak_swing_flexion_deg_mean", [](const GaitSide& s) { return num(s.peak_swing_flexion_deg.mean); }},
-    {"peak_swing_flexion_deg_sd", [](const GaitSide& s) { return num(s.peak_swing_flexion_deg.sd); }},
-    {"peak_swing_time_percent_mean", [](const GaitSide& s) { return num(s.peak_swing_time_percent.mean); }},
-    {"range_of_motion_deg_mean", [](const GaitSide& s) { return num(s.range_of_motion_deg.mean); }},
-    {"range_of_motion_deg_sd", [](const GaitSide& s) { return num(s.range_of_motion_deg.sd); }},
+};
+const Column<GaitSide> kGaitTailColumns[] = {
     {"sit_to_stand_count", [](const GaitSide& s) { return count(s.sit_to_stand.repetitions.size()); }},
 };
+
+/// The table's columns, each with the parameter it shows and whether it is the SD.
+struct TableColumn {
+    std::string name;
+    const GaitParameter* parameter;
+    bool sd;
+};
+const std::vector<TableColumn>& gait_table_columns() {
+    static const std::vector<TableColumn> cols = [] {
+        std::vector<TableColumn> c;
+        for (const auto& g : kGaitParameters) {
+            c.push_back({std::string(g.name) + "_mean", &g, false});
+            if (g.symmetry) c.push_back({std::string(g.name) + "_sd", &g, true});
+        }
+        return c;
+    }();
+    return cols;
+}
 
 template <class T, std::size_t N>
 void fill(SummaryRow& r, const Column<T> (&cols)[N], const T& x) {
@@ -103,7 +111,14 @@ SummaryRow base_row(const BatchTrial& t) {
 
 void fill_calibration(SummaryRow& r, const Calibration& c) { fill(r, kCalibrationColumns, c); }
 void fill_recording(SummaryRow& r, const TrialStats& s) { fill(r, kRecordingColumns, s); }
-void fill_gait(SummaryRow& r, const GaitSide& s) { fill(r, kGaitColumns, s); }
+void fill_gait(SummaryRow& r, const GaitSide& s) {
+    fill(r, kGaitLeadColumns, s);
+    for (const auto& c : gait_table_columns()) {
+        const MeanSd& m = s.*(c.parameter->summary);
+        r[c.name] = num(c.sd ? m.sd : m.mean);
+    }
+    fill(r, kGaitTailColumns, s);
+}
 
 }  // namespace kneeimu::detail
 
@@ -114,7 +129,9 @@ const std::vector<std::string>& summary_columns() {
         std::vector<std::string> c(std::begin(detail::kTrialColumns), std::end(detail::kTrialColumns));
         for (const auto& x : detail::kCalibrationColumns) c.push_back(x.name);
         for (const auto& x : detail::kRecordingColumns) c.push_back(x.name);
-        for (const auto& x : detail::kGaitColumns) c.push_back(x.name);
+        for (const auto& x : detail::kGaitLeadColumns) c.push_back(x.name);
+        for (const auto& x : detail::gait_table_columns()) c.push_back(x.name);
+        for (const auto& x : detail::kGaitTailColumns) c.push_back(x.name);
         return c;
     }();
     return cols;

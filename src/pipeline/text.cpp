@@ -40,8 +40,8 @@ std::string calibration_text(const Calibration& c) {
                    q.samples_total,
                    100.0 * static_cast<double>(q.samples_used) / static_cast<double>(q.samples_total), q.zero_start_s,
                    q.zero_end_s);
-    fmt::format_to(out, "  axes by     {} ({})\n", q.axis_method,
-                   q.axis_method == "level"
+    fmt::format_to(out, "  axes by     {} ({})\n", to_string(q.axis_method),
+                   q.axis_method == AxisMethod::Level
                        ? fmt::format("the plain hinge fit tilted {:.0f} deg from horizontal in standing: not anatomical",
                                      q.hinge_tilt_deg)
                        : std::string("Seel's gyroscope constraint"));
@@ -54,7 +54,7 @@ std::string calibration_text(const Calibration& c) {
                    : q.relative_sign_from_range ? "from the knee's range"
                                                 : "from the accelerations",
                    q.sign_agreement, 100 * q.zero_still_fraction, q.flexion_p02_deg, q.flexion_p98_deg);
-    fmt::format_to(out, "  verdict     {}\n", q.verdict);
+    fmt::format_to(out, "  verdict     {}\n", to_string(q.verdict));
     for (const auto& p : q.problems) fmt::format_to(out, "    - {}\n", p);
     return s;
 }

@@ -138,12 +138,12 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
     if (mot) write_angles_mot(out, res.tracks, p.mot_side);  // OpenSim, flexion negative
     res.stats = run.stats();
     // After the output is written: a file that turns out bad halfway gives its one error line only.
-    if (cal.quality.verdict != "good") {
+    if (cal.quality.verdict != CalibrationVerdict::Good) {
         std::string why;
         for (const auto& problem : cal.quality.problems) why += (why.empty() ? "" : "; ") + problem;
         res.notices.push_back({Notice::Level::warning,
                                fmt::format("{}: the calibration is marked {} (kept with --force): {}", p.calibration_path,
-                                           cal.quality.verdict, why.empty() ? "no reason recorded" : why)});
+                                           to_string(cal.quality.verdict), why.empty() ? "no reason recorded" : why)});
     }
     if (cal.rate_hz > 0 && std::abs(stream.rate_hz() - cal.rate_hz) > 0.01 * cal.rate_hz)
         res.notices.push_back({Notice::Level::note, fmt::format("trial at {:.1f} Hz, calibration recorded at {:.1f} Hz",
@@ -162,10 +162,10 @@ GaitRunResult run_gait(const GaitRunParams& p) {
     std::vector<std::string> outs{p.gait_json_path, r.strides_path};
     outs.insert(outs.end(), p.other_outputs.begin(), p.other_outputs.end());
     check_outputs(outs, {p.angles_path, p.angles_right_path});
-    r.left = analyse_gait(read_angles_csv(p.angles_path), p.gait, p.sts);
+    r.left = analyse_gait(load_gait_inputs(p.angles_path), p.gait, p.sts);
     r.left.source = p.angles_path;
     if (!p.angles_right_path.empty()) {
-        r.right = analyse_gait(read_angles_csv(p.angles_right_path), p.gait, p.sts);
+        r.right = analyse_gait(load_gait_inputs(p.angles_right_path), p.gait, p.sts);
         r.right->source = p.angles_right_path;
     }
     const GaitSide* right = r.right ? &*r.right : nullptr;

@@ -448,7 +448,7 @@ std::optional<FileSummary> probe_xsens_text_partial(const std::string& path, dou
     std::sort(sorted.begin(), sorted.end());
     if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) return std::nullopt;  // a broken header
     DeviceSummary ds;
-    ds.device_id = !device_id.empty() ? device_id : file_name_device_id(path);
+    ds.device_id = !device_id.empty() ? device_id : device_id_from_file_name(path);
     ds.channels = xsens_column_groups(columns);
     ds.readable = false;
     if (header_rate) ds.rate_hz = *header_rate, ds.rate_origin = "the '// Update Rate' line";

@@ -90,13 +90,13 @@ std::string sources_text(const std::vector<std::string>& sources) {
 
 void calibration_section(std::string& o, const Calibration& c, const std::string& path) {
     const auto& q = c.quality;
-    const bool good = q.verdict == "good";
+    const bool good = q.verdict == CalibrationVerdict::Good;
     auto vec = [](const Eigen::Vector3d& v, int d) { return fmt::format("({}, {}, {})", fixed_or_dash(v.x(), d), fixed_or_dash(v.y(), d), fixed_or_dash(v.z(), d)); };
     html_to(o, R"HTML(<section id="calibration"><h2>Calibration</h2>
 <p>Quality verdict: <span class="verdict {}" data-key="calibration.quality.verdict">{}</span></p>
 <p>{}</p>
 )HTML",
-            good ? "good" : "poor", q.verdict,
+            good ? "good" : "poor", to_string(q.verdict),
             good ? markup("<b>Good</b>: the joint axes and positions are well determined by the calibration motion: every quality "
                           "figure is within the limits kneeimu accepts (by default: 1-SD uncertainty of each axis at most 3&#176; "
                           "and of each joint position at most 3 cm; enough rotation of each segment and of the knee itself). "
@@ -135,7 +135,7 @@ void calibration_section(std::string& o, const Calibration& c, const std::string
 <p class="note">Source: {}{}</p></section>
 )HTML",
             vec(c.j_thigh, 3), fixed_or_dash(q.j_thigh_sd_deg, 2), vec(c.j_shank, 3), fixed_or_dash(q.j_shank_sd_deg, 2), vec(c.o_thigh_m, 3),
-            fixed_or_dash(q.o_thigh_sd_m, 3), vec(c.o_shank_m, 3), fixed_or_dash(q.o_shank_sd_m, 3), q.axis_method, fixed_or_dash(q.axis_rms_rad_s, 3),
+            fixed_or_dash(q.o_thigh_sd_m, 3), vec(c.o_shank_m, 3), fixed_or_dash(q.o_shank_sd_m, 3), to_string(q.axis_method), fixed_or_dash(q.axis_rms_rad_s, 3),
             fixed_or_dash(q.motion_rms_rad_s, 2), fixed_or_dash(q.position_rms_m_s2, 3), fixed_or_dash(q.thigh_motion_rms_rad_s, 2),
             fixed_or_dash(q.shank_motion_rms_rad_s, 2), fixed_or_dash(q.relative_motion_rms_rad_s, 2), fixed_or_dash(q.sign_agreement, 2),
             fixed_or_dash(q.hinge_tilt_deg, 1), fixed_or_dash(q.zero_start_s, 2), fixed_or_dash(q.zero_end_s, 2), fixed_or_dash(c.zero_offset_rad * kDegPerRad, 2),

@@ -57,10 +57,13 @@ def test_read_errors_name_the_file(tmp_path):
     assert e.value.where.startswith(str(tmp_path / "missing.txt"))
     bad = tmp_path / "bad.txt"
     bad.write_text("// Update Rate: 100.0Hz\nPacketCounter\tAcc_X\n1\t2\n")
-    code, _, err = run_cli("info", bad, ok=False)
+    # `kneeimu info` describes such a file (issue 15.3) and names what is missing; reading it is an error
+    # carrying the same reason.
+    code, out, _ = run_cli("info", bad)
+    assert "NOT readable for angles" in out and "no gyroscope columns (Gyr_X, Gyr_Y, Gyr_Z)" in out
     with pytest.raises(kneeimu.Error) as e:
         kneeimu.read(bad)
-    assert str(e.value) in err  # the command line's own message
+    assert str(e.value).startswith(str(bad) + ": no gyroscope columns (Gyr_X, Gyr_Y, Gyr_Z)")
     with pytest.raises(kneeimu.Error, match="format"):
         kneeimu.read(bad, format="no-such-format")
 

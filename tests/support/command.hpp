@@ -68,6 +68,9 @@ inline CommandResult run_command(const std::vector<std::string>& argv, const Run
     std::size_t written = 0;
     int in_fd = in[1];
     if (opt.stdin_data.empty()) ::close(in_fd), in_fd = -1;
+    // Non-blocking: a write of the rest of stdin must never wait while the program waits for us to
+    // read its full stdout pipe (both would wait forever).
+    else ::fcntl(in_fd, F_SETFL, ::fcntl(in_fd, F_GETFL) | O_NONBLOCK);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(opt.timeout_s);
     bool out_open = true, err_open = true, timed_out = false;
     char buf[65536];
@@ -85,7 +88,7 @@ inline CommandResult run_command(const std::vector<std::string>& argv, const Run
             if (fds[i].fd == in_fd) {
                 const ssize_t w = ::write(in_fd, opt.stdin_data.data() + written, opt.stdin_data.size() - written);
                 if (w > 0) written += static_cast<std::size_t>(w);
-                if (w < 0 || written == opt.stdin_data.size()) ::close(in_fd), in_fd = -1;
+                if ((w < 0 && errno != EAGAIN) || written == opt.stdin_data.size()) ::close(in_fd), in_fd = -1;
                 continue;
             }
             const ssize_t got = ::read(fds[i].fd, buf, sizeof buf);
