@@ -251,3 +251,30 @@ TEST_F(Pipeline, BatchRowsAreEachTrialsResults) {
 }
 
 }  // namespace
+
+// Issue 15.5: a trial without walking says so and what it found, never "cadence nan".
+TEST(GaitText, NoWalkingSaysSoAndWhatWasFoundInstead) {
+    GaitSide still;
+    still.cadence_steps_per_min = std::nan("");
+    still.stride_time_s.mean = std::nan("");
+    std::string t = gait_side_text(still, "");
+    EXPECT_EQ(t.find("nan"), std::string::npos) << t;
+    EXPECT_NE(t.find("no walking bout found (0 swing peak(s)"), std::string::npos) << t;
+    EXPECT_NE(t.find("--min-swing-peak"), std::string::npos) << t;
+    EXPECT_NE(t.find("a still or non-walking trial"), std::string::npos) << t;
+
+    GaitSide chair = still;
+    chair.events.push_back({GaitEventType::MidSwing, 3.0, 300, 2.0, 0});
+    chair.sit_to_stand.repetitions.resize(5);
+    chair.sit_to_stand.five_times_sit_to_stand_s = 12.34;
+    t = gait_side_text(chair, "left: ");
+    EXPECT_EQ(t.find("nan"), std::string::npos) << t;
+    EXPECT_EQ(t.rfind("left: no walking bout found (1 swing peak(s)", 0), 0u) << t;
+    EXPECT_NE(t.find("found instead: 5 sit-to-stand repetition(s), five-times sit-to-stand 12.3 s"), std::string::npos) << t;
+
+    // With strides: the usual summary line.
+    GaitSide walk = still;
+    walk.strides.resize(3);
+    walk.level_stride_count = 3;
+    EXPECT_NE(gait_side_text(walk, "").find("3 strides in"), std::string::npos);
+}

@@ -59,7 +59,27 @@ std::string calibration_text(const Calibration& c) {
     return s;
 }
 
+namespace {
+
+/// A trial without an accepted stride: say so and what was found instead, never "cadence nan".
+std::string no_walking_text(const GaitSide& s, const std::string& name) {
+    const auto swings = static_cast<std::size_t>(std::count_if(
+        s.events.begin(), s.events.end(), [](const GaitEvent& e) { return e.type == GaitEventType::MidSwing; }));
+    std::string t = fmt::format("{}no walking bout found ({} swing peak(s) passed --min-swing-peak and "
+                                "--min-swing-flexion{}); ",
+                                name, swings,
+                                s.excluded.empty() ? "" : fmt::format(", {} stride(s) excluded", s.excluded.size()));
+    const std::size_t reps = s.sit_to_stand.repetitions.size();
+    if (reps > 0) t += fmt::format("found instead: {} sit-to-stand repetition(s)", reps);
+    else t += "no sit-to-stand repetition either: a still or non-walking trial";
+    if (reps >= 5) t += fmt::format(", five-times sit-to-stand {:.1f} s", s.sit_to_stand.five_times_sit_to_stand_s);
+    return t + "\n";
+}
+
+}  // namespace
+
 std::string gait_side_text(const GaitSide& s, const std::string& name) {
+    if (s.strides.empty()) return no_walking_text(s, name);
     std::string t = fmt::format(
         "{}{} strides in {} walking bout(s) ({} excluded), cadence {:.1f} steps/min, stride time {:.3f} s, "
         "stance {:.1f} %, peak swing flexion {:.1f} deg; {} sit-to-stand repetition(s)\n",
