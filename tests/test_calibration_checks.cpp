@@ -265,3 +265,25 @@ TEST(FifoInputs, CalibrationAnglesAndGaitFifosWithoutAWriterAreErrors) {
 }
 
 }  // namespace
+
+// Issue 15.8: a recording too short for a calibration says so, with what is needed.
+TEST(CalibrationChecks, TooShortARecordingSaysSoWithWhatIsNeeded) {
+    const AlignedSegment seg = aligned(simulate(sim_config(SimMotion::Calibration, 0.35, SimMounting::Upright, 1, 1)));
+    try {
+        (void)calibrate(seg, {}, {"short_thigh.txt", "short_shank.txt"});
+        FAIL() << "a 0.35 s recording was calibrated";
+    } catch (const Error& e) {
+        EXPECT_EQ(std::string(e.what()),
+                  "short_thigh.txt: calibration recording too short: 0.35 s; at least 4.0 s needed (1.0 s standing "
+                  "still with the leg straight, then 3.0 s of leg motion)");
+    }
+    // With the zero named (--zero), only the motion is needed.
+    CalibrationOptions opt;
+    opt.zero_s = std::pair{0.0, 0.2};
+    try {
+        (void)calibrate(seg, opt, {"short_thigh.txt"});
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("at least 3.0 s needed (3.0 s of leg motion)"), std::string::npos) << e.what();
+    }
+}

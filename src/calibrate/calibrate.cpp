@@ -247,6 +247,17 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt, 
     if (n < 5 || !(seg.rate_hz > 0)) {
         throw Error(where, fmt::format("calibration recording has only {} samples", n));
     }
+    // Too short to hold what calibrate needs: say that, not which of the needs failed first.
+    const double duration_s = static_cast<double>(n) / seg.rate_hz;
+    const double needed_s = (opt.zero_s ? 0.0 : opt.min_still_s) + opt.min_motion_s;
+    if (duration_s < needed_s) {
+        throw Error(where, fmt::format("calibration recording too short: {:.2f} s; at least {:.1f} s needed ({}{:.1f} s "
+                                       "of leg motion)",
+                                       duration_s, needed_s,
+                                       opt.zero_s ? "" : fmt::format("{:.1f} s standing still with the leg straight, then ",
+                                                                     opt.min_still_s),
+                                       opt.min_motion_s));
+    }
     const ZeroPose zero = estimate_zero_pose(seg, opt, where);
     const Motion mo = collect_motion(seg, zero, opt, where);
     const FitData& d = mo.fit;
