@@ -34,17 +34,12 @@
 #include "kneeimu/units.hpp"
 
 #include "accuracy_common.hpp"
+#include "support/sim_cases.hpp"
 
 namespace {
 
 SimConfig cfg(SimMotion m, double s, SimMounting mount, std::uint64_t seed, std::uint64_t noise) {
-    SimConfig c;
-    c.motion = m;
-    c.duration_s = s;
-    c.mounting = mount;
-    c.mounting_seed = seed;
-    c.noise_seed = noise;
-    return c;
+    return test::sim_config(m, s, mount, seed, noise);
 }
 
 Scenario simulated(const std::string& name, SimConfig trial_cfg, double score_from_s) {
