@@ -17,7 +17,6 @@
 namespace {
 
 using namespace kneeimu;
-constexpr double kDeg = kneeimu::kDegPerRad;
 
 struct Metrics {
     double rmse = NAN, rmse_offset_removed = NAN, r = NAN;

@@ -99,7 +99,7 @@ std::vector<Scored> score_case(const GridScenario& g, int i, int which, const Ca
     }
     r.refused = cal.quality.verdict != CalibrationVerdict::Good;
     auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-        return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDeg;
+        return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDegPerRad;
     };
     const double e1 = angle(cal.j_thigh, ts.truth.j_thigh), e2 = angle(cal.j_shank, ts.truth.j_shank);
     r.sign_wrong = e1 > 90.0 || e2 > 90.0;
@@ -111,8 +111,8 @@ std::vector<Scored> score_case(const GridScenario& g, int i, int which, const Ca
         for (std::size_t k = 0; k < a.size(); ++k) {
             const double t = trial.time_s(k);
             if (t < from_s) continue;
-            e.push_back(a[k].fused_rad * kDeg);
-            ref.push_back(ts.truth.knee_flexion_rad[static_cast<std::size_t>(std::llround(t * trial.rate_hz))] * kDeg);
+            e.push_back(a[k].fused_rad * kDegPerRad);
+            ref.push_back(ts.truth.knee_flexion_rad[static_cast<std::size_t>(std::llround(t * trial.rate_hz))] * kDegPerRad);
         }
         out[f] = r;
         out[f].m = compare(e, ref);
@@ -146,7 +146,7 @@ std::optional<std::vector<Scored>> score_real(const std::string& shank_file, con
         const auto a = run_fusion(s.trial, s.cal, fs[f]);
         std::vector<double> e, ref;
         for (std::size_t k = 1119; k < 2074 && k < vicon.size() && k < a.size(); ++k) {
-            e.push_back(a[k].fused_rad * kDeg);
+            e.push_back(a[k].fused_rad * kDegPerRad);
             ref.push_back(vicon[k]);
         }
         out[f] = r;
@@ -158,7 +158,7 @@ std::optional<std::vector<Scored>> score_real(const std::string& shank_file, con
         for (int lag = -8; lag <= 8; ++lag) {
             std::vector<double> e2, r2;
             for (std::size_t k = 1119; k < 2074 && k < vicon.size() && k < a.size(); ++k) {
-                e2.push_back(a[k].fused_rad * kDeg);
+                e2.push_back(a[k].fused_rad * kDegPerRad);
                 r2.push_back(vicon[static_cast<std::size_t>(static_cast<long>(k) + lag)]);
             }
             const double x = compare(e2, r2).rmse_offset_removed;

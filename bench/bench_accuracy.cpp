@@ -52,13 +52,13 @@ Scenario simulated(const std::string& name, SimConfig trial_cfg, double score_fr
     const SimResult ts = simulate(trial_cfg);
     Scenario s{name, align(ts.thigh, ts.shank).front(), calibrate(align(cs.thigh, cs.shank).front()), {}};
     auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-        return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDeg;
+        return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDegPerRad;
     };
     s.axis_error_deg = std::max(angle(s.cal.j_thigh, cs.truth.j_thigh), angle(s.cal.j_shank, cs.truth.j_shank));
     for (std::size_t k = 0; k < s.trial.size(); ++k) {
         const double t = s.trial.time_s(k);
         const auto idx = static_cast<std::size_t>(std::llround(t * s.trial.rate_hz));
-        s.ref_deg.push_back(t >= score_from_s ? ts.truth.knee_flexion_rad[idx] * kDeg : NAN);
+        s.ref_deg.push_back(t >= score_from_s ? ts.truth.knee_flexion_rad[idx] * kDegPerRad : NAN);
     }
     return s;
 }
@@ -91,7 +91,7 @@ Metrics score(const Scenario& s, double tau, KneeAngleParams p = {}) {
     std::vector<double> e, r;
     for (std::size_t k = 0; k < a.size(); ++k) {
         if (std::isnan(s.ref_deg[k])) continue;
-        e.push_back(a[k].fused_rad * kDeg);
+        e.push_back(a[k].fused_rad * kDegPerRad);
         r.push_back(s.ref_deg[k]);
     }
     return compare(e, r);
@@ -127,7 +127,7 @@ CaseResult run_case(const GridScenario& g, int i) {
             continue;
         }
         auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-            return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDeg;
+            return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDegPerRad;
         };
         r.axis_flipped[which] = angle(cal.j_thigh, ts.truth.j_thigh) > 90.0 || angle(cal.j_shank, ts.truth.j_shank) > 90.0;
         const auto a = estimate_angles(trial, cal, {});
@@ -136,10 +136,10 @@ CaseResult run_case(const GridScenario& g, int i) {
             const double t = trial.time_s(k);
             if (t < from_s) continue;
             const auto idx = static_cast<std::size_t>(std::llround(t * trial.rate_hz));
-            e.push_back(a[k].fused_rad * kDeg);
-            ref.push_back(ts.truth.knee_flexion_rad[idx] * kDeg);
+            e.push_back(a[k].fused_rad * kDegPerRad);
+            ref.push_back(ts.truth.knee_flexion_rad[idx] * kDegPerRad);
             if (std::isfinite(a[k].acc_rad)) {
-                acc_e.push_back(a[k].acc_rad * kDeg);
+                acc_e.push_back(a[k].acc_rad * kDegPerRad);
                 acc_r.push_back(ref.back());
             }
         }

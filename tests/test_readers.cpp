@@ -32,7 +32,6 @@ using namespace kneeimu;
 
 namespace {
 
-constexpr double kDeg = kRadPerDeg;
 
 class Tmp : public test::TempDirTest {
 protected:
@@ -392,8 +391,8 @@ TEST_F(Tmp, GenericCsvWithMappingAndUnits) {
     ASSERT_EQ(r.size(), 3u);
     EXPECT_NEAR(r.rate_hz, 50.0, 1e-9);
     EXPECT_DOUBLE_EQ(r.acc_m_s2[0][2], 9.80665);
-    EXPECT_DOUBLE_EQ(r.gyr_rad_s[0][0], 90 * kDeg);
-    EXPECT_DOUBLE_EQ(r.gyr_rad_s[2][2], -90 * kDeg);
+    EXPECT_DOUBLE_EQ(r.gyr_rad_s[0][0], 90 * kRadPerDeg);
+    EXPECT_DOUBLE_EQ(r.gyr_rad_s[2][2], -90 * kRadPerDeg);
     EXPECT_TRUE(std::isnan(r.acc_m_s2[2][2]));
     o.columns = "time=t,acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=GZ_missing";
     const std::string msg = error_of([&] { read_imu(p, o); });

@@ -25,10 +25,10 @@ namespace {
 using kneeimu::SimConfig;
 using kneeimu::SimMotion;
 using kneeimu::SimMounting;
+using kneeimu::kRadPerDeg;
 using kneeimu::SimResult;
 using Eigen::Vector3d;
 
-constexpr double kDeg = kneeimu::kRadPerDeg;
 constexpr double kG = 9.81;
 
 const SimMounting kMountings[] = {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random};
@@ -175,7 +175,7 @@ TEST(Simulate, StillStandingMeasuresOnlyGravity) {
             }
             const auto& a1 = sim.thigh.acc_m_s2[0];
             const auto& a2 = sim.shank.acc_m_s2[0];
-            const double tol = std::cos(5.0 * kDeg);  // misalignment is at most 4 deg
+            const double tol = std::cos(5.0 * kRadPerDeg);  // misalignment is at most 4 deg
             if (mounting != SimMounting::Random) {
                 EXPECT_GT(a1.x(), kG * tol) << "thigh sensor x points up the leg";
                 EXPECT_GT(-tr.j_thigh.z(), tol) << "thigh sensor z is lateral, j medial";
@@ -242,8 +242,8 @@ TEST(Simulate, SameMountingSeedSameMountingInEveryRecording) {
         c.mounting_seed = 43;
         const auto tc = simulate(c).truth;
         auto angle = [](const Vector3d& x, const Vector3d& y) { return std::acos(std::clamp(x.dot(y), -1.0, 1.0)); };
-        EXPECT_GT(angle(ta.j_thigh, tc.j_thigh), 0.05 * kDeg);
-        EXPECT_GT(angle(ta.j_shank, tc.j_shank), 0.05 * kDeg);
+        EXPECT_GT(angle(ta.j_thigh, tc.j_thigh), 0.05 * kRadPerDeg);
+        EXPECT_GT(angle(ta.j_shank, tc.j_shank), 0.05 * kRadPerDeg);
         EXPECT_GT((ta.o_thigh_m - tc.o_thigh_m).norm(), 1e-4);
         EXPECT_GT((ta.o_shank_m - tc.o_shank_m).norm(), 1e-4);
         // And the whole simulation is deterministic.
@@ -395,7 +395,7 @@ TEST(Simulate, WalkingHasANormalKneeCurveEveryStride) {
             SCOPED_TRACE(hs[i]);
             double peak = -1e9, peak_t = 0, at_ic = 0, loading = -1e9, lo = 1e9;
             for (std::size_t k = 0; k < tr.time_s.size(); ++k) {
-                const double t = tr.time_s[k], deg = tr.knee_flexion_rad[k] / kDeg;
+                const double t = tr.time_s[k], deg = tr.knee_flexion_rad[k] / kRadPerDeg;
                 if (t < hs[i] || t >= hs[i + 1]) continue;
                 const double phase = (t - hs[i]) / stride;
                 if (phase < 0.01) at_ic = deg;
@@ -419,8 +419,8 @@ TEST(Simulate, WalkingCanStartFlexedAndBlendsSmoothly) {
     SimConfig c = noise_free(SimMotion::Walking, SimMounting::Upright, 10.0, 100.0);
     c.start_flexion_deg = 30.0;
     const auto tr = simulate(c).truth;
-    EXPECT_NEAR(tr.knee_flexion_rad[0] / kDeg, 30.0, 1e-9);
-    for (std::size_t k = 0; tr.time_s[k] < 2.0; ++k) ASSERT_NEAR(tr.knee_flexion_rad[k] / kDeg, 30.0, 1e-9);
+    EXPECT_NEAR(tr.knee_flexion_rad[0] / kRadPerDeg, 30.0, 1e-9);
+    for (std::size_t k = 0; tr.time_s[k] < 2.0; ++k) ASSERT_NEAR(tr.knee_flexion_rad[k] / kRadPerDeg, 30.0, 1e-9);
     // Smooth: the second difference of the angle stays bounded (no jump, no kink).
     for (std::size_t k = 1; k + 1 < tr.time_s.size(); ++k) {
         const double d2 = (tr.knee_flexion_rad[k + 1] - 2 * tr.knee_flexion_rad[k] + tr.knee_flexion_rad[k - 1]) * 1e4;
@@ -463,7 +463,7 @@ TEST(Simulate, StairsCourseTruthAndKneeCurves) {
         double ic = 0, peak = -1e9, stance_min = 1e9, loaded = 0;
         int n_loaded = 0;
         for (std::size_t k = 0; k < tr.time_s.size(); ++k) {
-            const double t = tr.time_s[k], deg = tr.knee_flexion_rad[k] / kDeg;
+            const double t = tr.time_s[k], deg = tr.knee_flexion_rad[k] / kRadPerDeg;
             if (t < st.start_s || t >= st.end_s) continue;
             const double ph = (t - st.start_s) / stride;
             if (ph < 0.001) ic = deg;
@@ -545,16 +545,16 @@ TEST(Simulate, SitToStandStartsSeatedAndStandsUp) {
     const SimConfig c = noise_free(SimMotion::SitToStand, SimMounting::Upright, 20.0, 100.0);
     const SimResult sim = simulate(c);
     const auto& tr = sim.truth;
-    EXPECT_NEAR(tr.knee_flexion_rad[0] / kDeg, 90.0, 5.0);
+    EXPECT_NEAR(tr.knee_flexion_rad[0] / kRadPerDeg, 90.0, 5.0);
     // Seated, thigh horizontal: gravity is perpendicular to the thigh sensor's x (up the thigh).
-    EXPECT_LT(std::abs(sim.thigh.acc_m_s2[0].x()), kG * std::sin(5.0 * kDeg));
+    EXPECT_LT(std::abs(sim.thigh.acc_m_s2[0].x()), kG * std::sin(5.0 * kRadPerDeg));
     ASSERT_GE(tr.stand_up_s.size(), 3u);
     for (std::size_t i = 1; i < tr.stand_up_s.size(); ++i) EXPECT_NEAR(tr.stand_up_s[i] - tr.stand_up_s[i - 1], 6.0, 1e-9);
     for (double t0 : tr.stand_up_s) {
         if (t0 + 3.0 > 20.0) break;
         const auto k = static_cast<std::size_t>(std::lround((t0 + 2.0) * 100.0));  // standing
-        EXPECT_LT(tr.knee_flexion_rad[k] / kDeg, 1.0);
-        EXPECT_GT(sim.thigh.acc_m_s2[k].x(), kG * std::cos(5.0 * kDeg)) << "standing: thigh vertical";
+        EXPECT_LT(tr.knee_flexion_rad[k] / kRadPerDeg, 1.0);
+        EXPECT_GT(sim.thigh.acc_m_s2[k].x(), kG * std::cos(5.0 * kRadPerDeg)) << "standing: thigh vertical";
     }
 }
 
@@ -575,8 +575,8 @@ TEST(Simulate, SixMinuteStaticHoldIsFastAndHolds) {
     const Eigen::Quaterniond ref = tr.thigh_orientation[400];
     for (std::size_t k = 0; k < tr.time_s.size(); ++k) {
         if (tr.time_s[k] < 4.0) continue;
-        ASSERT_NEAR(tr.knee_flexion_rad[k] / kDeg, 55.0, 1.0);
-        ASSERT_LT(ref.angularDistance(tr.thigh_orientation[k]) / kDeg, 2.0) << "sway < 1 deg about the mean";
+        ASSERT_NEAR(tr.knee_flexion_rad[k] / kRadPerDeg, 55.0, 1.0);
+        ASSERT_LT(ref.angularDistance(tr.thigh_orientation[k]) / kRadPerDeg, 2.0) << "sway < 1 deg about the mean";
     }
 }
 
@@ -627,7 +627,7 @@ TEST(Simulate, WriteSimulationWritesFourFiles) {
         const double t_last = std::stod(last.substr(0, last.find(',')));
         const double deg_last = std::stod(last.substr(last.find(',') + 1));
         EXPECT_NEAR(t_last, 11.99, 1e-9);
-        EXPECT_NEAR(deg_last, sim.truth.knee_flexion_rad.back() / kDeg, 1e-5);
+        EXPECT_NEAR(deg_last, sim.truth.knee_flexion_rad.back() / kRadPerDeg, 1e-5);
     }
     {
         std::ifstream in(prefix + "_truth.json");
@@ -731,8 +731,8 @@ TEST(SimulateRealism, SoftTissueWobbleIsSeenByGyroscopeAndAccelerometer) {
     EXPECT_LT(worst_acc, 0.1) << "m/s^2: accelerometer = sensor's own acceleration + gravity";
     EXPECT_GT(wobble_gyr, 1.0) << "rad/s: the wobble is in the gyroscope";
     EXPECT_GT(wobble_acc, 5.0) << "m/s^2: and in the accelerometer";
-    EXPECT_GT(wobble_rot / kDeg, 1.0);
-    EXPECT_LT(wobble_rot / kDeg, 2.0 * 1.3 + 0.1) << "deg: amplitude 2 deg, scaled 0.7-1.3 per heel strike";
+    EXPECT_GT(wobble_rot / kRadPerDeg, 1.0);
+    EXPECT_LT(wobble_rot / kRadPerDeg, 2.0 * 1.3 + 0.1) << "deg: amplitude 2 deg, scaled 0.7-1.3 per heel strike";
     EXPECT_LT(late, 1e-6) << "faded out 0.3 s after the heel strike";
     EXPECT_LT(before, 1e-5) << "no wobble before the first heel strike (roundoff of the finer stencil)";
     EXPECT_EQ(tr.knee_flexion_rad, c.truth.knee_flexion_rad) << "the segments' motion is unchanged";
@@ -767,7 +767,7 @@ TEST(SimulateRealism, RightLegIsTheMirrorImageWithConsistentTruth) {
         const SimResult l = simulate(lc), r = simulate(rc);
         const auto& tr = r.truth;
         EXPECT_EQ(tr.knee_flexion_rad, l.truth.knee_flexion_rad);
-        EXPECT_GT(*std::max_element(tr.knee_flexion_rad.begin(), tr.knee_flexion_rad.end()) / kDeg, 55.0);
+        EXPECT_GT(*std::max_element(tr.knee_flexion_rad.begin(), tr.knee_flexion_rad.end()) / kRadPerDeg, 55.0);
         double worst = 0.0;
         for (std::size_t k = 2; k + 2 < tr.time_s.size(); ++k) {
             const double rate_truth = derivative(tr.knee_flexion_rad, k, dt);
@@ -799,9 +799,9 @@ TEST(SimulateRealism, RightLegIsTheMirrorImageWithConsistentTruth) {
         if (mounting == SimMounting::Upright) {
             // x up, z laterally outward (world -y), y backward.
             const Matrix3d S = tr.thigh_orientation[0].toRotationMatrix();
-            EXPECT_GT(S.col(0).z(), std::cos(5 * kDeg));
-            EXPECT_GT(-S.col(2).y(), std::cos(5 * kDeg));
-            EXPECT_GT(-S.col(1).x(), std::cos(5 * kDeg));
+            EXPECT_GT(S.col(0).z(), std::cos(5 * kRadPerDeg));
+            EXPECT_GT(-S.col(2).y(), std::cos(5 * kRadPerDeg));
+            EXPECT_GT(-S.col(1).x(), std::cos(5 * kRadPerDeg));
         }
         // The recordings are the mirrored left ones.
         for (std::size_t k = 0; k < tr.time_s.size(); k += 97) {
@@ -838,7 +838,7 @@ TEST(SimulateRealism, SensorErrorsHaveTheConfiguredStatisticsAndTruthStaysConsis
             EXPECT_LT((Cg - Matrix3d::Identity()).cwiseAbs().maxCoeff(), 5 * 0.002);
             EXPECT_LT((Ca - Matrix3d::Identity()).cwiseAbs().maxCoeff(), 5 * 0.002);
             EXPECT_GT(bg.norm(), 1e-4);
-            EXPECT_LT(bg.cwiseAbs().maxCoeff(), 4 * 0.5 * kDeg);
+            EXPECT_LT(bg.cwiseAbs().maxCoeff(), 4 * 0.5 * kRadPerDeg);
             EXPECT_LT(ba.cwiseAbs().maxCoeff(), 4 * 0.05);
             double sg = 0, sa = 0;
             const std::size_t n = sr.size();
@@ -884,8 +884,8 @@ TEST(SimulateRealism, SensorErrorsHaveTheConfiguredStatisticsAndTruthStaysConsis
         // flexion's angular acceleration (~0.01 s * sqrt(3000) * 0.5 ms * ~70 rad/s^2 = 1.1 deg
         // std). The wobble adds its transients (~2 deg) and, per heel strike, the small part of
         // the segment's rate that the tilted sensor sees off its rest axis (~0.1 deg, each stride).
-        EXPECT_LT(worst / kDeg, tissue ? 4.0 : 1.5) << "deg";
-        EXPECT_GT(std::abs(raw_end) / kDeg, 10.0) << "deg: the turn-on biases alone would drift this far";
+        EXPECT_LT(worst / kRadPerDeg, tissue ? 4.0 : 1.5) << "deg";
+        EXPECT_GT(std::abs(raw_end) / kRadPerDeg, 10.0) << "deg: the turn-on biases alone would drift this far";
     }
 }
 
@@ -951,7 +951,7 @@ TEST(SimulateRealism, WalkingVariabilityVariesStridesAndKeepsTheRateIdentity) {
     // Heel strikes are where the knee curve starts again: flexion near its contact value (4 deg).
     for (double h : tr.heel_strike_s) {
         const auto k = static_cast<std::size_t>(std::llround(h * rate));
-        if (k < tr.time_s.size()) EXPECT_NEAR(tr.knee_flexion_rad[k] / kDeg, 4.0, 1.0) << h;
+        if (k < tr.time_s.size()) EXPECT_NEAR(tr.knee_flexion_rad[k] / kRadPerDeg, 4.0, 1.0) << h;
     }
     double worst = 0.0;
     for (std::size_t k = 2; k + 2 < tr.time_s.size(); ++k)
@@ -970,7 +970,7 @@ TEST(SimulateRealism, TruthJsonNamesTheSideAndTheRealism) {
     std::ifstream in(prefix + "_truth.json");
     const auto j = nlohmann::json::parse(in);
     EXPECT_EQ(j.at("side"), "right");
-    EXPECT_NEAR(j.at("realism").at("gyr_noise_density_rad_s_sqrt_hz").get<double>(), 0.01 * kDeg, 1e-12);
+    EXPECT_NEAR(j.at("realism").at("gyr_noise_density_rad_s_sqrt_hz").get<double>(), 0.01 * kRadPerDeg, 1e-12);
     EXPECT_NE(j.at("conventions").get<std::string>().find("right leg"), std::string::npos);
 }
 

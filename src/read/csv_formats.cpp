@@ -20,7 +20,6 @@
 namespace kneeimu::detail {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kG = kStandardGravity_m_s2;  // readings in g
 
 std::string lower(std::string_view s) {
@@ -47,7 +46,7 @@ std::ptrdiff_t find_col(const std::vector<std::string_view>& h, std::string_view
 double gyr_factor(const std::string& unit, const std::string& where) {
     const std::string u = lower(trim(unit));
     if (u.empty() || u == "rad/s") return 1.0;
-    if (u == "deg/s" || u == "dps" || u == "°/s") return kDeg;
+    if (u == "deg/s" || u == "dps" || u == "°/s") return kRadPerDeg;
     throw Error(where, fmt::format("unknown gyroscope unit '{}': use rad/s or deg/s", unit));
 }
 double acc_factor(const std::string& unit, const std::string& where) {
@@ -102,7 +101,7 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
                                             acc[k] < 0 ? "Acc_" + std::string(1, char('X' + k))
                                                        : "Gyr_" + std::string(1, char('X' + k))));
     }
-    const double gf = kDeg;  // DOT gyroscope: deg/s
+    const double gf = kRadPerDeg;  // DOT gyroscope: deg/s
     std::vector<double> stf_v;
     std::int64_t c = 0;
     std::optional<std::uint32_t> prev;

@@ -9,7 +9,6 @@
 namespace kneeimu::sim_detail {
 namespace {
 
-constexpr double kDeg = kRadPerDeg;
 
 double step_integral(double u) {
     if (u <= 0.0) return 0.0;
@@ -124,9 +123,9 @@ class CalibrationMotion final : public Motion {
 public:
     CalibrationMotion(Rng& rng, double thigh_scale, double knee_scale)
         : thigh_scale_(thigh_scale), knee_scale_(knee_scale) {
-        flex_ = random_sum(rng, 3, 35.0 * kDeg, 0.3, 1.2);
-        abd_ = random_sum(rng, 2, 15.0 * kDeg, 0.3, 1.5);
-        rot_ = random_sum(rng, 2, 20.0 * kDeg, 0.3, 1.5);
+        flex_ = random_sum(rng, 3, 35.0 * kRadPerDeg, 0.3, 1.2);
+        abd_ = random_sum(rng, 2, 15.0 * kRadPerDeg, 0.3, 1.5);
+        rot_ = random_sum(rng, 2, 20.0 * kRadPerDeg, 0.3, 1.5);
         knee_ = random_sum(rng, 3, 1.0, 0.3, 1.5);
         for (auto& s : knee_) s.phase = 0.5 * kPi;  // cosines: knee starts straight, at theta = 0
         for (int i = 0; i < 3; ++i) hip_[i] = random_sum(rng, 2, i == 2 ? 0.02 : 0.04, 0.3, 1.0);
@@ -135,7 +134,7 @@ public:
         const Vector3d hip0(0.0, 0.0, kStandingHipHeight);
         if (t <= kStill_s) return {hip0, Matrix3d::Identity(), 0.0};
         const double tau = t - kStill_s, env = step(tau / 1.0), te = env * thigh_scale_;
-        const double theta = knee_scale_ * env * 40.0 * kDeg * (1.0 - eval(knee_, tau));
+        const double theta = knee_scale_ * env * 40.0 * kRadPerDeg * (1.0 - eval(knee_, tau));
         const Matrix3d R = thigh_rotation(te * eval(flex_, tau), te * eval(abd_, tau), te * eval(rot_, tau));
         const Vector3d hip = hip0 + te * Vector3d(eval(hip_[0], tau), eval(hip_[1], tau), eval(hip_[2], tau));
         return {hip, R, theta};
@@ -182,8 +181,8 @@ public:
         // Normal gait knee flexion [deg] over the cycle (initial contact at 0).
         knee_ = level_knee_curve();
         // Slight stride-to-stride independent decoration: pelvis yaw/roll amplitudes and phases.
-        yaw_amp_ = rng.uniform(3.0, 5.0) * kDeg;
-        roll_amp_ = rng.uniform(2.0, 4.0) * kDeg;
+        yaw_amp_ = rng.uniform(3.0, 5.0) * kRadPerDeg;
+        roll_amp_ = rng.uniform(2.0, 4.0) * kRadPerDeg;
         yaw_phase_ = rng.uniform(-0.3, 0.3);
         roll_phase_ = rng.uniform(-0.3, 0.3);
     }
@@ -205,8 +204,8 @@ public:
         const double u = (t - kStill_s) / ramp_s, s = step(u);
         const double ph = phase(t);
         const double w = 2.0 * kPi * ph;
-        const double knee_gait = knee_scale_ * knee_(ph) * kDeg * (1.0 + eval(amp_, t - kStill_s));
-        const double flex_gait = (7.5 + 17.5 * std::cos(w) + 2.0 * std::sin(2.0 * w)) * kDeg;  // = level_hip_curve()
+        const double knee_gait = knee_scale_ * knee_(ph) * kRadPerDeg * (1.0 + eval(amp_, t - kStill_s));
+        const double flex_gait = (7.5 + 17.5 * std::cos(w) + 2.0 * std::sin(2.0 * w)) * kRadPerDeg;  // = level_hip_curve()
         const double abd_gait = roll_amp_ * std::sin(w + roll_phase_);
         const double rot_gait = yaw_amp_ * std::cos(w + yaw_phase_);
         const double z_still = kAnkleHeight + (kShankLength + kThighLength) * std::cos(0.5 * start_);
@@ -298,8 +297,8 @@ public:
                                   {0.65, 30.0}, {0.75, 38.0}, {0.87, 36.0}, {0.95, 28.0}},
                                  10);
         // The same decoration as WalkingMotion (same draws).
-        yaw_amp_ = rng.uniform(3.0, 5.0) * kDeg;
-        roll_amp_ = rng.uniform(2.0, 4.0) * kDeg;
+        yaw_amp_ = rng.uniform(3.0, 5.0) * kRadPerDeg;
+        roll_amp_ = rng.uniform(2.0, 4.0) * kRadPerDeg;
         yaw_phase_ = rng.uniform(-0.3, 0.3);
         roll_phase_ = rng.uniform(-0.3, 0.3);
         // Hip position at each stride start from stride 2 on (after the start ramp), integrating
@@ -326,7 +325,7 @@ public:
         // Curves: late swing blends into the next stride's (the foot reaches the step flexed).
         const double b = step((tau - (1.0 - kBlend) * stride_) / (kBlend * stride_));
         auto blend = [&](const std::array<Fourier, 3>& c) {
-            return ((1.0 - b) * c[index(cur)](ph) + b * c[index(next)](ph)) * kDeg;
+            return ((1.0 - b) * c[index(cur)](ph) + b * c[index(next)](ph)) * kRadPerDeg;
         };
         const double knee_gait = blend(knee_), flex_gait = blend(hip_);
         const double abd_gait = roll_amp_ * std::sin(w + roll_phase_);
@@ -386,8 +385,8 @@ public:
             else if (tau < 2 * kPhase_s) q = 1.0;
             else if (tau < 3 * kPhase_s) q = 1.0 - step((tau - 2 * kPhase_s) / kPhase_s);
         }
-        const double theta = (1.0 - q) * 90.0 * kDeg;
-        const double shank_forward = 12.0 * kDeg * 4.0 * q * (1.0 - q);  // knee moves ahead of the ankle
+        const double theta = (1.0 - q) * 90.0 * kRadPerDeg;
+        const double shank_forward = 12.0 * kRadPerDeg * 4.0 * q * (1.0 - q);  // knee moves ahead of the ankle
         const Matrix3d R = thigh_rotation(theta - shank_forward, 0.0, 0.0);
         return {hip_over_ankle(Vector3d(0.0, 0.0, kAnkleHeight), R, theta), R, theta};
     }
@@ -401,7 +400,7 @@ public:
 class StaticHoldMotion final : public Motion {
 public:
     StaticHoldMotion(Rng& rng, double hold_rad) : hold_(hold_rad) {
-        for (auto& s : sway_) s = random_sum(rng, 2, 0.5 * kDeg, 0.05, 0.3);
+        for (auto& s : sway_) s = random_sum(rng, 2, 0.5 * kRadPerDeg, 0.05, 0.3);
     }
     Pose at(double t) const override {
         const double q = step((t - kStill_s) / 2.0);
@@ -426,7 +425,7 @@ std::unique_ptr<Motion> make_motion(const SimConfig& config, std::size_t n, doub
         motion = std::make_unique<CalibrationMotion>(motion_rng, config.thigh_motion_scale, config.knee_motion_scale);
         break;
     case SimMotion::Walking: {
-        auto w = std::make_unique<WalkingMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kDeg,
+        auto w = std::make_unique<WalkingMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kRadPerDeg,
                                                  config.knee_motion_scale);
         if (config.realism.stride_time_cv > 0.0 || config.realism.knee_amplitude_cv > 0.0) {
             Rng var(config.noise_seed, kStreamVariability);
@@ -440,7 +439,7 @@ std::unique_ptr<Motion> make_motion(const SimConfig& config, std::size_t n, doub
     }
     case SimMotion::Stairs: {
         const double last_s = static_cast<double>(n - 1) * dt;
-        auto w = std::make_unique<StairsMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kDeg, last_s + 1.0);
+        auto w = std::make_unique<StairsMotion>(motion_rng, config.stride_time_s, config.start_flexion_deg * kRadPerDeg, last_s + 1.0);
         truth.heel_strike_s = w->heel_strikes(last_s);
         truth.strides = w->strides(last_s);
         motion = std::move(w);
@@ -451,7 +450,7 @@ std::unique_ptr<Motion> make_motion(const SimConfig& config, std::size_t n, doub
         truth.stand_up_s = SitToStandMotion::stand_ups(static_cast<double>(n - 1) * dt);
         break;
     case SimMotion::StaticHold:
-        motion = std::make_unique<StaticHoldMotion>(motion_rng, config.hold_flexion_deg * kDeg);
+        motion = std::make_unique<StaticHoldMotion>(motion_rng, config.hold_flexion_deg * kRadPerDeg);
         break;
     }
     return motion;

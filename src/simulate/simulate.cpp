@@ -32,7 +32,6 @@ namespace kneeimu {
 namespace {
 
 using namespace sim_detail;
-constexpr double kDeg = kRadPerDeg;
 
 
 // ---------------------------------------------------------------------------------------------
@@ -49,8 +48,8 @@ Mounting draw_mounting(SimMounting kind, std::uint64_t seed) {
     // Positions first, the same for every kind of mounting.
     m.r1 = Vector3d(rng.uniform(-0.02, 0.02), rng.uniform(0.05, 0.08), rng.uniform(0.15, 0.25));
     m.r2 = Vector3d(rng.uniform(-0.02, 0.02), rng.uniform(0.05, 0.08), -rng.uniform(0.10, 0.20));
-    const AngleAxisd mis1(rng.uniform(1.0, 4.0) * kDeg, rng.unit3());
-    const AngleAxisd mis2(rng.uniform(1.0, 4.0) * kDeg, rng.unit3());
+    const AngleAxisd mis1(rng.uniform(1.0, 4.0) * kRadPerDeg, rng.unit3());
+    const AngleAxisd mis2(rng.uniform(1.0, 4.0) * kRadPerDeg, rng.unit3());
     const Quaterniond rand1 = rng.rotation(), rand2 = rng.rotation();
     // Sensor x = segment z (up), sensor y = segment x (forward), sensor z = segment y (lateral).
     Matrix3d nominal;
