@@ -16,7 +16,9 @@ export ASAN_OPTIONS="exitcode=86:detect_leaks=1:strict_string_checks=1:check_ini
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"  # libhdf5's own leaks
 jobs=$(( $(nproc) < 2 ? $(nproc) : 2 ))
+# -g1: line tables only, all a sanitizer report needs for file:line; full -g makes the build far slower.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKNEEIMU_SANITIZE=address,undefined \
+      "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG" \
       -DKNEEIMU_BUILD_BENCH=OFF -DKNEEIMU_BUILD_PYTHON=OFF >/dev/null
 cmake --build build-asan -j"$jobs"
 ctest --test-dir build-asan --output-on-failure -j"$jobs"
