@@ -61,10 +61,10 @@ public:
     virtual double rate_hz() const = 0;
 };
 
-/// The rows of a recording already in memory (formats without a streaming reader; tests).
-class RecordingRows final : public ImuRowSource {
+/// The rows of a recording in memory, without copying it (the recording must outlive the view).
+class RecordingView final : public ImuRowSource {
 public:
-    explicit RecordingRows(ImuRecording rec) : rec_(std::move(rec)) {}
+    explicit RecordingView(const ImuRecording& rec) : rec_(rec) {}
     bool next(ImuRow& row) override {
         if (i_ >= rec_.size()) return false;
         row.counter = rec_.counter[i_];
@@ -79,8 +79,24 @@ public:
     double rate_hz() const override { return rec_.rate_hz; }
 
 private:
-    ImuRecording rec_;
+    const ImuRecording& rec_;
     std::size_t i_ = 0;
+};
+
+/// The rows of a recording it owns (formats without a streaming reader; tests): a view of its own copy.
+class RecordingRows final : public ImuRowSource {
+public:
+    explicit RecordingRows(ImuRecording rec) : rec_(std::move(rec)), view_(rec_) {}
+    RecordingRows(const RecordingRows&) = delete;  // view_ refers to this object's rec_
+    RecordingRows& operator=(const RecordingRows&) = delete;
+    bool next(ImuRow& row) override { return view_.next(row); }
+    const std::string& source() const override { return rec_.source; }
+    const std::string& device_id() const override { return rec_.device_id; }
+    double rate_hz() const override { return rec_.rate_hz; }
+
+private:
+    ImuRecording rec_;  // before view_: initialised first
+    RecordingView view_;
 };
 
 }  // namespace kneeimu

@@ -74,32 +74,6 @@ double common_rate(const ImuRecording& thigh, const ImuRecording& shank) {
 
 }  // namespace detail
 
-namespace {
-
-// The rows of a recording in memory, without copying it.
-class RecordingView final : public ImuRowSource {
-public:
-    explicit RecordingView(const ImuRecording& r) : r_(r) {}
-    bool next(ImuRow& row) override {
-        if (i_ >= r_.size()) return false;
-        row.counter = r_.counter[i_];
-        row.acc_m_s2 = r_.acc_m_s2[i_];
-        row.gyr_rad_s = r_.gyr_rad_s[i_];
-        row.line = i_ < r_.line.size() ? r_.line[i_] : 0;
-        ++i_;
-        return true;
-    }
-    const std::string& source() const override { return r_.source; }
-    const std::string& device_id() const override { return r_.device_id; }
-    double rate_hz() const override { return r_.rate_hz; }
-
-private:
-    const ImuRecording& r_;
-    std::size_t i_ = 0;
-};
-
-}  // namespace
-
 std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
                                   const AlignOptions& options) {
     check_recording(thigh, "thigh");
