@@ -40,16 +40,37 @@ foreach(stage util read align simulate calibrate angle gait report stream pipeli
   file(GLOB KNEEIMU_${stage}_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${stage}/*.cpp)
 endforeach()
 find_package(HDF5 REQUIRED COMPONENTS C)
+include(cmake/modules.cmake)
 
-kneeimu_stage(util SOURCES ${KNEEIMU_util_SOURCES})
+# The APDM .h5 reader is the module libkneeimu_apdm_h5.so (the read stage's apdm_h5_loader.cpp
+# loads it); the calibration fit, everything in src/calibrate that calibrate() and the public fit_*
+# functions run, is the module libkneeimu_fit.so (fit_loader.cpp). The calibrate stage library keeps
+# the calibration's names, file I/O, trial matching and the accelerometer angle, which the later
+# stages use without fitting.
+set(KNEEIMU_APDM_H5_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/read/apdm_h5.cpp)
+list(REMOVE_ITEM KNEEIMU_read_SOURCES ${KNEEIMU_APDM_H5_SOURCES})
+set(KNEEIMU_FIT_SOURCES ${KNEEIMU_calibrate_SOURCES})
+list(FILTER KNEEIMU_FIT_SOURCES EXCLUDE REGEX "/(names|calibration_io|calibration_match|acc_angle|fit_loader)\\.cpp$")
+list(REMOVE_ITEM KNEEIMU_calibrate_SOURCES ${KNEEIMU_FIT_SOURCES})
+
+kneeimu_stage(util SOURCES ${KNEEIMU_util_SOURCES} PRIVATE_DEPS ${CMAKE_DL_LIBS})
+target_compile_definitions(kneeimu_util PRIVATE KNEEIMU_MODULE_VERSION="${KNEEIMU_MODULE_VERSION}"
+  KNEEIMU_MODULE_RELDIR="${KNEEIMU_MODULE_RELDIR}" KNEEIMU_MODULE_SUBDIR="${KNEEIMU_MODULE_INSTALL_DIR}")
 kneeimu_stage(read SOURCES ${KNEEIMU_read_SOURCES}
-  DEPS kneeimu_util PRIVATE_DEPS FastFloat::fast_float nlohmann_json::nlohmann_json ${HDF5_C_LIBRARIES})
-target_include_directories(kneeimu_read PRIVATE ${HDF5_C_INCLUDE_DIRS})
+  DEPS kneeimu_util PRIVATE_DEPS FastFloat::fast_float nlohmann_json::nlohmann_json)
+kneeimu_module(apdm_h5 SOURCES ${KNEEIMU_APDM_H5_SOURCES} DEPS kneeimu_read ${HDF5_C_LIBRARIES})
+target_include_directories(kneeimu_apdm_h5_module PRIVATE ${HDF5_C_INCLUDE_DIRS})
 kneeimu_stage(align SOURCES ${KNEEIMU_align_SOURCES} DEPS kneeimu_read)
 kneeimu_stage(simulate SOURCES ${KNEEIMU_simulate_SOURCES}
   DEPS kneeimu_read PRIVATE_DEPS nlohmann_json::nlohmann_json)
 kneeimu_stage(calibrate SOURCES ${KNEEIMU_calibrate_SOURCES}
-  DEPS kneeimu_align PRIVATE_DEPS Ceres::ceres nlohmann_json::nlohmann_json)
+  DEPS kneeimu_align PRIVATE_DEPS nlohmann_json::nlohmann_json)
+kneeimu_module(fit SOURCES ${KNEEIMU_FIT_SOURCES}
+  DEPS kneeimu_calibrate Ceres::ceres nlohmann_json::nlohmann_json)
+# The stages the modules link: their code goes into a shared object too.
+foreach(stage util read align calibrate)
+  set_property(TARGET kneeimu_${stage} PROPERTY POSITION_INDEPENDENT_CODE ON)
+endforeach()
 kneeimu_stage(angle SOURCES ${KNEEIMU_angle_SOURCES} DEPS kneeimu_calibrate)
 kneeimu_stage(gait SOURCES ${KNEEIMU_gait_SOURCES} DEPS kneeimu_angle
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
@@ -86,3 +107,13 @@ endif()
 # The Python module `kneeimu` (python/CMakeLists.txt; KNEEIMU_BUILD_PYTHON, on where pybind11,
 # python3-dev and NumPy are found).
 add_subdirectory(python)
+
+set(KNEEIMU_MODULE_CONSUMER_DIRS . python)
+foreach(dir tests bench fuzz)
+  string(TOUPPER ${dir} DIR)
+  if(KNEEIMU_BUILD_${DIR})
+    list(APPEND KNEEIMU_MODULE_CONSUMER_DIRS ${dir})
+  endif()
+endforeach()
+kneeimu_modules_for_consumers(${KNEEIMU_MODULE_CONSUMER_DIRS})
+install(TARGETS kneeimu_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

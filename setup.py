@@ -41,6 +41,9 @@ class CMakeBuild(build_ext):
         dest = Path(self.get_ext_fullpath(ext.name))
         dest.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(built[0], dest)
+        # kneeimu's modules (HDF5 reader, calibration fit), which the extension finds beside it.
+        for module in sorted((build / "python" / "kneeimu").glob("libkneeimu_*.so")):
+            shutil.copy2(module, dest.parent / module.name)
 
 
 setup(ext_modules=[CMakeExtension("kneeimu._kneeimu")], cmdclass={"build_ext": CMakeBuild})

@@ -50,6 +50,18 @@ target_link_libraries(kneeimu_python PRIVATE kneeimu::gait kneeimu::simulate Pyt
 target_include_directories(kneeimu_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(kneeimu_python PRIVATE -Wall -Wextra)
 set_target_properties(kneeimu_python PROPERTIES OUTPUT_NAME _kneeimu LIBRARY_OUTPUT_DIRECTORY "${pkg_dir}")
+# kneeimu's modules (cmake/modules.cmake) beside the extension, which looks for them there (and
+# setup.py installs them from there).
+set(module_copies)
+foreach(module kneeimu_apdm_h5_module kneeimu_fit_module)
+  get_target_property(name ${module} OUTPUT_NAME)
+  set(copy "${pkg_dir}/lib${name}.so")
+  add_custom_command(OUTPUT "${copy}" COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:${module}> "${copy}"
+                     DEPENDS ${module} VERBATIM)
+  list(APPEND module_copies "${copy}")
+endforeach()
+add_custom_target(kneeimu_python_modules ALL DEPENDS ${module_copies})
+add_dependencies(kneeimu_python kneeimu_python_modules)
 
 # The pure-Python part of the package beside the extension, copied at build time.
 file(GLOB KNEEIMU_PY_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kneeimu/*.py)

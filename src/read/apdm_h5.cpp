@@ -1,4 +1,5 @@
-// Reading stage: APDM Opal HDF5 (.h5) files, through the HDF5 C API.
+// Reading stage: APDM Opal HDF5 (.h5) files, through the HDF5 C API. Built as the module
+// libkneeimu_apdm_h5.so (apdm_h5_module.hpp), so only a command that reads an .h5 file loads libhdf5.
 // Layout: /Sensors/<ID>/Accelerometer (N x 3, m/s^2), /Sensors/<ID>/Gyroscope (N x 3, rad/s),
 // /Sensors/<ID>/Time (N, microseconds), /Sensors/<ID>/Configuration with attribute "Label 0".
 #include <algorithm>
@@ -13,6 +14,7 @@
 
 #include "kneeimu/error.hpp"
 #include "kneeimu/read.hpp"
+#include "read/apdm_h5_module.hpp"
 #include "read/input_file.hpp"
 #include "read/readers.hpp"
 
@@ -127,9 +129,7 @@ std::string read_label(hid_t sensor) {
     return r;
 }
 
-}  // namespace
-
-MultiRead read_apdm_h5_devices(const std::string& path, const ReadOptions& o) {
+MultiRead read_h5_devices(const std::string& path, const ReadOptions& o) {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported as kneeimu::Error
     // libhdf5 opens the path itself (and seeks in it): a pipe's bytes, already taken by format
     // detection, are not there for it.
@@ -209,4 +209,9 @@ MultiRead read_apdm_h5_devices(const std::string& path, const ReadOptions& o) {
     return out;
 }
 
+const ApdmH5Module kModule{{KNEEIMU_MODULE_VERSION}, &read_h5_devices};
+
+}  // namespace
 }  // namespace kneeimu::detail
+
+extern "C" KNEEIMU_MODULE_EXPORT const void* kneeimu_apdm_h5_module() { return &kneeimu::detail::kModule; }

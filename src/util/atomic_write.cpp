@@ -34,9 +34,10 @@ constexpr int kSlots = 256;
 // state: 0 free, 1 being filled or emptied, 2 live (the handler unlinks only live slots).
 struct Slot {
     std::atomic<int> state{0};
-    char path[PATH_MAX];
+    char path[PATH_MAX]{};
 };
-Slot g_slots[kSlots];
+// constinit: zero bytes the loader maps, not 1 MB a constructor writes at every start (issue 16.4).
+constinit Slot g_slots[kSlots];
 std::atomic<int> g_live{0};
 
 extern "C" void on_fatal_signal(int sig) {
