@@ -12,6 +12,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <vector>
 
@@ -108,6 +109,28 @@ bool stdout_ok() {
     return ok || err == EPIPE;
 }
 
+/// The commands, in the order of the top-level help.
+struct Command {
+    std::string_view name;
+    void (*add)(CLI::App&);
+};
+constexpr Command kCommands[] = {{"simulate", kneeimu::cli::register_simulate}, {"calibrate", kneeimu::cli::register_calibrate},
+                                 {"angle", kneeimu::cli::register_angle},       {"demo", kneeimu::cli::register_demo},
+                                 {"info", kneeimu::cli::register_info},         {"gait", kneeimu::cli::register_gait},
+                                 {"stream", kneeimu::cli::register_stream},     {"report", kneeimu::cli::register_report},
+                                 {"batch", kneeimu::cli::register_batch}};
+
+/// Registers what this run needs: only the command it names (every command's options together cost
+/// about 2 ms at each start, issue 16.4), none for a lone --version, else all (the top-level help,
+/// suggestions for a mistyped command).
+void register_commands(CLI::App& app, int argc, char** argv) {
+    const std::string_view first = argc > 1 ? argv[1] : "";
+    if (argc == 2 && first == "--version") return;
+    for (const Command& c : kCommands)
+        if (c.name == first) return c.add(app);
+    for (const Command& c : kCommands) c.add(app);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -115,15 +138,7 @@ int main(int argc, char** argv) {
     CLI::App app{"kneeimu: knee flexion angle and gait from two IMUs (thigh, shank)"};
     app.require_subcommand(1);
     app.set_version_flag("--version", "kneeimu 0.1.0");
-    register_simulate(app);
-    register_calibrate(app);
-    register_angle(app);
-    register_demo(app);
-    register_info(app);
-    register_gait(app);
-    register_stream(app);
-    register_report(app);
-    register_batch(app);
+    register_commands(app, argc, argv);
     // A mistyped command is an error even with --help after it (CLI11 would print the top help).
     if (argc > 1 && argv[1][0] != '-') {
         const auto names = command_names(app);
