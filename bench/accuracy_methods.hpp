@@ -7,9 +7,13 @@
 #include <fstream>
 #include <future>
 #include <optional>
+#include <span>
+#include <sstream>
 
 #include "accuracy_common.hpp"
+#include "kneeimu/axis_select.hpp"
 #include "kneeimu/error.hpp"
+#include "kneeimu/orientation_angle.hpp"
 #include "kneeimu/read.hpp"
 
 namespace {
@@ -19,7 +23,15 @@ namespace {
 struct MethodRow {
     std::string name;
     CalibrationOptions opt;
+    std::optional<AxisSelectCriterion> select;  // chosen per recording among the methods (issue 13.1)
 };
+
+Calibration calibrate_row(const AlignedSegment& seg, const MethodRow& row, std::vector<std::string> sources = {}) {
+    if (!row.select) return calibrate(seg, row.opt, std::move(sources));
+    return calibrate_selecting_axes(seg, row.opt, *row.select, {AxisMethod::Hinge, AxisMethod::Level, AxisMethod::Olsson, AxisMethod::Pca},
+                                    std::move(sources))
+        .calibration;
+}
 
 std::vector<MethodRow> methods() {
     std::vector<MethodRow> m;
@@ -27,8 +39,12 @@ std::vector<MethodRow> methods() {
         CalibrationOptions o;
         o.axis_method = a;
         o.force = true;  // scored whatever the verdict; the refusals are counted apart
-        m.push_back({std::string(to_string(a)), o});
+        m.push_back({std::string(to_string(a)), o, std::nullopt});
     }
+    CalibrationOptions o;
+    o.force = true;
+    m.push_back({"select by split-half", o, AxisSelectCriterion::SplitHalf});
+    m.push_back({"select by consensus", o, AxisSelectCriterion::Consensus});
     return m;
 }
 
@@ -43,6 +59,7 @@ struct Fusion {
     std::string name;
     KneeAngleParams p;
     bool zero_phase = false;
+    std::optional<OrientationAngleParams> orientation;  // the orientation estimator instead (issue 13.2)
 };
 
 std::vector<Fusion> fusions() {
@@ -69,15 +86,33 @@ std::vector<Fusion> fusions() {
             f.push_back(x);
         }
     }
+    for (OrientationFusion o : {OrientationFusion::Orientation, OrientationFusion::Fused, OrientationFusion::WeightedAccelerometer}) {
+        Fusion x;
+        x.orientation = OrientationAngleParams{};
+        x.orientation->fusion = o;
+        x.name = o == OrientationFusion::Orientation ? "orientation (6D filters + hinge heading)"
+                 : o == OrientationFusion::Fused     ? "orientation + reliability-weighted accelerometer"
+                                                     : "reliability-weighted accelerometer";
+        f.push_back(x);
+    }
     return f;
 }
 
 std::vector<KneeAngleSample> run_fusion(const AlignedSegment& seg, const Calibration& cal, const Fusion& f) {
+    if (f.orientation) {
+        std::vector<KneeAngleSample> out;
+        for (const auto& o : estimate_orientation_angles(seg, cal, *f.orientation)) {
+            KneeAngleSample a;
+            a.fused_rad = std::isfinite(o.fused_rad) ? o.fused_rad : 0.0;
+            out.push_back(a);
+        }
+        return out;
+    }
     return f.zero_phase ? estimate_angles_zero_phase(seg, cal, f.p) : estimate_angles(seg, cal, f.p);
 }
 
 // One simulated case, calibrated with `opt` from the calibration recording (which = 0) or the trial.
-std::vector<Scored> score_case(const GridScenario& g, int i, int which, const CalibrationOptions& opt,
+std::vector<Scored> score_case(const GridScenario& g, int i, int which, const MethodRow& opt,
                                const std::vector<Fusion>& fs) {
     std::vector<Scored> out(fs.size());
     Scored r;
@@ -90,9 +125,9 @@ std::vector<Scored> score_case(const GridScenario& g, int i, int which, const Ca
     try {
         if (which == 0) {
             const SimResult cs = simulate(cc);
-            cal = calibrate(align(cs.thigh, cs.shank).front(), opt);
+            cal = calibrate_row(align(cs.thigh, cs.shank).front(), opt);
         } else {
-            cal = calibrate(trial, opt);
+            cal = calibrate_row(trial, opt);
         }
     } catch (const Error&) {
         return out;  // not even forced: no zero period or no motion
@@ -121,7 +156,7 @@ std::vector<Scored> score_case(const GridScenario& g, int i, int which, const Ca
 }
 
 // The real walk with one of its two shank sensors, calibrated from itself with `opt`.
-std::optional<std::vector<Scored>> score_real(const std::string& shank_file, const CalibrationOptions& opt,
+std::optional<std::vector<Scored>> score_real(const std::string& shank_file, const MethodRow& opt,
                                               const std::vector<Fusion>& fs) {
     const std::string dir = std::string(KNEEIMU_SHARED_DIR) + "/data/neura-walk-left/";
     if (!std::filesystem::exists(dir)) return std::nullopt;
@@ -132,7 +167,7 @@ std::optional<std::vector<Scored>> score_real(const std::string& shank_file, con
     Scored r;
     std::vector<Scored> out(fs.size());
     try {
-        s.cal = calibrate(s.trial, opt, {thigh.source, shank.source});
+        s.cal = calibrate_row(s.trial, opt, {thigh.source, shank.source});
     } catch (const Error&) {
         return out;
     }
@@ -188,12 +223,48 @@ std::string fmt_scored(const std::vector<Scored>& v) {
                        *std::max_element(off.begin(), off.end()), refused, wrong, quantile(ax, 0.5));
 }
 
+// ../shared/data/seel-prosthesis-gyro: gyroscopes only (no accelerometer, no reference angle), so
+// only the gyroscope methods run, against the author's published axes; split-half: the same fit on
+// each half of the 1001 samples.
+void prosthesis_table() {
+    const std::string path = std::string(KNEEIMU_SHARED_DIR) + "/data/seel-prosthesis-gyro/gyrodata_prosthesis_walking.csv";
+    std::ifstream in(path);
+    if (!in) return;
+    std::vector<Eigen::Vector3d> g1, g2;
+    std::string line;
+    while (std::getline(in, line)) {
+        std::replace(line.begin(), line.end(), ',', ' ');
+        std::istringstream ss(line);
+        Eigen::Vector3d a, b;
+        if (ss >> a.x() >> a.y() >> a.z() >> b.x() >> b.y() >> b.z()) g1.push_back(a), g2.push_back(b);
+    }
+    const Eigen::Vector3d p1(-0.1, 0.5, -0.9), p2(0.0, 1.0, 0.1);
+    auto err = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+        const double c = std::abs(a.normalized().dot(b.normalized()));
+        return std::acos(std::min(1.0, c)) * kDegPerRad;
+    };
+    using Fit = AxisFit (*)(std::span<const Eigen::Vector3d>, std::span<const Eigen::Vector3d>);
+    const std::pair<const char*, Fit> fits[] = {
+        {"hinge (Seel)", [](std::span<const Eigen::Vector3d> a, std::span<const Eigen::Vector3d> b) { return fit_joint_axes(a, b); }},
+        {"pca (McGrath)", [](std::span<const Eigen::Vector3d> a, std::span<const Eigen::Vector3d> b) { return fit_pca_axes(a, b); }}};
+    fmt::print("\n| seel-prosthesis-gyro ({} samples, gyroscopes only) | thigh axis vs published [deg] | shank axis vs published "
+               "| split-half axis difference [deg] |\n|---|---|---|---|\n", g1.size());
+    const std::size_t h = g1.size() / 2;
+    for (const auto& [name, fit] : fits) {
+        const AxisFit f = fit(g1, g2);
+        const AxisFit a = fit(std::span(g1).first(h), std::span(g2).first(h));
+        const AxisFit b = fit(std::span(g1).subspan(h), std::span(g2).subspan(h));
+        fmt::print("| {} | {:.1f} | {:.1f} | {:.1f} |\n", name, err(f.j1, p1), err(f.j2, p2), std::max(err(a.j1, b.j1), err(a.j2, b.j2)));
+    }
+}
+
 void method_table(int cases, int jobs, const std::string& only) {
     std::vector<GridScenario> grid;
     auto add = [&](std::string name, auto f) { add_scenario(grid, std::move(name), f); };
     add("walk L random, realistic", [](GridScenario&) {});
     add("walk R random, realistic", [](GridScenario& g) { g.side = SimSide::Right; });
     add("walk L random, realistic, 40 Hz", [](GridScenario& g) { g.rate_hz = 40.0; });
+    add("walk L random, realistic, 200 Hz", [](GridScenario& g) { g.rate_hz = 200.0; });
     add("walk L random, realistic sensors, no tissue", [](GridScenario& g) { g.tissue_scale = 0.0; });
     add("sit-to-stand L random, realistic", [](GridScenario& g) { g.motion = SimMotion::SitToStand; });
     fmt::print("\n## Axis method x scenario: offset-removed RMSE of the fused angle [deg]\n\n");
@@ -226,7 +297,7 @@ void method_table(int cases, int jobs, const std::string& only) {
                 std::atomic<int> next{0};
                 auto worker = [&] {
                     for (int i = next++; i < cases; i = next++)
-                        res[m][static_cast<std::size_t>(i)] = score_case(g, i, which, ms[m].opt, these);
+                        res[m][static_cast<std::size_t>(i)] = score_case(g, i, which, ms[m], these);
                 };
                 std::vector<std::future<void>> pending;
                 for (int t = 1; t < jobs; ++t) pending.push_back(std::async(std::launch::async, worker));
@@ -242,11 +313,12 @@ void method_table(int cases, int jobs, const std::string& only) {
             std::fflush(stdout);
         }
     }
+    prosthesis_table();
     fmt::print("\n| real trial | variant | RMSE | offset-removed | r | verdict | offset-removed at the best lag (frames) |\n|---|---|---|---|---|---|---|\n");
     for (const char* shank : {"S02-Trial-Walk-1-000_00B40C44.txt", "S02-Trial-Walk-1-000_00B40BA5.txt"}) {
         std::vector<std::vector<Scored>> res;
         for (std::size_t m = 0; m < ms.size(); ++m) {
-            const auto r = score_real(shank, ms[m].opt, m == 0 ? fs : std::vector<Fusion>{fs[0]});
+            const auto r = score_real(shank, ms[m], m == 0 ? fs : std::vector<Fusion>{fs[0]});
             if (!r) {
                 fmt::print("../shared absent: real rows skipped\n");
                 return;
