@@ -40,8 +40,8 @@ double offset_removed_rmse_deg(const std::vector<KneeAngleSample>& a, const Alig
 // A realistic walk calibrated from itself: the split-half choice is a good candidate with the
 // lowest split-half score, and the knee angle it gives follows the truth (bench_accuracy --methods:
 // 1.31 deg median offset-removed, worst 1.87). Split-half agreement measures precision, not bias:
-// here it picks PCA's axes (13 deg off the truth, consistent between halves) in one of the three
-// cases, which still give a good angle in gait.
+// in one of the three cases it picks axes 13 deg off the truth (consistent between the halves),
+// which still give a good angle in gait; so the axes themselves are not asserted.
 TEST(AxisSelect, SplitHalfKeepsTheGoodCandidateThatAgreesWithItself) {
     for (std::uint64_t seed : {1, 2, 3}) {
         const SimResult ts = simulate(realistic_sim_config(SimMotion::Walking, 20.0, SimMounting::Random, seed, 30 + seed));
