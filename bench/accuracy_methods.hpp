@@ -8,13 +8,13 @@
 #include <future>
 #include <optional>
 #include <span>
-#include <sstream>
 
 #include "accuracy_common.hpp"
 #include "kneeimu/axis_select.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/orientation_angle.hpp"
 #include "kneeimu/read.hpp"
+#include "support/prosthesis_gyro.hpp"
 
 namespace {
 
@@ -228,16 +228,8 @@ std::string fmt_scored(const std::vector<Scored>& v) {
 // each half of the 1001 samples.
 void prosthesis_table() {
     const std::string path = std::string(KNEEIMU_SHARED_DIR) + "/data/seel-prosthesis-gyro/gyrodata_prosthesis_walking.csv";
-    std::ifstream in(path);
-    if (!in) return;
     std::vector<Eigen::Vector3d> g1, g2;
-    std::string line;
-    while (std::getline(in, line)) {
-        std::replace(line.begin(), line.end(), ',', ' ');
-        std::istringstream ss(line);
-        Eigen::Vector3d a, b;
-        if (ss >> a.x() >> a.y() >> a.z() >> b.x() >> b.y() >> b.z()) g1.push_back(a), g2.push_back(b);
-    }
+    if (!test::read_prosthesis_gyro(path, g1, g2)) return;
     const Eigen::Vector3d p1(-0.1, 0.5, -0.9), p2(0.0, 1.0, 0.1);
     auto err = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
         const double c = std::abs(a.normalized().dot(b.normalized()));

@@ -10,14 +10,7 @@ using namespace kneeimu::test;
 
 namespace {
 
-// Largest sign-free angle between the estimated and the true axes [deg].
-double axis_err(const Calibration& c, const SimResult& s) {
-    auto one = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-        const double e = axis_error_deg(a, b);
-        return std::min(e, 180.0 - e);
-    };
-    return std::max(one(c.j_thigh, s.truth.j_thigh), one(c.j_shank, s.truth.j_shank));
-}
+double axis_err(const Calibration& c, const SimResult& s) { return sign_free_axis_error_deg(c, s); }
 
 Calibration with(AxisMethod m, const AlignedSegment& seg) {
     CalibrationOptions o;

@@ -13,14 +13,6 @@ using namespace kneeimu::test;
 
 namespace {
 
-double axis_err(const Calibration& c, const SimResult& s) {
-    auto one = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-        const double e = axis_error_deg(a, b);
-        return std::min(e, 180.0 - e);
-    };
-    return std::max(one(c.j_thigh, s.truth.j_thigh), one(c.j_shank, s.truth.j_shank));
-}
-
 // Offset-removed RMSE of the fused angle against the truth after the 2 s still start and 1 s [deg].
 double offset_removed_rmse_deg(const std::vector<KneeAngleSample>& a, const AlignedSegment& seg, const SimResult& sim) {
     std::vector<double> e;
@@ -29,10 +21,7 @@ double offset_removed_rmse_deg(const std::vector<KneeAngleSample>& a, const Alig
         const auto idx = static_cast<std::size_t>(std::llround(seg.time_s(k) * seg.rate_hz));
         e.push_back(wrap_pi(a[k].fused_rad - sim.truth.knee_flexion_rad.at(idx)) * kDeg);
     }
-    double mean = 0, se = 0;
-    for (double x : e) mean += x / static_cast<double>(e.size());
-    for (double x : e) se += (x - mean) * (x - mean);
-    return std::sqrt(se / static_cast<double>(e.size()));
+    return offset_removed_rms(e);
 }
 
 }  // namespace
@@ -69,7 +58,7 @@ TEST(AxisSelect, ConsensusOnARigidHinge) {
     o.force = true;
     const AxisSelection sel = calibrate_selecting_axes(aligned(cs), o, AxisSelectCriterion::Consensus,
                                                        {AxisMethod::Hinge, AxisMethod::Olsson, AxisMethod::Level});
-    EXPECT_LT(axis_err(sel.calibration, cs), 1.0);
+    EXPECT_LT(sign_free_axis_error_deg(sel.calibration, cs), 1.0);
     for (const auto& c : sel.candidates) EXPECT_TRUE(std::isfinite(c.score)) << to_string(c.method);
 }
 

@@ -2,12 +2,12 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/error.hpp"
 #include "shared_data.hpp"
 #include "sim_pipeline.hpp"
+#include "support/prosthesis_gyro.hpp"
 #include "support/temp_dir.hpp"
 
 using namespace kneeimu;
@@ -61,18 +61,8 @@ INSTANTIATE_TEST_SUITE_P(Mountings, CalibrateMounting,
 TEST(FitJointAxes, SeelProsthesisWithinThreeDegreesOfPublishedAxes) {
     const std::string rel = "data/seel-prosthesis-gyro/gyrodata_prosthesis_walking.csv";
     KNEEIMU_REQUIRE_SHARED(rel);
-    std::ifstream in(shared_path(rel));
     std::vector<Eigen::Vector3d> g1, g2;
-    std::string line;
-    while (std::getline(in, line)) {
-        std::replace(line.begin(), line.end(), ',', ' ');
-        std::istringstream ss(line);
-        Eigen::Vector3d a, b;
-        if (ss >> a.x() >> a.y() >> a.z() >> b.x() >> b.y() >> b.z()) {
-            g1.push_back(a);
-            g2.push_back(b);
-        }
-    }
+    ASSERT_TRUE(read_prosthesis_gyro(shared_path(rel), g1, g2));
     ASSERT_EQ(g1.size(), 1001u);
     const AxisFit fit = fit_joint_axes(g1, g2);
     // Published axes (rounded), sign free: the gyroscope cost cannot see signs.

@@ -24,10 +24,7 @@ double offset_removed_rmse_deg(const std::vector<OrientationAngleSample>& a, con
         const double v = orientation_only ? a[k].orientation_rad : a[k].fused_rad;
         e.push_back(wrap_pi(v - sim.truth.knee_flexion_rad.at(idx)) * kDeg);
     }
-    double mean = 0, se = 0;
-    for (double x : e) mean += x / static_cast<double>(e.size());
-    for (double x : e) se += (x - mean) * (x - mean);
-    return std::sqrt(se / static_cast<double>(e.size()));
+    return offset_removed_rms(e);
 }
 
 }  // namespace
