@@ -7,7 +7,9 @@
 // and from the walking trial itself, with the cases whose calibration was refused or flipped.
 // Options: --cases N (default 100 per scenario), --quick (20 cases), --jobs N (threads, default 1),
 // --grid-only (skip the fixed cases above), --methods (only the table of axis method x scenario; --methods-real its real rows only,
-// issue 13: simulated grid median / p95 / worst and each real trial and shank sensor).
+// issue 13: simulated grid median / p95 / worst and each real trial and shank sensor; with the
+// orientation-based angle, the reliability-weighted fusions, the per-recording axis choice and the
+// prosthesis gyro data's axes: docs/accuracy.md).
 #include <algorithm>
 #include <array>
 #include <atomic>
