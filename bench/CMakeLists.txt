@@ -1,8 +1,11 @@
 find_package(benchmark REQUIRED)
 
-# Speed: per-sample cost of the live estimator and of the calibration.
+# Speed: readers, calibration, the estimator, the one-hour pipeline and whole processes, each beside its floor.
 add_executable(bench_speed bench_speed.cpp)
 target_link_libraries(bench_speed PRIVATE kneeimu::report kneeimu::simulate benchmark::benchmark fmt::fmt)
+# Whole `kneeimu` processes are timed against their floors too.
+target_compile_definitions(bench_speed PRIVATE KNEEIMU_CLI="$<TARGET_FILE:kneeimu_cli>")
+add_dependencies(bench_speed kneeimu_cli)
 
 # Accuracy: error against truth (simulated hinge) for every mounting and fusion time constant.
 add_executable(bench_accuracy bench_accuracy.cpp)

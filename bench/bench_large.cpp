@@ -6,13 +6,14 @@
 // per sensor, ~0.55 GB each) into DIR (default: a new folder under the temp directory): the
 // simulator's calibration motion for the first 2 minutes, then its walking trial repeated. The
 // files are written row by row (no recording of that length is held in memory while writing).
-// Then, as `kneeimu calibrate` + `kneeimu angle` + `kneeimu gait` do it:
+// Then, as `kneeimu calibrate` + `kneeimu angle` + `kneeimu gait` + `kneeimu report` do it:
 //   1. calibrate on the first 2 minutes, read through XsensTextReader + AlignStream (streamed);
 //   2. kneeimu::run_angle (the pipeline's trial run: Xsens text readers -> AlignStream ->
 //      KneeAngleEstimator -> angles.csv, chunk by chunk): bounded memory, whatever the length
 //      (the figure to read: peak RSS after this stage);
 //   3. kneeimu::run_gait: load_gait_inputs + analyse_gait + gait.json (in memory: grows with the
-//      recording).
+//      recording);
+//   4. kneeimu::write_report on that angles.csv and gait.json (report.html and its SVG figures).
 // With --in-memory, afterwards also the whole-recording path (read_imu both -> align ->
 // estimate_angles), to compare. After each stage: wall time and peak resident set size
 // (getrusage ru_maxrss, which never decreases), and the peak in bytes per sample of one sensor.
@@ -30,6 +31,7 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/gait.hpp"
+#include "kneeimu/html_report.hpp"
 #include "kneeimu/pipeline.hpp"
 #include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
@@ -159,8 +161,15 @@ int main(int argc, char** argv) {
         const GaitRunResult g = run_gait(gp);
         lap("read angles.csv + gait", n);
         fmt::print("gait: {} strides, cadence {:.1f} steps/min\n", g.left.strides.size(), g.left.cadence_steps_per_min);
-        fs::remove(gp.gait_json_path);
-        fs::remove(g.strides_path);
+        // 4. The report of the whole trial, as `kneeimu report` writes it.
+        ReportInputs ri;
+        ri.angles_csv = angles_csv;
+        ri.gait_json = gp.gait_json_path;
+        const ReportFiles rf = write_report(ri, dir + "/report.html");
+        lap("read angles.csv + gait.json + report", n);
+        fmt::print("report: {:.1f} MB html\n", fs::file_size(rf.html) / 1048576.0);
+        for (const auto& f : {rf.html, rf.angle_svg, rf.cycle_svg, gp.gait_json_path, g.strides_path})
+            if (!f.empty()) fs::remove(f);
     }
     fs::remove(angles_csv);
     if (in_memory) {

@@ -1,21 +1,33 @@
-// Speed of each stage (Google Benchmark): reading, calibration, the angle estimator, and a
-// one-hour two-sensor recording read, aligned, angled and written.
+// Speed of each stage (Google Benchmark), each figure beside its floor measured in the same run
+// (issue 16): every text reader against counting the same file's lines in-process (`wc -l`'s
+// work) and a plain copy of it; the one-hour pipeline against the lines of its two files; whole
+// `kneeimu` processes against `wc -l` on the same files and an empty program's start.
+// Counters: MB_s (the figure), floor_MB_s, x_floor (time / floor time: 1 = at the floor).
 #include <benchmark/benchmark.h>
 
 #include <sys/resource.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <string>
+#include <vector>
 
 #include <fmt/format.h>
-#include <string>
 
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
+#include "kneeimu/angles_csv.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/read.hpp"
-#include "kneeimu/angles_csv.hpp"
 #include "kneeimu/simulate.hpp"
+#include "kneeimu/units.hpp"
+#include "support/command.hpp"
 #include "support/sim_cases.hpp"
 
 using namespace kneeimu;
@@ -55,26 +67,146 @@ double peak_rss_mb() {
     return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
-void BM_ReadXsensText(benchmark::State& state) {
-    const std::string path = temp_dir() + "/read_thigh.txt";
-    if (!fs::exists(path)) write_xsens_text(path, sim(SimMotion::Walking, 60.0).thigh);
-    std::size_t n = 0;
-    for (auto _ : state) {
-        const auto rec = read_xsens_text(path);
-        n = rec.size();
-        benchmark::DoNotOptimize(rec.acc_m_s2.data());
-    }
-    state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * n));
-    state.SetLabel("one sensor, 60 s at 100 Hz; items = samples");
+double seconds_of(const std::function<void()>& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
-BENCHMARK(BM_ReadXsensText)->Unit(benchmark::kMillisecond);
+
+/// Median of `runs` timings of f [s].
+double median_s(const std::function<void()>& f, int runs = 5) {
+    std::vector<double> t;
+    for (int i = 0; i < runs; ++i) t.push_back(seconds_of(f));
+    std::nth_element(t.begin(), t.begin() + runs / 2, t.end());
+    return t[static_cast<std::size_t>(runs / 2)];
+}
+
+// ---- Floors -------------------------------------------------------------------------------
+
+/// What `wc -l` does: the file read in 1 MiB blocks, its newlines counted.
+std::size_t count_lines(const std::string& path) {
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) throw std::runtime_error("cannot open " + path);
+    std::vector<char> buf(std::size_t{1} << 20);
+    std::size_t n = 0, got;
+    while ((got = std::fread(buf.data(), 1, buf.size(), f)) > 0) n += static_cast<std::size_t>(std::count(buf.data(), buf.data() + got, '\n'));
+    std::fclose(f);
+    return n;
+}
+
+/// A plain copy of the file into another, in 1 MiB blocks.
+void copy_file(const std::string& from, const std::string& to) {
+    std::FILE* in = std::fopen(from.c_str(), "rb");
+    std::FILE* out = std::fopen(to.c_str(), "wb");
+    if (!in || !out) throw std::runtime_error("cannot copy " + from);
+    std::vector<char> buf(std::size_t{1} << 20);
+    std::size_t got;
+    while ((got = std::fread(buf.data(), 1, buf.size(), in)) > 0) std::fwrite(buf.data(), 1, got, out);
+    std::fclose(in);
+    std::fclose(out);
+}
+
+void report_against_floor(benchmark::State& state, double bytes, double seconds_per_run, double floor_s,
+                          const char* floor_name) {
+    state.counters["MB_s"] = bytes / seconds_per_run / 1e6;
+    state.counters["floor_MB_s"] = bytes / floor_s / 1e6;
+    state.counters["x_floor"] = seconds_per_run / floor_s;
+    state.SetLabel(fmt::format("floor: {}", floor_name));
+}
+
+// ---- Input files of every text format: the same 10-minute walk --------------------------
+
+void write_rows(const std::string& path, const std::string& header,
+                const std::function<std::string(const ImuRecording&, std::size_t)>& row) {
+    static const SimResult walk = sim(SimMotion::Walking, 600.0);
+    std::string text = header;
+    for (std::size_t i = 0; i < walk.thigh.size(); ++i) text += row(walk.thigh, i);
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    std::fwrite(text.data(), 1, text.size(), f);
+    std::fclose(f);
+}
+
+std::string values(const ImuRecording& r, std::size_t i, double gyr_scale) {
+    const auto& a = r.acc_m_s2[i];
+    const auto& g = r.gyr_rad_s[i];
+    return fmt::format("{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", a.x(), a.y(), a.z(), g.x() * gyr_scale,
+                       g.y() * gyr_scale, g.z() * gyr_scale);
+}
+
+struct TextInput {
+    std::string path;
+    ReadOptions options;
+};
+
+const TextInput& text_input(ImuFormat f) {
+    static std::map<ImuFormat, TextInput> made;
+    if (made.count(f)) return made[f];
+    TextInput in;
+    const std::string d = temp_dir();
+    switch (f) {
+        case ImuFormat::xsens_text:
+            in.path = d + "/read_xsens.txt";
+            write_xsens_text(in.path, sim(SimMotion::Walking, 600.0).thigh);
+            break;
+        case ImuFormat::movella_dot_csv:
+            in.path = d + "/read_dot.csv";
+            write_rows(in.path, "PacketCounter,SampleTimeFine,Acc_X,Acc_Y,Acc_Z,Gyr_X,Gyr_Y,Gyr_Z\n",
+                       [](const ImuRecording& r, std::size_t i) {
+                           return fmt::format("{},{},{}\n", i, i * 10000, values(r, i, kDegPerRad));
+                       });
+            break;
+        case ImuFormat::apdm_csv:
+            in.path = d + "/read_apdm.csv";
+            write_rows(in.path,
+                       "Test Name:,bench\nSample Rate:,100,Hz\nTime,Thigh/Acceleration/X,Thigh/Acceleration/Y,"
+                       "Thigh/Acceleration/Z,Thigh/Angular Velocity/X,Thigh/Angular Velocity/Y,Thigh/Angular "
+                       "Velocity/Z\ns,m/s^2,m/s^2,m/s^2,rad/s,rad/s,rad/s\n",
+                       [](const ImuRecording& r, std::size_t i) {
+                           return fmt::format("{:.2f},{}\n", static_cast<double>(i) / 100.0, values(r, i, 1.0));
+                       });
+            break;
+        default:
+            in.path = d + "/read_generic.csv";
+            in.options.columns = "time=t,acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=gz";
+            write_rows(in.path, "t,ax,ay,az,gx,gy,gz\n", [](const ImuRecording& r, std::size_t i) {
+                return fmt::format("{:.2f},{}\n", static_cast<double>(i) / 100.0, values(r, i, 1.0));
+            });
+    }
+    return made[f] = in;
+}
+
+// read_imu (format detection, the reader, the checks) on one 10-minute sensor file.
+void BM_Read(benchmark::State& state) {
+    const auto f = static_cast<ImuFormat>(state.range(0));
+    const TextInput& in = text_input(f);
+    const double bytes = static_cast<double>(fs::file_size(in.path));
+    double total_s = 0.0;
+    for (auto _ : state) {
+        total_s += seconds_of([&] { benchmark::DoNotOptimize(read_imu(in.path, in.options).acc_m_s2.data()); });
+    }
+    const double floor_s = median_s([&] { benchmark::DoNotOptimize(count_lines(in.path)); });
+    report_against_floor(state, bytes, total_s / static_cast<double>(state.iterations()), floor_s,
+                         "counting the file's lines in-process");
+    state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * bytes));
+    state.counters["copy_MB_s"] =
+        bytes / median_s([&] { copy_file(in.path, temp_dir() + "/copy.tmp"); }) / 1e6;
+    state.SetLabel(fmt::format("{}, 10 min at 100 Hz, {:.1f} MB; floor: lines counted in-process",
+                               format_name(f), bytes / 1e6));
+}
+BENCHMARK(BM_Read)
+    ->Arg(static_cast<int>(ImuFormat::xsens_text))
+    ->Arg(static_cast<int>(ImuFormat::movella_dot_csv))
+    ->Arg(static_cast<int>(ImuFormat::apdm_csv))
+    ->Arg(static_cast<int>(ImuFormat::generic_csv))
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(0.5);
 
 void BM_Calibrate(benchmark::State& state) {
     const double seconds = static_cast<double>(state.range(0));
     const AlignedSegment& seg = segment(SimMotion::Calibration, seconds);
     for (auto _ : state) benchmark::DoNotOptimize(calibrate(seg));
     state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * seg.size()));
-    state.SetLabel(fmt::format("{} s at 100 Hz (goal for 60 s: < 50 ms)", state.range(0)));
+    state.SetLabel(fmt::format("{} s at 100 Hz (goal for 60 s: <= 25 ms whole process)", state.range(0)));
 }
 BENCHMARK(BM_Calibrate)->Arg(20)->Arg(60)->Unit(benchmark::kMillisecond);
 
@@ -91,29 +223,99 @@ void BM_AngleUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_AngleUpdate);
 
-// One hour, two sensors, 100 Hz: read both files, align, angle, write angles.csv.
-void BM_OneHourPipeline(benchmark::State& state) {
-    const std::string thigh = temp_dir() + "/hour_thigh.txt", shank = temp_dir() + "/hour_shank.txt";
-    if (!fs::exists(shank)) {
+struct HourFiles {
+    std::string thigh, shank, calibration;
+    double bytes = 0.0;
+};
+
+const HourFiles& hour_files() {
+    static const HourFiles h = [] {
+        HourFiles f{temp_dir() + "/hour_thigh.txt", temp_dir() + "/hour_shank.txt", temp_dir() + "/calibration.json"};
         const SimResult r = sim(SimMotion::Walking, 3600.0);
-        write_xsens_text(thigh, r.thigh);
-        write_xsens_text(shank, r.shank);
-    }
+        write_xsens_text(f.thigh, r.thigh);
+        write_xsens_text(f.shank, r.shank);
+        save_calibration(f.calibration, calibration());
+        f.bytes = static_cast<double>(fs::file_size(f.thigh) + fs::file_size(f.shank));
+        return f;
+    }();
+    return h;
+}
+
+double lines_of_both_s(const HourFiles& h) {
+    return median_s([&] { benchmark::DoNotOptimize(count_lines(h.thigh) + count_lines(h.shank)); });
+}
+
+// One hour, two sensors, 100 Hz, in memory: read both files, align, angle, write angles.csv.
+void BM_OneHourPipeline(benchmark::State& state) {
+    const HourFiles& h = hour_files();
     const Calibration& cal = calibration();
     std::size_t n = 0;
+    double total_s = 0.0;
     for (auto _ : state) {
-        const auto segs = align(read_xsens_text(thigh), read_xsens_text(shank));
-        std::vector<AngleTrack> tracks;
-        for (const auto& s : segs) tracks.push_back({&s, estimate_angles(s, cal)});
-        write_angles_csv(temp_dir() + "/hour_angles.csv", tracks);
-        n = segs.front().size();
+        total_s += seconds_of([&] {
+            const auto segs = align(read_xsens_text(h.thigh), read_xsens_text(h.shank));
+            std::vector<AngleTrack> tracks;
+            for (const auto& s : segs) tracks.push_back({&s, estimate_angles(s, cal)});
+            write_angles_csv(temp_dir() + "/hour_angles.csv", tracks);
+            n = segs.front().size();
+        });
     }
+    report_against_floor(state, h.bytes, total_s / static_cast<double>(state.iterations()), lines_of_both_s(h),
+                         "lines of both files counted in-process");
     state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * n));
     state.counters["peak_rss_MB"] = peak_rss_mb();
-    state.counters["file_MB_per_sensor"] = static_cast<double>(fs::file_size(thigh)) / 1e6;
-    state.SetLabel("360000 samples per sensor (goal: < 1 s); items = aligned samples");
+    state.SetLabel("in memory, 360000 samples per sensor; floor: both files' lines counted in-process");
 }
 BENCHMARK(BM_OneHourPipeline)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// ---- Whole processes ----------------------------------------------------------------------
+
+/// Median wall time of the command [s] (run `runs` times after one warm-up; must exit 0).
+double process_s(const std::vector<std::string>& argv, int runs = 5) {
+    test::RunOptions o;
+    o.timeout_s = 120.0;
+    auto run = [&] {
+        if (test::run_command(argv, o).status != 0) throw std::runtime_error(argv[0] + " " + argv[1] + " failed");
+    };
+    run();
+    return median_s(run, runs);
+}
+
+// `kneeimu COMMAND` on the hour (or --version) against its floor, both whole processes.
+void BM_Process(benchmark::State& state) {
+    const HourFiles& h = hour_files();
+    const std::string cli = KNEEIMU_CLI, out = temp_dir() + "/process_angles.csv";
+    std::vector<std::string> cmd, floor;
+    const char* floor_name = "";
+    double bytes = h.bytes;
+    switch (state.range(0)) {
+        case 0:
+            cmd = {cli, "--version"};
+            floor = {"/bin/true"};
+            floor_name = "an empty program's start (/bin/true)";
+            bytes = 0.0;
+            break;
+        case 1:
+            cmd = {cli, "info", h.thigh};
+            floor = {"/usr/bin/wc", "-l", h.thigh};
+            floor_name = "wc -l on the same file";
+            bytes = static_cast<double>(fs::file_size(h.thigh));
+            break;
+        default:
+            cmd = {cli, "angle", "--thigh", h.thigh, "--shank", h.shank, "--calibration", h.calibration, "-o", out};
+            floor = {"/usr/bin/wc", "-l", h.thigh, h.shank};
+            floor_name = "wc -l on the same two files";
+    }
+    double s = 0.0;
+    for (auto _ : state) s = process_s(cmd);
+    const double floor_s = process_s(floor);
+    if (bytes > 0) report_against_floor(state, bytes, s, floor_s, floor_name);
+    state.counters["ms"] = s * 1e3;
+    state.counters["floor_ms"] = floor_s * 1e3;
+    state.counters["x_floor"] = s / floor_s;
+    state.SetLabel(fmt::format("kneeimu {} (whole process, median of 5); floor: {}", cmd[1], floor_name));
+}
+BENCHMARK(BM_Process)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 

@@ -47,6 +47,8 @@ struct AlignStream::Impl final : BridgeSink {
 
     std::vector<AlignedChunk> pending;  // the chunk being filled
     std::size_t pending_samples = 0;
+    AlignedSegment spare;  // memory of a chunk handed out before (take_spare)
+    bool have_spare = false;
     bool segment_open = false;   // the last segment may continue (no gap since its last sample)
     bool handed_out_any = false;
 
@@ -134,6 +136,7 @@ struct AlignStream::Impl final : BridgeSink {
             seg.first_counter = lo + s.slot;
             seg.thigh_sensor = sensor[0];
             seg.shank_sensor = sensor[1];
+            if (pending.empty()) take_spare(seg);
             pending.push_back(std::move(ch));
             segment_open = true;
         }
@@ -144,6 +147,35 @@ struct AlignStream::Impl final : BridgeSink {
         seg.shank_gyr_rad_s.push_back(s.shank_gyr_rad_s);
         seg.flags.push_back(s.flags);
         ++pending_samples;
+    }
+
+    // A chunk's first segment gets the memory of the last chunk handed out (or a streamed chunk's
+    // size reserved): no allocation, regrowth or fresh pages per chunk. (align() grows on.)
+    void take_spare(AlignedSegment& seg) {
+        if (have_spare) {
+            seg.thigh_acc_m_s2 = std::move(spare.thigh_acc_m_s2);
+            seg.thigh_gyr_rad_s = std::move(spare.thigh_gyr_rad_s);
+            seg.shank_acc_m_s2 = std::move(spare.shank_acc_m_s2);
+            seg.shank_gyr_rad_s = std::move(spare.shank_gyr_rad_s);
+            seg.flags = std::move(spare.flags);
+            have_spare = false;
+            return;
+        }
+        const std::size_t n = std::min<std::size_t>(chunk, 16384);
+        seg.thigh_acc_m_s2.reserve(n);
+        seg.thigh_gyr_rad_s.reserve(n);
+        seg.shank_acc_m_s2.reserve(n);
+        seg.shank_gyr_rad_s.reserve(n);
+        seg.flags.reserve(n);
+    }
+    // The chunks the caller had from the last next() are done with: keep the first one's memory.
+    void recycle(std::vector<AlignedChunk>& out) {
+        if (out.empty() || have_spare || out.front().segment.flags.capacity() == 0) return;  // moved out (align())
+        spare = std::move(out.front().segment);
+        for (auto* v : {&spare.thigh_acc_m_s2, &spare.thigh_gyr_rad_s, &spare.shank_acc_m_s2, &spare.shank_gyr_rad_s})
+            v->clear();
+        spare.flags.clear();
+        have_spare = true;
     }
 
     // A segment of one sample is no segment (nothing to estimate on): dropped once it is known
@@ -229,6 +261,7 @@ struct AlignStream::Impl final : BridgeSink {
     }
 
     bool next(std::vector<AlignedChunk>& out) {
+        recycle(out);
         out.clear();
         if (done) return false;
         if (!started) start();

@@ -14,6 +14,7 @@
 #include "kneeimu/units.hpp"
 #include "read/text_util.hpp"
 #include "util/atomic_write.hpp"
+#include "util/fixed_format.hpp"
 
 namespace kneeimu {
 namespace {
@@ -26,12 +27,24 @@ constexpr std::size_t kMaxPipedBytes = std::size_t{2} << 30;
 void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
                             const std::vector<KneeAngleSample>& angles, std::size_t begin, std::size_t end) {
     end = std::min(end, angles.size());
+    // What fmt's "{:.4f},{:.4f},{:.4f},{:.4f},{:.3f},{}" wrote, through the fixed-point formatter
+    // (byte-identical, pinned by test_angles_format); acc_only_deg is empty when undefined.
+    buf.reserve(buf.size() + (end > begin ? end - begin : 0) * 48);
     for (std::size_t k = begin; k < end; ++k) {
         const auto& a = angles[k];
-        fmt::format_to(std::back_inserter(buf), "{:.4f},{:.4f},{:.4f},", segment.time_s(k), a.fused_rad * kDegPerRad,
-                       a.gyr_rad * kDegPerRad);
-        if (std::isfinite(a.acc_rad)) fmt::format_to(std::back_inserter(buf), "{:.4f}", a.acc_rad * kDegPerRad);
-        fmt::format_to(std::back_inserter(buf), ",{:.3f},{}\n", a.shank_rate_rad_s * kDegPerRad, a.flags);
+        detail::append_fixed(buf, segment.time_s(k), 4);
+        buf.push_back(',');
+        detail::append_fixed(buf, a.fused_rad * kDegPerRad, 4);
+        buf.push_back(',');
+        detail::append_fixed(buf, a.gyr_rad * kDegPerRad, 4);
+        buf.push_back(',');
+        if (std::isfinite(a.acc_rad)) detail::append_fixed(buf, a.acc_rad * kDegPerRad, 4);
+        buf.push_back(',');
+        detail::append_fixed(buf, a.shank_rate_rad_s * kDegPerRad, 3);
+        buf.push_back(',');
+        char flags[4];
+        buf.append(flags, static_cast<std::size_t>(detail::put_uint(flags, a.flags) - flags));
+        buf.push_back('\n');
     }
 }
 

@@ -1,9 +1,14 @@
 // Input resolution: which file (and device in it) is the thigh and which the shank, from --thigh/
 // --shank, a multi-sensor recording with device ids, or a mapping file; then read -> align.
 #include <cctype>
+#include <exception>
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <optional>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -12,6 +17,7 @@
 #include "kneeimu/output_files.hpp"
 #include "kneeimu/pipeline.hpp"
 #include "kneeimu/read.hpp"
+#include "kneeimu/read_ahead.hpp"
 
 namespace fs = std::filesystem;
 
@@ -136,18 +142,68 @@ SensorPair resolve_inputs(const TrialInput& in, const std::vector<std::string>& 
     return {{thigh_file, ""}, {shank_file, ""}};
 }
 
+namespace {
+
+// HDF5 (the serial library Debian ships) is read on the main thread only: it is not thread-safe.
+// Pipes and FIFOs too (their first bytes are awaited once, by the reader).
+bool readable_on_a_thread(const std::string& path) {
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec)) return false;
+    try {
+        return detect_format(path) != ImuFormat::apdm_h5;
+    } catch (const Error&) {
+        return false;  // the reader, on this thread, reports it
+    }
+}
+
+// The thigh's and the shank's file read at once, the shank's on a second thread. The errors are
+// those of reading them one after the other: the thigh's when both fail.
+template <class T>
+std::pair<T, T> thigh_and_shank(const SensorPair& p, const std::function<T()>& thigh,
+                                const std::function<T()>& shank) {
+    if (!readable_on_a_thread(p.thigh.path) || !readable_on_a_thread(p.shank.path)) {
+        T t = thigh();
+        return {std::move(t), shank()};
+    }
+    std::optional<T> t, s;
+    std::exception_ptr t_error, s_error;
+    std::thread other([&] {
+        try {
+            s = shank();
+        } catch (...) {
+            s_error = std::current_exception();
+        }
+    });
+    try {
+        t = thigh();
+    } catch (...) {
+        t_error = std::current_exception();
+    }
+    other.join();
+    if (t_error) std::rethrow_exception(t_error);
+    if (s_error) std::rethrow_exception(s_error);
+    return {std::move(*t), std::move(*s)};
+}
+
+}  // namespace
+
 std::vector<AlignedSegment> read_aligned(const TrialInput& in, const std::vector<std::string>& outputs) {
     const SensorPair p = resolve_inputs(in, outputs);
-    const ImuRecording thigh = read_imu(p.thigh.path, read_options(in, p.thigh.device));
-    const ImuRecording shank = read_imu(p.shank.path, read_options(in, p.shank.device));
+    const auto [thigh, shank] = thigh_and_shank<ImuRecording>(p,
+        [&] { return read_imu(p.thigh.path, read_options(in, p.thigh.device)); },
+        [&] { return read_imu(p.shank.path, read_options(in, p.shank.device)); });
     return align(thigh, shank, in.align);
 }
 
 PairSources open_pair(const TrialInput& in, const std::vector<std::string>& outputs) {
     const SensorPair p = resolve_inputs(in, outputs);
     PairSources s;
-    s.thigh = open_imu_rows(p.thigh.path, read_options(in, p.thigh.device));
-    s.shank = open_imu_rows(p.shank.path, read_options(in, p.shank.device));
+    // Opened (headers, rate, formats read whole) at once, then each read ahead on its own thread.
+    auto [thigh, shank] = thigh_and_shank<std::unique_ptr<ImuRowSource>>(p,
+        [&] { return open_imu_rows(p.thigh.path, read_options(in, p.thigh.device)); },
+        [&] { return open_imu_rows(p.shank.path, read_options(in, p.shank.device)); });
+    s.thigh = read_ahead(std::move(thigh));
+    s.shank = read_ahead(std::move(shank));
     s.align = in.align;
     return s;
 }

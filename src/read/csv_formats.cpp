@@ -28,8 +28,19 @@ std::string lower(std::string_view s) {
     return r;
 }
 
+/// "FILE:LINE", formatted only for an error (not once per row).
+struct At {
+    const std::string& path;
+    std::size_t line;
+    operator std::string() const { return fmt::format("{}:{}", path, line); }
+};
+
 /// A field as a number (NaN for blank/NaN/Inf); throws naming the line and column otherwise.
-double number(std::string_view f, const std::string& where, std::string_view col, bool decimal_comma = false) {
+double number(std::string_view f, const At& where, std::string_view col, bool decimal_comma = false) {
+    // The common case first: a plain number, nothing around it.
+    double x = 0.0;
+    const auto r = fast_float::from_chars(f.data(), f.data() + f.size(), x);
+    if (r.ec == std::errc() && r.ptr == f.data() + f.size() && !f.empty() && std::isfinite(x)) return x;
     f = trim(f);
     if (is_missing_value(f)) return kNaN;
     const auto v = parse_double(f, decimal_comma);
@@ -107,7 +118,7 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
     std::optional<std::uint32_t> prev;
     for (std::size_t i = hl + 1; i < lines.size(); ++i) {
         if (trim(lines[i]).empty()) continue;
-        const std::string where = fmt::format("{}:{}", path, i + 1);
+        const At where{path, i + 1};
         split(lines[i], ',', f);
         std::size_t need = 0;
         for (auto x : {pc, stf, acc[0], acc[1], acc[2], gyr[0], gyr[1], gyr[2]})
@@ -270,7 +281,7 @@ MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o) {
     std::vector<ImuRecording> recs(sensors.size());
     for (std::size_t i = first_data; i < lines.size(); ++i) {
         if (trim(lines[i]).empty()) continue;
-        const std::string where = fmt::format("{}:{}", path, i + 1);
+        const At where{path, i + 1};
         split(lines[i], ',', f);
         const double ti = number(f[0], where, "Time");
         if (std::isnan(ti)) throw Error(where, "blank or NaN time");
@@ -371,25 +382,36 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     ImuRecording& rec = dr.rec;
     rec.source = path;
     std::vector<double> t;
+    // Columns resolved once (the map lookups are not per row).
+    std::size_t need = 0;
+    for (const auto& [k, c] : col) need = std::max(need, std::size_t(c) + 1);
+    const auto c_of = [&](const char* k) { return col.count(k) ? col[k] : std::ptrdiff_t{-1}; };
+    const std::ptrdiff_t c_time = c_of("time"), c_counter = c_of("counter");
+    const std::array<std::ptrdiff_t, 6> c_imu{c_of("acc_x"), c_of("acc_y"), c_of("acc_z"),
+                                              c_of("gyr_x"), c_of("gyr_y"), c_of("gyr_z")};
+    const std::array<std::string, 6> n_imu{map["acc_x"], map["acc_y"], map["acc_z"],
+                                           map["gyr_x"], map["gyr_y"], map["gyr_z"]};
+    const std::string n_time = map.count("time") ? map["time"] : "", n_counter = map.count("counter") ? map["counter"] : "";
     for (std::size_t i = hl + 1; i < lines.size(); ++i) {
         if (trim(lines[i]).empty() || lines[i].substr(0, 1) == "#") continue;
-        const std::string where = fmt::format("{}:{}", path, i + 1);
+        const At where{path, i + 1};
         split(lines[i], delim, f);
-        for (const auto& [k, c] : col)
-            if (std::size_t(c) >= f.size())
-                throw Error(where, fmt::format("row has {} fields: column '{}' ({}) is missing", f.size(), map[k], k));
-        auto v = [&](const char* k) { return number(f[col[k]], where, map[k], delim != ','); };
-        if (col.count("time")) t.push_back(v("time") * ts);
-        if (col.count("counter")) {
-            const double c = v("counter");
+        if (f.size() < need)
+            for (const auto& [k, c] : col)
+                if (std::size_t(c) >= f.size())
+                    throw Error(where, fmt::format("row has {} fields: column '{}' ({}) is missing", f.size(), map[k], k));
+        auto v = [&](std::ptrdiff_t c, const std::string& name) { return number(f[c], where, name, delim != ','); };
+        if (c_time >= 0) t.push_back(v(c_time, n_time) * ts);
+        if (c_counter >= 0) {
+            const double c = v(c_counter, n_counter);
             if (!std::isfinite(c) || c != std::floor(c))
-                throw Error(where, fmt::format("counter '{}' is not an integer", trim(f[col["counter"]])));
+                throw Error(where, fmt::format("counter '{}' is not an integer", trim(f[c_counter])));
             if (!rec.counter.empty() && c <= double(rec.counter.back()))
                 throw Error(where, "counter does not increase");
             rec.counter.push_back(static_cast<std::int64_t>(c));
         }
-        rec.acc_m_s2.emplace_back(v("acc_x") * af, v("acc_y") * af, v("acc_z") * af);
-        rec.gyr_rad_s.emplace_back(v("gyr_x") * gf, v("gyr_y") * gf, v("gyr_z") * gf);
+        rec.acc_m_s2.emplace_back(v(c_imu[0], n_imu[0]) * af, v(c_imu[1], n_imu[1]) * af, v(c_imu[2], n_imu[2]) * af);
+        rec.gyr_rad_s.emplace_back(v(c_imu[3], n_imu[3]) * gf, v(c_imu[4], n_imu[4]) * gf, v(c_imu[5], n_imu[5]) * gf);
         rec.line.push_back(i + 1);
     }
     if (rec.acc_m_s2.empty()) throw Error(path, "no data rows");

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -235,6 +236,29 @@ void count_samples(const ImuRecording& r, DeviceSummary& ds) {
     ds.duration_s = r.rate_hz > 0 ? double(ds.last_counter - ds.first_counter) / r.rate_hz : 0.0;
 }
 
+// An Xsens text export's summary row by row: memory stays bounded whatever the file's length.
+DeviceSummary summarize_xsens_text(const std::string& path, const ReadOptions& o) {
+    XsensReadOptions xo;
+    xo.rate_hz = o.rate_hz;
+    XsensTextReader reader(path, xo);
+    DeviceSummary ds;
+    ds.device_id = reader.device_id();
+    ds.rate_hz = reader.rate_hz();
+    ds.rate_origin = reader.rate_origin();
+    ds.channels = xsens_column_groups(reader.columns());
+    ImuRow row;
+    while (reader.next(row)) {
+        if (ds.samples == 0) ds.first_counter = row.counter;
+        else ds.lost_packets += static_cast<std::size_t>(row.counter - ds.last_counter - 1);
+        ds.last_counter = row.counter;
+        ++ds.samples;
+        for (int k = 0; k < 3; ++k)
+            ds.bad_values += (!std::isfinite(row.acc_m_s2[k])) + (!std::isfinite(row.gyr_rad_s[k]));
+    }
+    ds.duration_s = ds.rate_hz > 0 ? double(ds.last_counter - ds.first_counter) / ds.rate_hz : 0.0;
+    return ds;
+}
+
 }  // namespace detail
 
 ImuFormat detect_format(const std::string& path) {
@@ -337,8 +361,10 @@ FileSummary probe_imu(const std::string& path, const ReadOptions& options) {
     const ImuFormat f = detail::effective_format(path, options);
     if (f == ImuFormat::xsens_mtb) return detail::probe_mtb(path, options);
     detail::MultiRead m;
+    std::optional<DeviceSummary> streamed;  // an Xsens text export, never held whole
     try {
-        m = detail::read_devices(path, f, options);
+        if (f == ImuFormat::xsens_text) streamed = detail::summarize_xsens_text(path, options);
+        else m = detail::read_devices(path, f, options);
     } catch (const Error&) {
         // An export lacking what kneeimu needs still shows what it holds, and what to supply.
         std::optional<FileSummary> partial;
@@ -355,6 +381,7 @@ FileSummary probe_imu(const std::string& path, const ReadOptions& options) {
     s.path = path;
     s.format = f;
     s.notes = m.notes;
+    if (streamed) s.devices.push_back(*streamed);
     for (const auto& d : m.devices) {
         const ImuRecording& r = d.rec;
         DeviceSummary ds;

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -73,6 +74,33 @@ inline std::optional<double> parse_double(std::string_view f, bool decimal_comma
     return v;
 }
 
+/// The longest plain decimal "[-]D+[.D+]" at p (no exponent, at most 19 digits, mantissa <= 2^53,
+/// at most 22 decimals) as a double: exact digits, one correctly rounded division by an exact
+/// power of ten (Clinger's fast path), so the same double fast_float gives. Returns where it
+/// stopped, or nullptr when the text is not such a decimal (then fast_float reads it).
+inline const char* scan_plain_decimal(const char* p, const char* end, double& out) {
+    static constexpr double kPow10d[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                         1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+    const bool negative = p != end && *p == '-';
+    if (negative) ++p;
+    std::uint64_t m = 0;
+    int digits = 0, decimals = 0;
+    for (; p != end && static_cast<unsigned>(*p - '0') < 10; ++p, ++digits) m = m * 10 + static_cast<unsigned>(*p - '0');
+    if (digits == 0) return nullptr;
+    if (p != end && *p == '.') {
+        const char* first = ++p;
+        for (; p != end && static_cast<unsigned>(*p - '0') < 10; ++p) m = m * 10 + static_cast<unsigned>(*p - '0');
+        decimals = static_cast<int>(p - first);
+        digits += decimals;
+        if (decimals == 0) return nullptr;
+    }
+    if (digits > 19 || decimals > 22 || m > (std::uint64_t{1} << 53)) return nullptr;
+    if (p != end && (*p == 'e' || *p == 'E')) return nullptr;
+    const double v = static_cast<double>(m) / kPow10d[decimals];
+    out = negative ? -v : v;
+    return p;
+}
+
 /// Splits on the single delimiter character; consecutive delimiters give empty fields.
 inline void split(std::string_view line, char delim, std::vector<std::string_view>& out) {
     out.clear();
@@ -130,17 +158,17 @@ public:
     static constexpr std::size_t kBlockBytes = std::size_t{1} << 20;
     LineReader(const std::string& path, const char* what, std::size_t max_line_bytes = kBlockBytes)
         : path_(path), max_line_(max_line_bytes), in_(path, what) {
-        buf_.reserve(kBlockBytes + max_line_);
+        buf_.resize(kBlockBytes + max_line_ + 1);  // once: fill() reads into it, never resizes
     }
     /// The next line (without its end of line) and its 1-based number; false at the end.
     /// The view is valid until the next call.
     bool next(std::string_view& line, std::size_t& line_no) {
         while (true) {
-            const std::size_t eol = buf_.find(eol_, pos_);
+            const std::size_t eol = held().find(eol_, pos_);
             if (eol != std::string::npos || eof_) {
-                if (eol == std::string::npos && pos_ >= buf_.size()) return false;
-                const std::size_t end = eol == std::string::npos ? buf_.size() : eol;
-                line = std::string_view(buf_).substr(pos_, end - pos_);
+                if (eol == std::string::npos && pos_ >= size_) return false;
+                const std::size_t end = eol == std::string::npos ? size_ : eol;
+                line = held().substr(pos_, end - pos_);
                 if (line.size() > max_line_) too_long(line);
                 pos_ = end + 1;
                 if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
@@ -148,18 +176,18 @@ public:
                 line_no = ++line_no_;
                 return true;
             }
-            if (buf_.size() - pos_ > max_line_) too_long(std::string_view(buf_).substr(pos_));
+            if (size_ - pos_ > max_line_) too_long(held().substr(pos_));
             fill();
         }
     }
     /// Offset of the next line from the start of the file [bytes]: where to seek() back to.
-    std::uint64_t offset() const { return consumed_ + std::min(pos_, buf_.size()); }
+    std::uint64_t offset() const { return consumed_ + std::min(pos_, size_); }
     std::size_t lines_read() const { return line_no_; }
     /// Continues reading at byte `offset`, the start of line `lines_before` + 1. (A pipe's
     /// bytes are held by InputFile, so this works for pipes too.)
     void seek(std::uint64_t offset, std::size_t lines_before) {
         in_.seek(offset);
-        buf_.clear();
+        size_ = 0;
         pos_ = 0;
         eof_ = false;
         consumed_ = offset;
@@ -167,18 +195,20 @@ public:
     }
 
 private:
+    // The bytes read and not yet consumed start at buf_[pos_]; buf_ beyond size_ is free space.
+    std::string_view held() const { return std::string_view(buf_.data(), size_); }
     void fill() {
-        buf_.erase(0, pos_);
+        // What is left is less than a line (next() checked): it and a block fit in buf_.
+        std::memmove(buf_.data(), buf_.data() + pos_, size_ - pos_);
+        size_ -= pos_;
         consumed_ += pos_;
         pos_ = 0;
-        const std::size_t have = buf_.size();
-        buf_.resize(have + kBlockBytes);
-        const std::size_t got = in_.read(buf_.data() + have, kBlockBytes);
-        buf_.resize(have + got);
+        const std::size_t got = in_.read(buf_.data() + size_, kBlockBytes);
+        size_ += got;
         if (got == 0) eof_ = true;
         if (first_fill_) {
             first_fill_ = false;
-            if (buf_.find('\n') == std::string::npos && buf_.find('\r') != std::string::npos) eol_ = '\r';
+            if (held().find('\n') == std::string::npos && held().find('\r') != std::string::npos) eol_ = '\r';
         }
     }
     [[noreturn]] void too_long(std::string_view text) const {
@@ -193,6 +223,7 @@ private:
     std::size_t max_line_;
     InputFile in_;
     std::string buf_;
+    std::size_t size_ = 0;       // bytes held in buf_
     std::size_t pos_ = 0;        // start of the next line in buf_
     bool eof_ = false, first_fill_ = true;
     char eol_ = '\n';

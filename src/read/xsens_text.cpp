@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -84,6 +85,9 @@ struct XsensTextReader::Impl {
     std::array<Column, 3> acc_cols{Column{"Acc_X"}, Column{"Acc_Y"}, Column{"Acc_Z"}};
     std::array<Column, 3> gyr_cols{Column{"Gyr_X"}, Column{"Gyr_Y"}, Column{"Gyr_Z"}};
     std::size_t needed_fields = 0;  // 1 + largest index of a needed column
+    // What each of the first needed_fields fields holds (resolved once from the header).
+    enum Slot : std::uint8_t { kSkip, kCounter, kStf, kAcc, kGyr = kAcc + 3 };
+    std::vector<std::uint8_t> slot_of;
 
     struct RowState {
         std::size_t rows = 0;
@@ -104,6 +108,13 @@ struct XsensTextReader::Impl {
     // One data line into `row` (and its SampleTimeFine); false for a blank line.
     bool parse_row(std::string_view line, std::size_t line_no, RowState& st, ImuRow& row,
                    std::optional<std::uint32_t>& stf);
+    // The common row (every needed field a plain number) straight from the line; false for
+    // anything else, which parse_row then reads (or reports) with every check.
+    bool parse_plain_row(std::string_view line, std::size_t line_no, RowState& st, ImuRow& row,
+                         std::optional<std::uint32_t>& stf);
+    bool row(std::string_view line, std::size_t line_no, RowState& st, ImuRow& r, std::optional<std::uint32_t>& stf) {
+        return parse_plain_row(line, line_no, st, r, stf) || parse_row(line, line_no, st, r, stf);
+    }
     void determine_rate();
 };
 
@@ -164,11 +175,77 @@ void XsensTextReader::Impl::read_header() {
         for (const Column* c : {&counter_col, &stf_col, &acc_cols[0], &acc_cols[1], &acc_cols[2], &gyr_cols[0],
                                 &gyr_cols[1], &gyr_cols[2]})
             if (c->index >= 0) needed_fields = std::max(needed_fields, static_cast<std::size_t>(c->index) + 1);
+        slot_of.assign(needed_fields, kSkip);
+        auto set = [&](const Column& c, int slot) {
+            if (c.index >= 0) slot_of[static_cast<std::size_t>(c.index)] = static_cast<std::uint8_t>(slot);
+        };
+        set(counter_col, kCounter);
+        set(stf_col, kStf);
+        for (int k = 0; k < 3; ++k) {
+            set(acc_cols[static_cast<std::size_t>(k)], kAcc + k);
+            set(gyr_cols[static_cast<std::size_t>(k)], kGyr + k);
+        }
         return;
     }
     throw Error(path, lines.lines_read() == 0
                           ? std::string("empty file")
                           : std::string("no header line (PacketCounter, Acc_X, ...): not an Xsens MT Manager text export"));
+}
+
+bool XsensTextReader::Impl::parse_plain_row(std::string_view line, std::size_t line_no, RowState& st, ImuRow& row,
+                                            std::optional<std::uint32_t>& stf) {
+    if (line.empty() || line.front() == ' ' || line.front() == '\t' || line.front() == '/') return false;
+    const char* p = line.data();
+    const char* const end = p + line.size();
+    double v[6];
+    std::uint32_t raw = 0, ticks = 0;
+    auto field_end = [&](const char* from) {
+        const auto* q = static_cast<const char*>(std::memchr(from, delim, static_cast<std::size_t>(end - from)));
+        return q ? q : end;
+    };
+    for (std::size_t i = 0; i < needed_fields; ++i) {
+        const std::uint8_t slot = slot_of[i];
+        const char* q;
+        if (slot == kCounter || slot == kStf) {
+            std::uint32_t& n = slot == kCounter ? raw : ticks;
+            const auto r = std::from_chars(p, end, n);
+            q = r.ptr;
+            if (p == q || r.ec != std::errc()) return false;
+        } else if (slot != kSkip) {
+            double& x = v[slot - kAcc];
+            q = detail::scan_plain_decimal(p, end, x);
+            if (!q || (q != end && *q != delim)) {  // an exponent, a decimal comma, ...: fast_float
+                q = field_end(p);
+                const auto r = fast_float::from_chars(p, q, x);
+                if (r.ec != std::errc() || r.ptr != q || !std::isfinite(x)) return false;
+            }
+        } else {
+            q = field_end(p);
+        }
+        if (q != end && *q != delim) return false;  // more in the field than a number
+        if (q == end && i + 1 < needed_fields) return false;  // too few fields: parse_row says which is missing
+        p = q + 1;
+    }
+    if (counter_col.index >= 0) {
+        if (raw > 65535) return false;
+        const std::int64_t delta = (static_cast<std::int64_t>(raw) - st.prev_raw_counter + 65536) % 65536;
+        if (st.rows > 0 && delta == 0) return false;
+        st.counter = st.rows == 0 ? raw : st.counter + delta;
+        st.prev_raw_counter = raw;
+        st.prev_counter_line = line_no;
+    } else {
+        st.counter = static_cast<std::int64_t>(st.rows);
+    }
+    stf.reset();
+    if (stf_col.index >= 0) stf = ticks;
+    for (int k = 0; k < 3; ++k) {
+        row.acc_m_s2[k] = impossible_acc(v[k]) ? kNaN : v[k];
+        row.gyr_rad_s[k] = impossible_gyr(v[3 + k]) ? kNaN : v[3 + k];
+    }
+    row.counter = st.counter;
+    row.line = line_no;
+    ++st.rows;
+    return true;
 }
 
 bool XsensTextReader::Impl::parse_row(std::string_view line, std::size_t line_no, RowState& st, ImuRow& row,
@@ -256,7 +333,7 @@ void XsensTextReader::Impl::determine_rate() {
     std::string_view line;
     std::size_t line_no = 0;
     while (st.rows < limit && lines.next(line, line_no))
-        if (parse_row(line, line_no, st, row, stf) && stf) stamps.emplace_back(*stf, row.counter);
+        if (this->row(line, line_no, st, row, stf) && stf) stamps.emplace_back(*stf, row.counter);
     if (st.rows == 0) throw Error(path, fmt::format("no data rows after the header (line {})", header_line_no));
     lines.seek(data_offset, lines_before);
 
@@ -323,7 +400,7 @@ bool XsensTextReader::next(ImuRow& row) {
     std::size_t line_no = 0;
     std::optional<std::uint32_t> stf;
     while (impl_->lines.next(line, line_no))
-        if (impl_->parse_row(line, line_no, impl_->state, row, stf)) return true;
+        if (impl_->row(line, line_no, impl_->state, row, stf)) return true;
     return false;
 }
 
@@ -396,113 +473,5 @@ void write_xsens_text(const std::string& path, const ImuRecording& rec) {
         out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
     });
 }
-
-namespace detail {
-
-std::vector<std::string> xsens_column_groups(const std::vector<std::string>& columns) {
-    // Consecutive columns with the same stem (Acc_X, Acc_Y, Acc_Z; Mat[1][1], ...) form one channel.
-    auto stem = [](const std::string& c) { return c.substr(0, c.find_first_of("_[")); };
-    std::vector<std::string> groups;
-    std::string prev;
-    for (const auto& c : columns) {
-        if (c.empty()) continue;
-        if (!groups.empty() && stem(c) == prev && c.find_first_of("_[") != std::string::npos) groups.back() += "," + c;
-        else groups.push_back(c);
-        prev = stem(c);
-    }
-    for (auto& g : groups) {
-        if (g == "Acc_X,Acc_Y,Acc_Z") g += " [m/s^2]";
-        if (g == "Gyr_X,Gyr_Y,Gyr_Z") g += " [rad/s]";
-    }
-    return groups;
-}
-
-std::optional<FileSummary> probe_xsens_text_partial(const std::string& path, double option_rate_hz) {
-    LineReader lines(path, "an Xsens text export");
-    std::string_view line;
-    std::size_t line_no = 0;
-    std::optional<double> header_rate;
-    std::string device_id;
-    std::vector<std::string> columns;
-    char delim = '\t';
-    while (lines.next(line, line_no)) {  // the `//` lines, then the column header
-        if (trim(line).empty()) continue;
-        if (line.substr(0, 2) != "//") {
-            delim = detect_delimiter(line);
-            for (const auto f : split(line, delim)) columns.emplace_back(trim(f));
-            break;
-        }
-        const std::string_view body = trim(line.substr(2));
-        if (body.substr(0, 12) == "Update Rate:") {
-            std::string_view v = trim(body.substr(12));
-            if (v.size() >= 2 && iequals(v.substr(v.size() - 2), "hz")) v = trim(v.substr(0, v.size() - 2));
-            header_rate = parse_double(v, true);
-        } else if (body.substr(0, 9) == "DeviceId:") {
-            device_id = std::string(trim(body.substr(9)));
-        }
-    }
-    auto has = [&](const char* name) { return std::find(columns.begin(), columns.end(), name) != columns.end(); };
-    const bool acc = has("Acc_X") && has("Acc_Y") && has("Acc_Z"), gyr = has("Gyr_X") && has("Gyr_Y") && has("Gyr_Z");
-    if (columns.empty() || (!has("PacketCounter") && !acc && !gyr)) return std::nullopt;  // not an export
-    std::vector<std::string> sorted = columns;
-    std::sort(sorted.begin(), sorted.end());
-    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) return std::nullopt;  // a broken header
-    DeviceSummary ds;
-    ds.device_id = !device_id.empty() ? device_id : device_id_from_file_name(path);
-    ds.channels = xsens_column_groups(columns);
-    ds.readable = false;
-    if (header_rate) ds.rate_hz = *header_rate, ds.rate_origin = "the '// Update Rate' line";
-    else if (option_rate_hz > 0.0) ds.rate_hz = option_rate_hz, ds.rate_origin = "--rate";
-    // Rows and counters: what the file holds, without the reader's checks.
-    auto column = [&](const char* name) {
-        return static_cast<std::size_t>(std::find(columns.begin(), columns.end(), name) - columns.begin());
-    };
-    const std::size_t counter_col = column("PacketCounter"), stf_col = column("SampleTimeFine");
-    std::vector<std::string_view> fields;
-    std::optional<std::int64_t> first, last;
-    std::size_t stf_values = 0;
-    while (lines.next(line, line_no)) {
-        if (trim(line).empty() || line.substr(0, 2) == "//") continue;
-        ++ds.samples;
-        split(line, delim, fields);
-        if (stf_col < fields.size()) {
-            const auto v = parse_double(trim(fields[stf_col]), false);
-            stf_values += v && std::isfinite(*v);
-        }
-        if (counter_col >= fields.size()) continue;
-        const auto c = parse_double(trim(fields[counter_col]), false);
-        if (!c) continue;
-        last = static_cast<std::int64_t>(*c);
-        if (!first) first = last;
-    }
-    const bool rate = header_rate.has_value() || stf_values >= 2 || option_rate_hz > 0.0;
-    if (ds.samples == 0 || (acc && gyr && rate)) return std::nullopt;  // the reader's error stands
-    if (first) {
-        ds.first_counter = *first;
-        ds.last_counter = *last;
-        // Unwrapped counters only (16-bit counters wrap: then the gaps are not known here).
-        const std::int64_t span = *last - *first + 1;
-        if (span >= static_cast<std::int64_t>(ds.samples)) ds.lost_packets = static_cast<std::size_t>(span) - ds.samples;
-    }
-    if (ds.rate_hz > 0.0)
-        ds.duration_s = static_cast<double>(first ? ds.last_counter - ds.first_counter : std::int64_t(ds.samples) - 1) /
-                        ds.rate_hz;
-    std::vector<std::string> missing;
-    if (!gyr) missing.push_back("no gyroscope columns (Gyr_X, Gyr_Y, Gyr_Z): re-export from MT Manager with "
-                                "'Rate of Turn' enabled");
-    if (!acc) missing.push_back("no accelerometer columns (Acc_X, Acc_Y, Acc_Z): re-export from MT Manager with "
-                                "'Acceleration' enabled");
-    if (!rate) missing.push_back("no sample rate (no '// Update Rate' line, no SampleTimeFine values): give it with "
-                                 "--rate HZ");
-    ds.note = "kneeimu needs acceleration, angular rate and the sample rate; missing: ";
-    for (std::size_t i = 0; i < missing.size(); ++i) ds.note += (i ? "; " : "") + missing[i];
-    FileSummary s;
-    s.path = path;
-    s.format = ImuFormat::xsens_text;
-    s.devices.push_back(ds);
-    return s;
-}
-
-}  // namespace detail
 
 }  // namespace kneeimu
