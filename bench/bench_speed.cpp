@@ -2,10 +2,13 @@
 // (issue 16): every text reader against counting the same file's lines in-process (`wc -l`'s
 // work) and a plain copy of it; the one-hour pipeline against the lines of its two files; whole
 // `kneeimu` processes against `wc -l` on the same files and an empty program's start.
-// Counters: MB_s (the figure), floor_MB_s, x_floor (time / floor time: 1 = at the floor).
+// Counters: MB_s (the figure), floor_MB_s, x_floor (time / floor time: 1 = at the floor). Times
+// are CPU seconds (this thread's in-process, the children's user + sys for whole processes): the
+// ratios then hold on a shared, loaded machine, where wall time measures the other load.
 #include <benchmark/benchmark.h>
 
 #include <sys/resource.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -67,10 +70,24 @@ double peak_rss_mb() {
     return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
+double thread_cpu_s() {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+double children_cpu_s() {
+    rusage u{};
+    getrusage(RUSAGE_CHILDREN, &u);
+    auto s = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+    return s(u.ru_utime) + s(u.ru_stime);
+}
+
+/// CPU seconds f takes: this thread's, plus those of the child processes it waited for.
 double seconds_of(const std::function<void()>& f) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = thread_cpu_s(), c0 = children_cpu_s();
     f();
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return thread_cpu_s() - t0 + children_cpu_s() - c0;
 }
 
 /// Median of `runs` timings of f [s].
@@ -270,7 +287,7 @@ BENCHMARK(BM_OneHourPipeline)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // ---- Whole processes ----------------------------------------------------------------------
 
-/// Median wall time of the command [s] (run `runs` times after one warm-up; must exit 0).
+/// Median CPU time of the command (user + sys) [s] (run `runs` times after one warm-up; must exit 0).
 double process_s(const std::vector<std::string>& argv, int runs = 5) {
     test::RunOptions o;
     o.timeout_s = 120.0;
@@ -313,7 +330,7 @@ void BM_Process(benchmark::State& state) {
     state.counters["ms"] = s * 1e3;
     state.counters["floor_ms"] = floor_s * 1e3;
     state.counters["x_floor"] = s / floor_s;
-    state.SetLabel(fmt::format("kneeimu {} (whole process, median of 5); floor: {}", cmd[1], floor_name));
+    state.SetLabel(fmt::format("kneeimu {} (whole process, cpu s, median of 5); floor: {}", cmd[1], floor_name));
 }
 BENCHMARK(BM_Process)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->Iterations(1);
 
