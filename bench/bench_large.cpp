@@ -124,7 +124,7 @@ int main(int argc, char** argv) {
     auto t0 = clock::now();
     auto lap = [&](const char* stage, std::size_t n) {
         const double s = std::chrono::duration<double>(clock::now() - t0).count();
-        fmt::print("{:<28} {:8.1f} s   peak RSS {:8.1f} MB{}\n", stage, s, peak_rss_mb(),
+        fmt::print("{:<38} {:8.1f} s   peak RSS {:8.1f} MB{}\n", stage, s, peak_rss_mb(),
                    n ? fmt::format("   ({:.0f} bytes per sample of one sensor)", peak_rss_mb() * 1048576.0 / n) : "");
         std::fflush(stdout);
         t0 = clock::now();
