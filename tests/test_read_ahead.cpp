@@ -3,11 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "kneeimu/align.hpp"
 #include "kneeimu/error.hpp"
+#include "kneeimu/pipeline.hpp"
+#include "kneeimu/read.hpp"
 #include "kneeimu/read_ahead.hpp"
+#include "kneeimu/simulate.hpp"
+#include "support/sim_cases.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace kneeimu;
 
@@ -78,6 +86,77 @@ TEST(ReadAhead, LeftUnreadItStopsItsThread) {
     auto b = read_ahead(std::make_unique<CountingRows>(kReadAheadRows * 50));
     b.reset();
     SUCCEED();
+}
+
+// Files large enough for the pipeline to read them on two threads (> 4 MiB each: 10 min at 100 Hz),
+// each with a bad value far in: the error is the one reading them one after the other gives.
+class TwoThreadErrors : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        const SimResult r = simulate(test::sim_config(SimMotion::Walking, 660.0, SimMounting::Random, 3, 1));
+        const test::TempDir d("two_threads_setup");
+        write_xsens_text(d.p("thigh.txt"), r.thigh);
+        write_xsens_text(d.p("shank.txt"), r.shank);
+        thigh_ = new std::string(test::slurp(d.p("thigh.txt")));
+        shank_ = new std::string(test::slurp(d.p("shank.txt")));
+    }
+    static void TearDownTestSuite() {
+        delete thigh_;
+        delete shank_;
+    }
+    // The text with line `line` (1-based) given an unreadable Acc_X.
+    static std::string broken(const std::string& text, std::size_t line) {
+        std::size_t pos = 0;
+        for (std::size_t l = 1; l < line; ++l) pos = text.find('\n', pos) + 1;
+        const std::size_t acc = text.find('\t', text.find('\t', pos) + 1) + 1;  // after PacketCounter, SampleTimeFine
+        return text.substr(0, acc) + "abc" + text.substr(text.find('\t', acc));
+    }
+    TrialInput input(const std::string& thigh, const std::string& shank) {
+        test::write_file(dir_.p("thigh.txt"), thigh);
+        test::write_file(dir_.p("shank.txt"), shank);
+        TrialInput in;
+        in.thigh_path = dir_.p("thigh.txt");
+        in.shank_path = dir_.p("shank.txt");
+        return in;
+    }
+    static std::string error_of(const std::function<void()>& f) {
+        try {
+            f();
+        } catch (const Error& e) {
+            return e.what();
+        }
+        return "no error";
+    }
+    static std::string streamed(const TrialInput& in) {
+        return error_of([&] {
+            PairSources src = open_pair(in);
+            AlignStream stream(*src.thigh, *src.shank, src.align);
+            std::vector<AlignedChunk> chunks;
+            while (stream.next(chunks)) {
+            }
+        });
+    }
+    test::TempDir dir_{"two_threads"};
+    static inline std::string* thigh_ = nullptr;
+    static inline std::string* shank_ = nullptr;
+};
+
+TEST_F(TwoThreadErrors, WholeReadsReportTheThighFirst) {
+    ASSERT_GT(thigh_->size(), std::size_t{4} << 20);
+    const TrialInput in = input(broken(*thigh_, 60000), broken(*shank_, 30000));
+    EXPECT_EQ(error_of([&] { read_aligned(in); }), in.thigh_path + ":60000: column Acc_X: cannot read 'abc' as a number");
+    const TrialInput shank_only = input(*thigh_, broken(*shank_, 30000));
+    EXPECT_EQ(error_of([&] { read_aligned(shank_only); }),
+              shank_only.shank_path + ":30000: column Acc_X: cannot read 'abc' as a number");
+}
+
+TEST_F(TwoThreadErrors, StreamedReadsReportTheRowMetFirst) {
+    // Rows are taken in turn: the shank's bad row 30000 comes before the thigh's 60000, and the
+    // thigh's 30000 before the shank's 30001.
+    const TrialInput in = input(broken(*thigh_, 60000), broken(*shank_, 30000));
+    EXPECT_EQ(streamed(in), in.shank_path + ":30000: column Acc_X: cannot read 'abc' as a number");
+    const TrialInput both = input(broken(*thigh_, 30000), broken(*shank_, 30001));
+    EXPECT_EQ(streamed(both), both.thigh_path + ":30000: column Acc_X: cannot read 'abc' as a number");
 }
 
 }  // namespace

@@ -144,11 +144,15 @@ SensorPair resolve_inputs(const TrialInput& in, const std::vector<std::string>& 
 
 namespace {
 
+// A file this small is read faster on one thread than a thread (and its memory arena) is set up
+// (measured: 60 s calibration recordings, 0.5 MB each, took 9% more CPU on two threads).
+constexpr std::uintmax_t kThreadedReadBytes = std::uintmax_t{4} << 20;
+
 // HDF5 (the serial library Debian ships) is read on the main thread only: it is not thread-safe.
 // Pipes and FIFOs too (their first bytes are awaited once, by the reader).
 bool readable_on_a_thread(const std::string& path) {
     std::error_code ec;
-    if (!fs::is_regular_file(path, ec)) return false;
+    if (!fs::is_regular_file(path, ec) || fs::file_size(path, ec) < kThreadedReadBytes || ec) return false;
     try {
         return detect_format(path) != ImuFormat::apdm_h5;
     } catch (const Error&) {
@@ -158,10 +162,13 @@ bool readable_on_a_thread(const std::string& path) {
 
 // The thigh's and the shank's file read at once, the shank's on a second thread. The errors are
 // those of reading them one after the other: the thigh's when both fail.
+bool on_two_threads(const SensorPair& p) {
+    return readable_on_a_thread(p.thigh.path) && readable_on_a_thread(p.shank.path);
+}
+
 template <class T>
-std::pair<T, T> thigh_and_shank(const SensorPair& p, const std::function<T()>& thigh,
-                                const std::function<T()>& shank) {
-    if (!readable_on_a_thread(p.thigh.path) || !readable_on_a_thread(p.shank.path)) {
+std::pair<T, T> thigh_and_shank(bool two_threads, const std::function<T()>& thigh, const std::function<T()>& shank) {
+    if (!two_threads) {
         T t = thigh();
         return {std::move(t), shank()};
     }
@@ -189,7 +196,7 @@ std::pair<T, T> thigh_and_shank(const SensorPair& p, const std::function<T()>& t
 
 std::vector<AlignedSegment> read_aligned(const TrialInput& in, const std::vector<std::string>& outputs) {
     const SensorPair p = resolve_inputs(in, outputs);
-    const auto [thigh, shank] = thigh_and_shank<ImuRecording>(p,
+    const auto [thigh, shank] = thigh_and_shank<ImuRecording>(on_two_threads(p),
         [&] { return read_imu(p.thigh.path, read_options(in, p.thigh.device)); },
         [&] { return read_imu(p.shank.path, read_options(in, p.shank.device)); });
     return align(thigh, shank, in.align);
@@ -198,12 +205,14 @@ std::vector<AlignedSegment> read_aligned(const TrialInput& in, const std::vector
 PairSources open_pair(const TrialInput& in, const std::vector<std::string>& outputs) {
     const SensorPair p = resolve_inputs(in, outputs);
     PairSources s;
-    // Opened (headers, rate, formats read whole) at once, then each read ahead on its own thread.
-    auto [thigh, shank] = thigh_and_shank<std::unique_ptr<ImuRowSource>>(p,
+    // Opened (headers, rate, formats read whole) at once, then each read ahead on its own thread
+    // (large regular files, not HDF5: on_two_threads).
+    const bool two_threads = on_two_threads(p);
+    auto [thigh, shank] = thigh_and_shank<std::unique_ptr<ImuRowSource>>(two_threads,
         [&] { return open_imu_rows(p.thigh.path, read_options(in, p.thigh.device)); },
         [&] { return open_imu_rows(p.shank.path, read_options(in, p.shank.device)); });
-    s.thigh = read_ahead(std::move(thigh));
-    s.shank = read_ahead(std::move(shank));
+    s.thigh = two_threads ? read_ahead(std::move(thigh)) : std::move(thigh);
+    s.shank = two_threads ? read_ahead(std::move(shank)) : std::move(shank);
     s.align = in.align;
     return s;
 }
