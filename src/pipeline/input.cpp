@@ -1,9 +1,14 @@
 // Input resolution: which file (and device in it) is the thigh and which the shank, from --thigh/
 // --shank, a multi-sensor recording with device ids, or a mapping file; then read -> align.
 #include <cctype>
+#include <exception>
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <optional>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -12,6 +17,7 @@
 #include "kneeimu/output_files.hpp"
 #include "kneeimu/pipeline.hpp"
 #include "kneeimu/read.hpp"
+#include "kneeimu/read_ahead.hpp"
 
 namespace fs = std::filesystem;
 
@@ -136,18 +142,77 @@ SensorPair resolve_inputs(const TrialInput& in, const std::vector<std::string>& 
     return {{thigh_file, ""}, {shank_file, ""}};
 }
 
+namespace {
+
+// A file this small is read faster on one thread than a thread (and its memory arena) is set up
+// (measured: 60 s calibration recordings, 0.5 MB each, took 9% more CPU on two threads).
+constexpr std::uintmax_t kThreadedReadBytes = std::uintmax_t{4} << 20;
+
+// HDF5 (the serial library Debian ships) is read on the main thread only: it is not thread-safe.
+// Pipes and FIFOs too (their first bytes are awaited once, by the reader).
+bool readable_on_a_thread(const std::string& path) {
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec) || fs::file_size(path, ec) < kThreadedReadBytes || ec) return false;
+    try {
+        return detect_format(path) != ImuFormat::apdm_h5;
+    } catch (const Error&) {
+        return false;  // the reader, on this thread, reports it
+    }
+}
+
+// The thigh's and the shank's file read at once, the shank's on a second thread. The errors are
+// those of reading them one after the other: the thigh's when both fail.
+bool on_two_threads(const SensorPair& p) {
+    return readable_on_a_thread(p.thigh.path) && readable_on_a_thread(p.shank.path);
+}
+
+template <class T>
+std::pair<T, T> thigh_and_shank(bool two_threads, const std::function<T()>& thigh, const std::function<T()>& shank) {
+    if (!two_threads) {
+        T t = thigh();
+        return {std::move(t), shank()};
+    }
+    std::optional<T> t, s;
+    std::exception_ptr t_error, s_error;
+    std::thread other([&] {
+        try {
+            s = shank();
+        } catch (...) {
+            s_error = std::current_exception();
+        }
+    });
+    try {
+        t = thigh();
+    } catch (...) {
+        t_error = std::current_exception();
+    }
+    other.join();
+    if (t_error) std::rethrow_exception(t_error);
+    if (s_error) std::rethrow_exception(s_error);
+    return {std::move(*t), std::move(*s)};
+}
+
+}  // namespace
+
 std::vector<AlignedSegment> read_aligned(const TrialInput& in, const std::vector<std::string>& outputs) {
     const SensorPair p = resolve_inputs(in, outputs);
-    const ImuRecording thigh = read_imu(p.thigh.path, read_options(in, p.thigh.device));
-    const ImuRecording shank = read_imu(p.shank.path, read_options(in, p.shank.device));
+    const auto [thigh, shank] = thigh_and_shank<ImuRecording>(on_two_threads(p),
+        [&] { return read_imu(p.thigh.path, read_options(in, p.thigh.device)); },
+        [&] { return read_imu(p.shank.path, read_options(in, p.shank.device)); });
     return align(thigh, shank, in.align);
 }
 
 PairSources open_pair(const TrialInput& in, const std::vector<std::string>& outputs) {
     const SensorPair p = resolve_inputs(in, outputs);
     PairSources s;
-    s.thigh = open_imu_rows(p.thigh.path, read_options(in, p.thigh.device));
-    s.shank = open_imu_rows(p.shank.path, read_options(in, p.shank.device));
+    // Opened (headers, rate, formats read whole) at once, then each read ahead on its own thread
+    // (large regular files, not HDF5: on_two_threads).
+    const bool two_threads = on_two_threads(p);
+    auto [thigh, shank] = thigh_and_shank<std::unique_ptr<ImuRowSource>>(two_threads,
+        [&] { return open_imu_rows(p.thigh.path, read_options(in, p.thigh.device)); },
+        [&] { return open_imu_rows(p.shank.path, read_options(in, p.shank.device)); });
+    s.thigh = two_threads ? read_ahead(std::move(thigh)) : std::move(thigh);
+    s.shank = two_threads ? read_ahead(std::move(shank)) : std::move(shank);
     s.align = in.align;
     return s;
 }
