@@ -6,13 +6,14 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "progress.hpp"
 #include "kneeimu/error.hpp"
 
 namespace kneeimu::cli {
 namespace {
 struct Options {
     AngleParams p;
-    std::string report, side = "right";
+    std::string report, side;
 };
 }  // namespace
 
@@ -27,18 +28,23 @@ void register_angle(CLI::App& app) {
     cmd->add_option("--time-constant", p.angle.fusion_time_constant_s, "Fusion time constant [s]")
         ->capture_default_str()->check(in_range(0.0, 60.0, "s"));
     cmd->add_option("-o,--output", p.angles_path, "angles.csv to write (angles.mot: OpenSim motion file)")->required();
-    cmd->add_option("--side", o->side, "Knee side for .mot output: right (knee_angle_r, default) or left")
+    cmd->add_option("--side", o->side,
+                    "Leg: left | right (the .mot column knee_angle_l / knee_angle_r) [default: the calibration's]")
         ->check(one_of({"left", "right"}));
     cmd->add_option("--report", o->report, "Also write the HTML report of these angles (and SVG figures beside it)");
     cmd->callback([o] {
         AngleParams& p = o->p;
         if (!o->report.empty() && is_mot_path(p.angles_path))
             throw Error(p.angles_path, "--report needs an angles.csv output, not .mot");
-        p.mot_side = o->side == "left" ? KneeSide::left : KneeSide::right;
+        p.side = knee_side_from_string(o->side);
         // Every output (the report's figures too) distinct, none an input, each replaceable:
         // checked before the trial is read.
         if (!o->report.empty()) p.other_outputs = {o->report, report_figure_path(o->report, "angle")};
+        TerminalProgress progress("angle");  // stderr on a terminal only
+        p.progress = [&progress](const std::string& doing) { progress.set(doing); };
         const AngleResult r = run_angle(p);
+        progress.stop();
+        p.progress = nullptr;  // it points at `progress`
         print_notices(r.notices);
         fmt::print("{}", angle_result_text(p.angles_path, r.stats));
         if (o->report.empty()) return;

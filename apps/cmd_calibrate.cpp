@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "progress.hpp"
 #include "kneeimu/error.hpp"
 
 namespace kneeimu::cli {
@@ -30,7 +31,7 @@ std::optional<std::pair<double, double>> parse_zero(const std::string& s) {
 
 struct Options {
     CalibrateParams p;
-    std::string zero, method = "auto";
+    std::string zero, method = "auto", side;
 };
 
 }  // namespace
@@ -45,13 +46,20 @@ void register_calibrate(CLI::App& app) {
                     "in the horizontal plane of the standing pose, for gait)")
         ->capture_default_str()
         ->check(one_of({"auto", "hinge", "level"}));
+    cmd->add_option("--side", o->side, "Leg: left | right, recorded in calibration.json for angle and gait")
+        ->check(one_of({"left", "right"}));
     check_input_ranges(cmd);
     cmd->add_flag("--force", o->p.options.force, "Write a calibration that fails the quality checks, marked poor");
     cmd->add_option("-o,--output", o->p.calibration_path, "calibration.json to write")->required();
     cmd->callback([o] {
         o->p.options.zero_s = parse_zero(o->zero);
         o->p.options.axis_method = axis_method_of(o->method);
+        o->p.side = knee_side_from_string(o->side);
+        TerminalProgress progress("calibrate");  // stderr on a terminal only
+        o->p.progress = [&progress](const std::string& doing) { progress.set(doing); };
         const Calibration cal = run_calibrate(o->p);
+        progress.stop();
+        o->p.progress = nullptr;  // it points at `progress`
         fmt::print("calibration written to {}\n{}", o->p.calibration_path, calibration_text(cal));
     });
 }

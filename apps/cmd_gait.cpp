@@ -6,13 +6,14 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "progress.hpp"
 #include "kneeimu/error.hpp"
 
 namespace kneeimu::cli {
 namespace {
 struct Options {
     GaitRunParams p;
-    std::string report, polarity = "auto", heel_strike = "zero-crossing";
+    std::string report, polarity = "auto", heel_strike = "zero-crossing", side;
 };
 }  // namespace
 
@@ -23,7 +24,11 @@ void register_gait(CLI::App& app) {
     GaitParams& p = r.gait;
     auto deg = [](double hi) { return in_range(0.0, hi, "deg"); };
     cmd->add_option("--angles", r.angles_path, "angles.csv from 'kneeimu angle'")->required();
-    cmd->add_option("--angles-right", r.angles_right_path, "angles.csv of the other (right) leg: both sides and symmetry");
+    auto* right = cmd->add_option("--angles-right", r.angles_right_path,
+                                  "angles.csv of the other (right) leg: both sides and symmetry");
+    cmd->add_option("--side", o->side, "Leg of --angles: left | right (the strides CSV's side column, gait.json's side)")
+        ->check(one_of({"left", "right"}))
+        ->excludes(right);
     cmd->add_option("-o,--output", r.gait_json_path, "gait.json to write")->required();
     cmd->add_option("--strides", r.strides_path, "Strides CSV to write [default: beside gait.json, NAME_strides.csv]");
     cmd->add_option("--min-swing-peak", p.min_swing_peak_deg_s, "Least mid-swing shank rate [deg/s]")
@@ -60,12 +65,17 @@ void register_gait(CLI::App& app) {
         p.polarity = o->polarity == "positive"   ? SwingPolarity::Positive
                      : o->polarity == "negative" ? SwingPolarity::Negative
                                                  : SwingPolarity::Auto;
+        r.side = knee_side_from_string(o->side);
         if (p.min_stride_s >= p.max_stride_s)
             throw Error("--min-stride", fmt::format("{} s is not below --max-stride {} s", p.min_stride_s, p.max_stride_s));
         if (!o->report.empty())
             r.other_outputs = {o->report, report_figure_path(o->report, "angle"), report_figure_path(o->report, "cycle")};
+        TerminalProgress progress("gait");  // stderr on a terminal only
+        r.progress = [&progress](const std::string& doing) { progress.set(doing); };
         const GaitRunResult g = run_gait(r);
-        fmt::print("{}", gait_side_text(g.left, g.right ? "left: " : ""));
+        progress.stop();
+        r.progress = nullptr;  // it points at `progress`
+        fmt::print("{}", gait_side_text(g.left, g.left.side ? fmt::format("{}: ", to_string(*g.left.side)) : ""));
         if (g.right) fmt::print("{}", gait_side_text(*g.right, "right: "));
         fmt::print("gait written to {} and {}\n", r.gait_json_path, g.strides_path);
         if (o->report.empty()) return;

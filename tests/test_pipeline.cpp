@@ -186,19 +186,20 @@ TEST(Manifest, ErrorsNameFileAndLine) {
 
 TEST(Summary, RowsInColumnOrder) {
     const auto& cols = summary_columns();
-    ASSERT_EQ(cols.size(), 44u);
+    ASSERT_EQ(cols.size(), 45u);
     EXPECT_EQ(cols.front(), "row");
-    EXPECT_EQ(cols[4], "status");
+    EXPECT_EQ(cols[3], "side");
+    EXPECT_EQ(cols[5], "status");
     EXPECT_EQ(cols.back(), "sit_to_stand_count");
     SummaryRow a{{"row", "1"}, {"trial", "P1_V1"}, {"status", "failed"}, {"error", "x.txt:3: bad, \"very\""}};
     const std::string csv = summary_csv({a, {{"row", "2"}, {"status", "ok"}, {"stride_count", "7"}}});
     const auto l1 = csv.find('\n'), l2 = csv.find('\n', l1 + 1);
-    EXPECT_EQ(csv.substr(0, 28), "row,patient,visit,trial,stat");
+    EXPECT_EQ(csv.substr(0, 33), "row,patient,visit,side,trial,stat");
     EXPECT_EQ(csv.substr(l1 + 1, l2 - l1 - 1),
-              "1,,,P1_V1,failed,\"x.txt:3: bad, \"\"very\"\"\"" + std::string(cols.size() - 6, ','));
+              "1,,,,P1_V1,failed,\"x.txt:3: bad, \"\"very\"\"\"" + std::string(cols.size() - 7, ','));
     const std::string row2 = csv.substr(l2 + 1);
     EXPECT_EQ(std::count(row2.begin(), row2.end(), ','), static_cast<long>(cols.size() - 1));
-    EXPECT_EQ(row2.rfind("2,,,,ok,", 0), 0u);
+    EXPECT_EQ(row2.rfind("2,,,,,ok,", 0), 0u);
 }
 
 TEST_F(Pipeline, BatchRowsAreEachTrialsResults) {

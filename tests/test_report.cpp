@@ -364,7 +364,7 @@ json poison(const json& v, std::size_t& n) {
 // gait.json's words (its enums) are read as enum values: a poisoned one is refused at load (see
 // AWordGaitJsonDoesNotKnowIsAnErrorNamingTheField). Here they get their original word back, so
 // that every other string stays poisoned.
-const std::vector<std::string> kWordFields = {"swing_polarity", "activity", "reason", "type", "heel_strike_rule"};
+const std::vector<std::string> kWordFields = {"swing_polarity", "activity", "reason", "type", "heel_strike_rule", "side"};
 void restore_words(json& hostile, const json& original) {
     if (original.is_array()) {
         for (std::size_t i = 0; i < original.size() && i < hostile.size(); ++i) restore_words(hostile[i], original[i]);
@@ -419,8 +419,10 @@ TEST_F(Report, HostileStringsInEveryInputAreShownAsText) {
     json hg = hostile::poison(g, n);
     hg["kneeimu_gait_version"] = 1;
     hostile::restore_words(hg, g);
-    json hc = hostile::poison(json::parse(slurp(p("calibration.json"))), n);
+    const json c = json::parse(slurp(p("calibration.json")));
+    json hc = hostile::poison(c, n);
     hc["format"] = "kneeimu-calibration";
+    if (c.contains("side")) hc["side"] = c["side"];  // a word, checked at load like gait.json's
     hc["quality"]["problems"] = json::array({hostile::kPayloads[0], hostile::kPayloads[4]});
     // File names with markup too (no '/' possible), and an angles.csv column named with markup.
     const std::string name = "x\"'><img src=x onerror=alert(9)>";

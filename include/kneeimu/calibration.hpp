@@ -54,6 +54,13 @@ std::string_view to_string(AxisMethod m);
 /// The method of a name given by to_string; nullopt for any other text.
 std::optional<AxisMethod> axis_method_from_string(std::string_view name);
 
+/// The leg a calibration, a trial's angles and its gait analysis belong to.
+enum class KneeSide { left, right };
+/// "left", "right": the words of --side, calibration.json, gait.json and the strides CSV.
+std::string_view to_string(KneeSide s);
+/// The side of a word given by to_string; nullopt for any other text.
+std::optional<KneeSide> knee_side_from_string(std::string_view name);
+
 /// Whether a calibration passed every check.
 enum class CalibrationVerdict {
     Good,  ///< every check passed
@@ -206,6 +213,9 @@ struct Calibration {
     /// Each sensor of the calibration recording (file, device id, rate): a trial with other
     /// devices is refused (check_calibration_matches).
     SensorSource thigh_sensor, shank_sensor;
+    /// The leg, when the user gave it (`calibrate --side`, a batch manifest's side column): it
+    /// names the .mot column and gait's side. calibration.json has it only when known.
+    std::optional<KneeSide> side;
     CalibrationQuality quality;
 };
 

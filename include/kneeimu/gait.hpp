@@ -362,6 +362,7 @@ struct WalkWindow {
 /// in `stair_bouts`, `stair_ascent` and `stair_descent`.
 struct GaitSide {
     std::string source;
+    std::optional<KneeSide> side;  ///< the leg, when known ("side" in gait.json, null when not)
     SwingPolarity polarity = SwingPolarity::Positive;
     std::vector<GaitEvent> events;
     int bout_count = 0;

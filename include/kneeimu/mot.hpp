@@ -5,10 +5,9 @@
 #include <vector>
 
 #include "kneeimu/angles_csv.hpp"
+#include "kneeimu/calibration.hpp"  // KneeSide
 
 namespace kneeimu {
-
-enum class KneeSide { left, right };
 
 /// Writes an OpenSim .mot (the layout of OpenSim's IK output, e.g. subject01_walk_IK.mot):
 ///

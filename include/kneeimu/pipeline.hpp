@@ -34,6 +34,10 @@ struct Notice {
 };
 const char* to_string(Notice::Level level);  ///< "note", "warning"
 
+/// What a long step is doing now, in words ("reading and aligning the recording", "01:00:00 of the
+/// recording"), for a progress line (the command shows it on a terminal only). May be empty.
+using ProgressFn = std::function<void(const std::string& doing)>;
+
 // ---- Inputs ------------------------------------------------------------------------------------
 
 /// Where a trial's thigh and shank samples come from: two files, or one recording of several
@@ -136,6 +140,8 @@ struct CalibrateParams {
     TrialInput input;
     CalibrationOptions options;
     std::string calibration_path;  ///< calibration.json to write
+    std::optional<KneeSide> side;  ///< the leg, recorded in calibration.json (unknown if unset)
+    ProgressFn progress;           ///< told each step (reading, fitting)
 };
 /// read -> align -> calibrate (the longest segment) -> calibration.json.
 Calibration run_calibrate(const CalibrateParams& params);
@@ -145,10 +151,14 @@ struct AngleParams {
     std::string calibration_path;  ///< calibration.json to use (loaded unless one is given to run_angle)
     KneeAngleParams angle;         ///< fusion settings
     std::string angles_path;       ///< angles.csv, or NAME.mot for OpenSim (flexion negative)
-    KneeSide mot_side = KneeSide::right;  ///< the .mot column: knee_angle_r / knee_angle_l
+    /// The leg (--side): overrides the calibration's (with a note when they differ). It names the
+    /// .mot column (knee_angle_l / knee_angle_r); angles.csv has no side (a note says so when
+    /// given). A .mot of unknown side is knee_angle_r, with a warning naming the column.
+    std::optional<KneeSide> side;
     bool keep = false;             ///< also return every segment and angle (the demo compares with truth)
     bool force = false;            ///< use a calibration made with other sensors (device ids)
     std::vector<std::string> other_outputs;  ///< the command's other outputs (a report): never an input
+    ProgressFn progress;           ///< told the recording time done, after each chunk
 };
 struct AngleResult {
     TrialStats stats;
@@ -158,6 +168,7 @@ struct AngleResult {
     std::vector<AlignedSegment> segments;
     std::vector<AngleTrack> tracks;
     std::vector<Notice> notices;  ///< a calibration marked poor, a rate other than the calibration's
+    std::optional<KneeSide> side;  ///< params.side, else the calibration's
 };
 bool is_mot_path(const std::string& path);
 /// read -> align -> angle -> angles.csv (or .mot), streamed: memory bounded whatever the length
@@ -171,9 +182,13 @@ struct GaitRunParams {
     std::string angles_right_path;  ///< angles.csv of the other leg (optional): both sides and symmetry
     std::string gait_json_path;     ///< gait.json to write
     std::string strides_path;       ///< strides CSV; empty: NAME_strides.csv beside gait.json
+    /// The leg of a one-leg analysis (gait.json "side", the strides CSV's side column; empty there
+    /// when unset). With angles_right_path the sides are left and right, and this must be unset.
+    std::optional<KneeSide> side;
     GaitParams gait;
     SitToStandParams sts;
     std::vector<std::string> other_outputs;  ///< the command's other outputs (a report)
+    ProgressFn progress;                     ///< told each step (reading a leg, its analysis, writing)
 };
 struct GaitRunResult {
     GaitSide left;
@@ -217,6 +232,7 @@ struct BatchTrial {
     std::string patient, visit;
     std::string thigh, shank, calibration, cal_thigh, cal_shank;  ///< as written in the manifest
     std::string thigh_path, shank_path, calibration_path, cal_thigh_path, cal_shank_path;  ///< resolved
+    std::optional<KneeSide> side;  ///< the manifest's optional side column (left / right)
     std::string name;      ///< output folder name, <patient>_<visit>
     std::string error;     ///< a problem of the row itself (the trial fails with it)
     bool owns_folder = true;  ///< false for a row repeating an earlier row's patient and visit

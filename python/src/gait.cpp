@@ -107,11 +107,13 @@ void init_gait(py::module_& m) {
                       py::object right, const GaitParams& p, const SitToStandParams& sts) {
         if (!(p.min_stride_s < p.max_stride_s))
             throw Error("min_stride_s", fmt::format("{} s is not below max_stride_s {} s", p.min_stride_s, p.max_stride_s));
-        const GaitSide left = analyse(t, fl, rt, flags, source, p, sts);
+        GaitSide left = analyse(t, fl, rt, flags, source, p, sts);
         std::optional<GaitSide> r;
         if (!right.is_none()) {
             const auto x = right.cast<py::tuple>();
             r = analyse(x[0], x[1], x[2], x[3], x[4].cast<std::string>(), p, sts);
+            left.side = KneeSide::left;  // as `kneeimu gait --angles-right`
+            r->side = KneeSide::right;
         }
         const GaitSide* rp = r ? &*r : nullptr;
         return py::make_tuple(text_of(gait_json_output("", left, rp, p)), text_of(gait_strides_output("", left, rp)));

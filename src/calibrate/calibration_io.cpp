@@ -77,6 +77,14 @@ SensorSource get_sensor(const json& j, const char* key, const std::string& path)
     return s;
 }
 
+// Absent or null (files of an unknown side, or written before the side was recorded): unknown.
+std::optional<KneeSide> get_side(const json& j, const std::string& path) {
+    if (!j.contains("side") || j["side"].is_null()) return std::nullopt;
+    const auto side = j["side"].is_string() ? knee_side_from_string(j["side"].get<std::string>()) : std::nullopt;
+    if (!side) throw Error(path, fmt::format("field 'side' is {} (\"left\" or \"right\")", j["side"].dump().substr(0, 40)));
+    return side;
+}
+
 std::string opt_str(const json& q, const char* key, const char* fallback, const std::string& path) {
     if (!q.contains(key) || q[key].is_null()) return fallback;
     if (!q[key].is_string()) throw Error(path, fmt::format("field 'quality.{}' is not a string", key));
@@ -112,6 +120,7 @@ void save_calibration(const std::string& path, const Calibration& c) {
     j["sources"] = c.sources;
     j["thigh_sensor"] = sensor_json(c.thigh_sensor);
     j["shank_sensor"] = sensor_json(c.shank_sensor);
+    if (c.side) j["side"] = std::string(to_string(*c.side));  // only when known
     j["quality"] = {
         {"axis_rms_rad_s", num(q.axis_rms_rad_s)},
         {"motion_rms_rad_s", num(q.motion_rms_rad_s)},
@@ -213,6 +222,7 @@ Calibration load_calibration_json(const std::string& path) {
     }
     c.thigh_sensor = get_sensor(j, "thigh_sensor", path);
     c.shank_sensor = get_sensor(j, "shank_sensor", path);
+    c.side = get_side(j, path);
     if (j.contains("quality") && j["quality"].is_object()) {
         const json& q = j["quality"];
         auto& o = c.quality;

@@ -18,6 +18,10 @@ constexpr std::array kVerdictNames{
     std::pair{CalibrationVerdict::Good, std::string_view("good")},
     std::pair{CalibrationVerdict::Poor, std::string_view("poor")},
 };
+constexpr std::array kSideNames{
+    std::pair{KneeSide::left, std::string_view("left")},
+    std::pair{KneeSide::right, std::string_view("right")},
+};
 
 template <typename Names, typename E>
 std::string_view name_of(const Names& names, E e) {
@@ -43,5 +47,7 @@ std::string_view to_string(CalibrationVerdict v) { return name_of(kVerdictNames,
 std::optional<CalibrationVerdict> verdict_from_string(std::string_view name) {
     return value_of<CalibrationVerdict>(kVerdictNames, name);
 }
+std::string_view to_string(KneeSide s) { return name_of(kSideNames, s); }
+std::optional<KneeSide> knee_side_from_string(std::string_view name) { return value_of<KneeSide>(kSideNames, name); }
 
 }  // namespace kneeimu

@@ -36,6 +36,7 @@ ordered_json stride_json(const Stride& st) {
 ordered_json side_json(const GaitSide& s, const GaitParams& p) {
     ordered_json j;
     j["source"] = s.source;
+    j["side"] = s.side ? ordered_json(std::string(to_string(*s.side))) : ordered_json(nullptr);
     j["swing_polarity"] = to_string(s.polarity);
     j["bout_count"] = s.bout_count;
     j["stride_count"] = s.strides.size();
@@ -159,7 +160,7 @@ detail::OutputFile gait_strides_output(const std::string& path, const GaitSide& 
             if (g.stride == &Stride::stride_time_s) header += ",toe_off_s";
         }
         out << header << ",excluded_reason,activity\n";
-        auto rows = [&](const GaitSide& s, const char* name) {
+        auto rows = [&](const GaitSide& s, const std::string& name) {
             std::string line;
             for (const auto& st : s.strides) {
                 line = fmt::format("{},{},{:.4f},{:.4f}", name, st.bout, st.start_s, st.end_s);
@@ -175,8 +176,10 @@ detail::OutputFile gait_strides_output(const std::string& path, const GaitSide& 
                 out << fmt::format("{},{},{:.4f},{:.4f},{:.4f}{},{},\n", name, e.bout, e.start_s, e.end_s, e.end_s - e.start_s,
                                    empty, to_string(e.reason));
         };
-        rows(side, right ? "left" : "primary");
-        if (right) rows(*right, "right");
+        // The leg's word; empty (unknown) for one leg of no given side.
+        auto name = [](const GaitSide& s) { return s.side ? std::string(to_string(*s.side)) : std::string(); };
+        rows(side, name(side));
+        if (right) rows(*right, name(*right));
     }};
 }
 

@@ -161,6 +161,11 @@ GaitSide load_side(const Obj& o) {
     for (const char* key : {"strides", "excluded_strides", "mean_curve_deg", "sd_curve_deg"}) o.require(key, "an array");
     GaitSide s;
     s.source = o.text("source");
+    if (const json* v = o.find("side"); v && !v->is_null()) {  // absent (older files) or null: unknown
+        if (!v->is_string() || !knee_side_from_string(v->get<std::string>()))
+            o.fail(o.name("side"), fmt::format("expected \"left\", \"right\" or null, found {}", v->dump().substr(0, 40)));
+        s.side = knee_side_from_string(v->get<std::string>());
+    }
     s.polarity = o.word("swing_polarity", SwingPolarity::Positive);
     s.bout_count = o.count("bout_count");
     s.cadence_steps_per_min = o.real("cadence_steps_per_min");

@@ -105,6 +105,7 @@ std::string fingerprint(const BatchTrial& t, const BatchSettings& s) {
                                                                  {"calibration", &t.calibration_path},
                                                                  {"calibration_thigh", &t.cal_thigh_path},
                                                                  {"calibration_shank", &t.cal_shank_path}};
+    if (t.side) f += fmt::format(";side={}", to_string(*t.side));  // absent when unknown: older results stay valid
     for (const auto& [name, path] : files) {
         struct stat st {};
         if (path->empty()) continue;
@@ -177,6 +178,11 @@ Calibration trial_calibration(const BatchTrial& t, const TrialRun& ctx, const Pa
         Calibration cal = load_calibration(t.calibration_path);
         check_calibration_matches(cal, src.thigh_source(), src.shank_source(), t.calibration_path,
                                   ctx.s.calibration.force);
+        // No one reads a notice among a study's lines: the other leg's calibration fails the trial.
+        if (t.side && cal.side && *t.side != *cal.side)
+            throw Error(t.where, fmt::format("side {}, but {} is the {} leg's calibration", to_string(*t.side),
+                                             t.calibration, to_string(*cal.side)));
+        if (!cal.side) cal.side = t.side;
         staged.stage_file(cal_out, [&](const std::string& tmp) {
             fs::copy_file(t.calibration_path, tmp, fs::copy_options::overwrite_existing, ec);
             if (ec) throw Error(cal_out, "cannot copy the calibration: " + ec.message());
@@ -189,6 +195,7 @@ Calibration trial_calibration(const BatchTrial& t, const TrialRun& ctx, const Pa
         return calibrate(longest(read_aligned(trial_input(t.cal_thigh_path, t.cal_shank_path, ctx.s))),
                          ctx.s.calibration, {t.cal_thigh_path, t.cal_shank_path});
     });
+    cal.side = t.side;
     staged.stage_file(cal_out, [&](const std::string& tmp) { save_calibration(tmp, cal); });
     return cal;
 }
@@ -239,6 +246,7 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
             fill_recording_before_angles(row, counted.stats);
             ctx.stop_point();
             cal = calibrate(longest(segs), s.calibration, {t.thigh_path, t.shank_path});
+            cal.side = t.side;
             staged.stage_file(cal_out, [&](const std::string& tmp) { save_calibration(tmp, cal); });
             rate_hz = segs.front().rate_hz;
             chunks = chunks_of(std::move(segs));
@@ -276,6 +284,7 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         ctx.stop_point();
         GaitSide side = analyse_gait(load_gait_inputs(angles_tmp), s.gait, s.sts);
         side.source = "angles.csv";  // beside gait.json: the folder can be moved or copied
+        side.side = cal.side;        // the manifest's, else the calibration file's
         const auto gait_json = gait_json_output(out("gait.json"), side, nullptr, s.gait);
         staged.stage(gait_json.path, gait_json.write);
         const auto strides = gait_strides_output(out("gait_strides.csv"), side, nullptr);

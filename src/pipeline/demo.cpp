@@ -66,8 +66,11 @@ void run_demo(const std::string& dir, const DemoPrint& print) {
     cp.input.thigh_path = cal_prefix + "_thigh.txt";
     cp.input.shank_path = cal_prefix + "_shank.txt";
     cp.calibration_path = dir + "/calibration.json";
-    print(fmt::format("2. kneeimu calibrate --thigh {} --shank {} -o {}\n", cp.input.thigh_path, cp.input.shank_path,
-                      cp.calibration_path));
+    // The simulated leg: calibration.json records it, gait's strides carry it.
+    const KneeSide side = cal_cfg.side == SimSide::Right ? KneeSide::right : KneeSide::left;
+    cp.side = side;
+    print(fmt::format("2. kneeimu calibrate --thigh {} --shank {} --side {} -o {}\n", cp.input.thigh_path,
+                      cp.input.shank_path, to_string(side), cp.calibration_path));
     const Calibration cal = run_calibrate(cp);
     print(fmt::format("calibration written to {}\n", cp.calibration_path) + calibration_text(cal));
     print(fmt::format("   axis error against the simulated truth: thigh {:.2f} deg, shank {:.2f} deg\n",
@@ -91,7 +94,8 @@ void run_demo(const std::string& dir, const DemoPrint& print) {
     GaitRunParams gp;
     gp.angles_path = ap.angles_path;
     gp.gait_json_path = dir + "/gait.json";
-    print(fmt::format("4. kneeimu gait --angles {0}/angles.csv -o {0}/gait.json\n", dir));
+    gp.side = side;
+    print(fmt::format("4. kneeimu gait --angles {0}/angles.csv --side {1} -o {0}/gait.json\n", dir, to_string(side)));
     const GaitRunResult g = run_gait(gp);
     print(fmt::format("   {} strides ({} excluded), cadence {:.1f} steps/min, peak swing flexion {:.1f} deg; written to "
                       "{}/gait.json and {}/gait_strides.csv\n",

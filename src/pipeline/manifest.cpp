@@ -171,15 +171,15 @@ Manifest parse_manifest(const std::string& text, const std::string& path) {
     for (const char* req : {"patient", "visit", "thigh", "shank"})
         if (col(req) < 0)
             throw Error(fmt::format("{}:{}", path, records.front().line),
-                        fmt::format("the header has no column '{}' (needed: patient,visit,thigh,shank; optional: "
+                        fmt::format("the header has no column '{}' (needed: patient,visit,thigh,shank; optional: side, "
                                     "calibration, or calibration_thigh,calibration_shank)",
                                     req));
-    const std::set<std::string> known{"patient", "visit", "thigh", "shank", "calibration", "calibration_thigh",
+    const std::set<std::string> known{"patient", "visit", "side", "thigh", "shank", "calibration", "calibration_thigh",
                                       "calibration_shank"};
     for (const auto& n : names)
         if (!known.count(n)) m.ignored_columns.push_back(n.empty() ? "(unnamed)" : n);
     const int c_p = col("patient"), c_v = col("visit"), c_t = col("thigh"), c_s = col("shank"),
-              c_c = col("calibration"), c_ct = col("calibration_thigh"), c_cs = col("calibration_shank");
+              c_c = col("calibration"), c_ct = col("calibration_thigh"), c_cs = col("calibration_shank"), c_side = col("side");
     if ((c_ct < 0) != (c_cs < 0))
         throw Error(path, "the header has only one of calibration_thigh and calibration_shank: give both");
     const fs::path dir = fs::path(path).parent_path();
@@ -205,11 +205,15 @@ Manifest parse_manifest(const std::string& text, const std::string& path) {
         t.calibration_path = resolve(dir, t.calibration);
         t.cal_thigh_path = resolve(dir, t.cal_thigh);
         t.cal_shank_path = resolve(dir, t.cal_shank);
+        const std::string side = lower(trim(get(c_side)));
+        t.side = knee_side_from_string(side);
         t.name = safe_name(t.patient) + "_" + safe_name(t.visit);
         if (rec.fields.size() != names.size())
             t.error = fmt::format("{} fields, the header has {}", rec.fields.size(), names.size());
         else if (t.patient.empty() || t.visit.empty())
             t.error = fmt::format("no {}", t.patient.empty() ? "patient" : "visit");
+        else if (!side.empty() && !t.side)
+            t.error = fmt::format("side '{}' is not left or right (empty: not known)", get(c_side).substr(0, 40));
         else if (t.thigh.empty() || t.shank.empty())
             t.error = fmt::format("no {} file", t.thigh.empty() ? "thigh" : "shank");
         else if (!t.calibration.empty() && (!t.cal_thigh.empty() || !t.cal_shank.empty()))

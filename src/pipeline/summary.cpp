@@ -30,7 +30,7 @@ struct Column {
 std::string count(std::size_t n) { return std::to_string(n); }
 
 // Written by base_row and by the trial's outcome (status, error).
-const char* const kTrialColumns[] = {"row",   "patient", "visit", "trial",           "status",
+const char* const kTrialColumns[] = {"row",   "patient", "visit", "side",  "trial",           "status",
                                      "error", "thigh",   "shank", "calibration_from"};
 
 const Column<Calibration> kCalibrationColumns[] = {
@@ -102,6 +102,7 @@ SummaryRow base_row(const BatchTrial& t) {
     r["row"] = std::to_string(t.row);
     r["patient"] = t.patient;
     r["visit"] = t.visit;
+    if (t.side) r["side"] = to_string(*t.side);
     r["trial"] = t.name;
     r["thigh"] = t.thigh;
     r["shank"] = t.shank;
@@ -109,7 +110,10 @@ SummaryRow base_row(const BatchTrial& t) {
     return r;
 }
 
-void fill_calibration(SummaryRow& r, const Calibration& c) { fill(r, kCalibrationColumns, c); }
+void fill_calibration(SummaryRow& r, const Calibration& c) {
+    fill(r, kCalibrationColumns, c);
+    if (c.side) r["side"] = to_string(*c.side);  // the manifest's, else a calibration file's
+}
 void fill_recording(SummaryRow& r, const TrialStats& s) { fill(r, kRecordingColumns, s); }
 void fill_gait(SummaryRow& r, const GaitSide& s) {
     fill(r, kGaitLeadColumns, s);

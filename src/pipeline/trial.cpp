@@ -1,5 +1,6 @@
 // The one trial run: read -> align -> calibrate or load -> angle (streamed) -> outputs, and the
 // gait step on the angles.csv it wrote.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -17,6 +18,18 @@
 namespace fs = std::filesystem;
 
 namespace kneeimu {
+
+namespace {
+void tell(const ProgressFn& progress, const std::string& doing) {
+    if (progress) progress(doing);
+}
+
+// "01:02:03 of the recording (372300 samples)".
+std::string recording_done_text(const TrialStats& s) {
+    const auto t = static_cast<long long>(s.duration_s);
+    return fmt::format("{:02d}:{:02d}:{:02d} of the recording ({} samples)", t / 3600, t / 60 % 60, t % 60, s.samples);
+}
+}  // namespace
 
 const char* to_string(Notice::Level level) { return level == Notice::Level::warning ? "warning" : "note"; }
 
@@ -77,8 +90,14 @@ ChunkSource chunks_of(std::vector<AlignedSegment> segments) {
 Calibration run_calibrate(const CalibrateParams& p) {
     const std::string& out = p.calibration_path;
     check_outputs({out}, {p.input.thigh_path, p.input.shank_path});
+    // The files resolved (also from --recording or --mapping): calibration.json's sources and
+    // the file messages name.
+    const SensorPair files = resolve_inputs(p.input, {out});
+    tell(p.progress, "reading and aligning the recording");
     const auto segs = read_aligned(p.input, {out});
-    const Calibration cal = calibrate(longest(segs), p.options, {p.input.thigh_path, p.input.shank_path});
+    tell(p.progress, "fitting the joint axes and positions");
+    Calibration cal = calibrate(longest(segs), p.options, {files.thigh.path, files.shank.path});
+    cal.side = p.side;
     save_calibration(out, cal);
     return cal;
 }
@@ -93,6 +112,25 @@ std::vector<std::string> angle_outputs(const AngleParams& p) {
     outs.insert(outs.end(), p.other_outputs.begin(), p.other_outputs.end());
     return outs;
 }
+// What the side does here, said before anything is computed: a given side that contradicts the
+// calibration's, one that angles.csv cannot hold, a .mot column chosen without a side.
+void side_notices(const AngleParams& p, const Calibration& cal, bool mot, std::vector<Notice>& notices) {
+    if (p.side && cal.side && *p.side != *cal.side)
+        notices.push_back({Notice::Level::warning,
+                           fmt::format("--side {} overrides the side of {} ({}): is it the other leg's calibration?",
+                                       to_string(*p.side), p.calibration_path, to_string(*cal.side))});
+    if (!mot && p.side)
+        notices.push_back({Notice::Level::note,
+                           fmt::format("--side {}: angles.csv has no side column, the side is not recorded in {} "
+                                       "(it names the .mot column; for the strides give gait --side)",
+                                       to_string(*p.side), p.angles_path)});
+    if (mot && !p.side && !cal.side)
+        notices.push_back({Notice::Level::warning,
+                           fmt::format("{}: the side is unknown (no --side, none in {}): the column is knee_angle_r; "
+                                       "give --side left for knee_angle_l",
+                                       p.angles_path, p.calibration_path)});
+}
+
 }  // namespace
 
 AngleResult run_angle(const AngleParams& p) {
@@ -112,10 +150,13 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
                     p.angle);
     AngleResult res;
     res.calibration = cal;
+    res.side = p.side ? p.side : cal.side;
+    side_notices(p, cal, mot, res.notices);
     std::vector<std::vector<KneeAngleSample>> kept;
     std::string* rows = nullptr;
     const AngleSink sink = [&](const AlignedChunk& ch, const std::vector<KneeAngleSample>& angles) {
         if (rows) append_angles_csv_rows(*rows, ch.segment, angles);
+        if (p.progress) p.progress(recording_done_text(run.stats()));
         if (!keep) return;
         if (!ch.continues || res.segments.empty()) {
             res.segments.push_back(ch.segment);
@@ -135,7 +176,7 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
         });
     }
     for (std::size_t i = 0; i < res.segments.size(); ++i) res.tracks.push_back({&res.segments[i], std::move(kept[i])});
-    if (mot) write_angles_mot(out, res.tracks, p.mot_side);  // OpenSim, flexion negative
+    if (mot) write_angles_mot(out, res.tracks, res.side.value_or(KneeSide::right));  // OpenSim, flexion negative
     res.stats = run.stats();
     // After the output is written: a file that turns out bad halfway gives its one error line only.
     if (cal.quality.verdict != CalibrationVerdict::Good) {
@@ -156,18 +197,58 @@ std::string strides_path_for(const std::string& json) {
     return (p.parent_path() / (p.stem().string() + "_strides.csv")).string();
 }
 
+namespace {
+
+std::pair<double, double> time_span(const std::vector<GaitInput>& tracks) {
+    if (tracks.empty() || tracks.front().time_s.empty()) return {0.0, 0.0};
+    return {tracks.front().time_s.front(), tracks.back().time_s.back()};
+}
+
+// Both legs of one walk cover the same time (one station, or recorders started together, give or
+// take the alignment of each pair); the symmetry of two different walks means nothing.
+constexpr double kSameWalkTolerance_s = 2.0, kSameWalkFraction = 0.1;
+
+void check_same_walk(const GaitRunParams& p, std::pair<double, double> left, std::pair<double, double> right) {
+    const double longer = std::max(left.second - left.first, right.second - right.first);
+    const double overlap = std::min(left.second, right.second) - std::max(left.first, right.first);
+    if (longer - overlap <= std::max(kSameWalkTolerance_s, kSameWalkFraction * longer)) return;
+    throw Error(p.angles_right_path,
+                fmt::format("covers {:.1f}-{:.1f} s, --angles {} covers {:.1f}-{:.1f} s: not one walk recorded on both "
+                            "legs (their times must agree within {:g} s or {:g} %), and the symmetry of two walks "
+                            "means nothing",
+                            right.first, right.second, p.angles_path, left.first, left.second, kSameWalkTolerance_s,
+                            100 * kSameWalkFraction));
+}
+
+}  // namespace
+
 GaitRunResult run_gait(const GaitRunParams& p) {
     GaitRunResult r;
     r.strides_path = p.strides_path.empty() ? strides_path_for(p.gait_json_path) : p.strides_path;
     std::vector<std::string> outs{p.gait_json_path, r.strides_path};
     outs.insert(outs.end(), p.other_outputs.begin(), p.other_outputs.end());
     check_outputs(outs, {p.angles_path, p.angles_right_path});
-    r.left = analyse_gait(load_gait_inputs(p.angles_path), p.gait, p.sts);
+    const bool two = !p.angles_right_path.empty();
+    if (two && p.side)
+        throw Error("--side", "not with --angles-right: the two legs are --angles (left) and --angles-right (right)");
+    tell(p.progress, fmt::format("reading {}", p.angles_path));
+    std::vector<GaitInput> in = load_gait_inputs(p.angles_path);
+    const auto left_span = time_span(in);
+    tell(p.progress, fmt::format("gait events and strides of {}", p.angles_path));
+    r.left = analyse_gait(in, p.gait, p.sts);
+    in = {};  // one leg in memory at a time
     r.left.source = p.angles_path;
-    if (!p.angles_right_path.empty()) {
-        r.right = analyse_gait(load_gait_inputs(p.angles_right_path), p.gait, p.sts);
+    r.left.side = two ? KneeSide::left : p.side;
+    if (two) {
+        tell(p.progress, fmt::format("reading {}", p.angles_right_path));
+        in = load_gait_inputs(p.angles_right_path);
+        check_same_walk(p, left_span, time_span(in));
+        tell(p.progress, fmt::format("gait events and strides of {}", p.angles_right_path));
+        r.right = analyse_gait(in, p.gait, p.sts);
         r.right->source = p.angles_right_path;
+        r.right->side = KneeSide::right;
     }
+    tell(p.progress, "writing");
     const GaitSide* right = r.right ? &*r.right : nullptr;
     // Both or neither: gait.json is not written when the strides file cannot be.
     detail::write_all_atomically(

@@ -75,7 +75,7 @@ gait.stair_bouts = [{ type: "stair_ascent", start_s: 20, end_s: 25, stride_count
 gait.walk_over_time.windows.push({ ...gait.walk_over_time.windows[0], start_s: 63.1, end_s: 123.1 });
 // gait.json's words (its enums) are read as enum values, so a poisoned one is refused (checked
 // below): they get their original word back and every other string stays poisoned.
-const wordFields = ["swing_polarity", "activity", "reason", "type", "heel_strike_rule"];
+const wordFields = ["swing_polarity", "activity", "reason", "type", "heel_strike_rule", "side"];
 function restoreWords(h, o) {
   if (Array.isArray(o)) o.forEach((x, i) => restoreWords(h[i], x));
   else if (o && typeof o === "object")
@@ -94,6 +94,7 @@ fs.writeFileSync(hostileGaitPath, JSON.stringify(hostileGait));
 const cal = JSON.parse(fs.readFileSync(path.join(dir, "calibration.json"), "utf8"));
 const hostileCal = poison(cal);
 hostileCal.format = "kneeimu-calibration";
+if (cal.side !== undefined) hostileCal.side = cal.side;  // a word, checked at load like gait.json's
 hostileCal.quality.problems = [payload(), payload()];
 const hostileCalPath = path.join(dir, `cal_${fileNamePayload}.json`);
 fs.writeFileSync(hostileCalPath, JSON.stringify(hostileCal));
