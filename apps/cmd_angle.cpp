@@ -30,14 +30,17 @@ void register_angle(CLI::App& app) {
     cmd->add_option("--side", o->side, "Knee side for .mot output: right (knee_angle_r, default) or left")
         ->check(one_of({"left", "right"}));
     cmd->add_option("--report", o->report, "Also write the HTML report of these angles (and SVG figures beside it)");
-    cmd->callback([o] {
+    cmd->callback([o, cmd] {
         AngleParams& p = o->p;
         if (!o->report.empty() && is_mot_path(p.angles_path))
             throw Error(p.angles_path, "--report needs an angles.csv output, not .mot");
         p.mot_side = o->side == "left" ? KneeSide::left : KneeSide::right;
         // Every output (the report's figures too) distinct, none an input, each replaceable:
         // checked before the trial is read.
-        if (!o->report.empty()) p.other_outputs = {o->report, report_figure_path(o->report, "angle")};
+        if (!o->report.empty()) {
+            check_report_outputs(o->report, false, {p.calibration_path});
+            p.other_outputs = {o->report, report_figure_path(o->report, "angle")};
+        }
         const AngleResult r = run_angle(p);
         print_notices(r.notices);
         fmt::print("{}", angle_result_text(p.angles_path, r.stats));
@@ -45,6 +48,8 @@ void register_angle(CLI::App& app) {
         ReportInputs in;
         in.angles_csv = p.angles_path;
         in.calibration_json = p.calibration_path;
+        in.title = recording_title({p.input.recording, p.input.thigh_path, p.input.shank_path});
+        if (cmd->count("--side")) in.side = o->side;  // the default ("right", for .mot) is not a known side
         fmt::print("{}", report_text(write_report(in, o->report)));
     });
 }

@@ -117,6 +117,9 @@ void register_batch(CLI::App& app) {
     cmd->add_option("--max-gap", s.align.max_gap_s, "Longest run of lost/bad samples to interpolate [s]")
         ->capture_default_str()->check(in_range(0.0, 60.0, "s"));
     cmd->add_flag("--split", s.align.split, "Split at longer gaps instead of failing the trial");
+    cmd->add_flag("--report", s.report,
+                  "Also write each trial's report.html (and report_angle.svg, report_cycle.svg) in its folder, titled "
+                  "with the manifest's patient and visit");
     cmd->add_option("--method", o->method, "Axis identification of trials calibrated here: auto | hinge | level")
         ->capture_default_str()->check(one_of({"auto", "hinge", "level"}));
     cmd->add_flag("--force", s.calibration.force,

@@ -62,8 +62,10 @@ void register_gait(CLI::App& app) {
                                                  : SwingPolarity::Auto;
         if (p.min_stride_s >= p.max_stride_s)
             throw Error("--min-stride", fmt::format("{} s is not below --max-stride {} s", p.min_stride_s, p.max_stride_s));
-        if (!o->report.empty())
+        if (!o->report.empty()) {
+            check_report_outputs(o->report, true, {r.angles_path, r.angles_right_path});  // before gait.json is written
             r.other_outputs = {o->report, report_figure_path(o->report, "angle"), report_figure_path(o->report, "cycle")};
+        }
         const GaitRunResult g = run_gait(r);
         fmt::print("{}", gait_side_text(g.left, g.right ? "left: " : ""));
         if (g.right) fmt::print("{}", gait_side_text(*g.right, "right: "));

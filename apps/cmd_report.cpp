@@ -23,7 +23,10 @@ void register_report(CLI::App& app) {
                     "angles.csv of the right leg (its strides, with a two-sided gait.json)");
     cmd->add_option("--gait", o->in.gait_json, "gait.json from 'kneeimu gait'");
     cmd->add_option("--calibration", o->in.calibration_json, "calibration.json from 'kneeimu calibrate'");
-    cmd->add_option("--title", o->in.title, "Title of the page [default: the angles file's name]");
+    cmd->add_option("--title", o->in.title,
+                    "Title of the page [default: the angles file's name, or its folder's for a file called angles.csv]");
+    cmd->add_option("--side", o->in.side, "Knee side, named in the heading: left or right [default: side unknown]")
+        ->check(one_of({"left", "right"}));
     cmd->add_option("-o,--output", o->out, "report.html to write (report_angle.svg, report_cycle.svg beside it)")
         ->required();
     cmd->callback([o] { fmt::print("{}", report_text(write_report(o->in, o->out))); });

@@ -420,4 +420,36 @@ void interrupt_and_resume(const fs::path& dir, int sig) {
 TEST_F(Batch, SigintThenResume) { interrupt_and_resume(dir, SIGINT); }
 TEST_F(Batch, SigtermThenResume) { interrupt_and_resume(dir, SIGTERM); }
 
+
+// Issue 15.6: --report writes each trial's report beside its outputs, titled from the manifest,
+// naming the trial's own files (not batch's temporaries); --resume wants it when asked for.
+TEST_F(Batch, ReportPerTrial) {
+    ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting random --mounting-seed 23 --noise-seed 4 -o " + p("data/w"))
+                  .status,
+              0);
+    std::ofstream(p("study.csv")) << "patient,visit,thigh,shank\nP1,V1,data/w_thigh.txt,data/w_shank.txt\n"
+                                     "P1,V2,data/w_thigh.txt,data/w_shank.txt\n";
+    const auto plain = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1");
+    ASSERT_EQ(plain.status, 0) << plain.out;
+    EXPECT_FALSE(fs::exists(dir / "out" / "P1_V1" / "report.html"));
+    const auto r = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1 --resume --report");
+    ASSERT_EQ(r.status, 0) << r.out;
+    for (const char* v : {"V1", "V2"}) {
+        const fs::path t = dir / "out" / (std::string("P1_") + v);
+        for (const char* f : {"report.html", "report_angle.svg", "report_cycle.svg"}) EXPECT_TRUE(fs::exists(t / f)) << t / f;
+        const std::string html = slurp(t / "report.html");
+        EXPECT_NE(html.find(std::string("<h1>Knee flexion report (side unknown): patient P1, visit ") + v + "</h1>"), std::string::npos);
+        EXPECT_NE(html.find("Inputs: angles angles.csv; gait gait.json; calibration calibration.json."), std::string::npos);
+        EXPECT_EQ(html.find(".kneeimu-"), std::string::npos);  // no temporary's name
+        EXPECT_NE(slurp(t / "report_cycle.svg").find(std::string("patient P1, visit ") + v), std::string::npos);
+    }
+    for (const auto& e : fs::recursive_directory_iterator(dir / "out"))
+        EXPECT_EQ(e.path().filename().string().rfind(".", 0), std::string::npos) << "left behind: " << e.path();
+    // With the reports there, --resume --report keeps the trials.
+    const auto again = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1 --resume --report");
+    ASSERT_EQ(again.status, 0) << again.out;
+    EXPECT_NE(again.out.find("P1_V1 ok"), std::string::npos) << again.out;
+    EXPECT_NE(again.out.find("(kept from the earlier run: --resume)"), std::string::npos) << again.out;
+}
+
 }  // namespace

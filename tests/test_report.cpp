@@ -16,6 +16,8 @@
 #include <nlohmann/json.hpp>
 
 #include "kneeimu/error.hpp"
+#include "kneeimu/calibration.hpp"
+#include "kneeimu/gait.hpp"
 #include "kneeimu/html_report.hpp"
 #include "report/html_model.hpp"
 #include "support/command.hpp"
@@ -212,7 +214,8 @@ TEST_F(Report, SvgFiguresAreWellFormedWithTheirSeries) {
     const std::string a = slurp(p("report_angle.svg")), c = slurp(p("report_cycle.svg"));
     EXPECT_TRUE(well_formed_xml(a));
     EXPECT_TRUE(well_formed_xml(c));
-    for (const char* s : {"id=\"fused\"", "id=\"gyr-only\"", "id=\"acc-only\"", "class=\"flag-repaired\"", "class=\"flag-gyro-only\""})
+    // The accelerometer-only estimate is not drawn (issue 15.6: AngleFigureDrawsNoAccelerometerTrace...).
+    for (const char* s : {"id=\"fused\"", "id=\"gyr-only\"", "class=\"flag-repaired\"", "class=\"flag-gyro-only\""})
         EXPECT_NE(a.find(s), std::string::npos) << s;
     // The demo has 1 % packet loss: repaired gaps are marked.
     EXPECT_GT(count(a, "<rect x="), 10u);
@@ -558,10 +561,249 @@ TEST_F(Report, AnOutputThatIsADirectoryChangesNothing) {
     // A missing folder: an error before anything.
     const auto r3 = run_cli("report --angles " + p("angles.csv") + " -o " + (d / "nofolder" / "r.html").string());
     EXPECT_EQ(r3.status, 1) << r3.out;
-    EXPECT_NE(r3.out.find("its folder does not exist"), std::string::npos) << r3.out;
+    EXPECT_EQ(r3.out, "kneeimu: error: " + (d / "nofolder" / "r.html").string() + ": its folder " + (d / "nofolder").string() +
+                          " does not exist\n");
     std::size_t tmp = 0;
     for (const auto& e : fs::recursive_directory_iterator(d)) tmp += e.path().string().find(".tmp-") != std::string::npos;
     EXPECT_EQ(tmp, 0u);
+}
+
+
+// ---- Issue 15.6: what the report says must match its inputs ----
+
+// Every <text> of an SVG (x, y, anchor, font size inherited from its <g>, rotation) lies inside
+// the viewBox by a conservative width estimate: 0.62 em per character (Helvetica/Arial glyphs
+// are at most about 0.6 em wide except W and M); entities count as one character.
+::testing::AssertionResult texts_fit(const std::string& svg) {
+    std::smatch m;
+    if (!std::regex_search(svg, m, std::regex(R"RE(viewBox="0 0 ([0-9.]+) ([0-9.]+)")RE")))
+        return ::testing::AssertionFailure() << "no viewBox";
+    const double W = std::stod(m[1]), H = std::stod(m[2]);
+    std::vector<double> sizes{16};  // the browser default
+    static const std::regex tag(R"(<(/?)(g|text)\b([^>]*)>)");
+    std::size_t n = 0;
+    for (auto it = std::sregex_iterator(svg.begin(), svg.end(), tag); it != std::sregex_iterator(); ++it) {
+        const std::string attrs = (*it)[3];
+        auto attr = [&](const char* name) -> std::string {
+            std::smatch a;
+            return std::regex_search(attrs, a, std::regex(std::string(" ") + name + R"RE(="([^"]*)")RE")) ? a[1].str() : "";
+        };
+        if ((*it)[2] == "g") {
+            if ((*it)[1] == "/") sizes.pop_back();
+            else if (attrs.empty() || attrs.back() != '/') sizes.push_back(attr("font-size").empty() ? sizes.back() : std::stod(attr("font-size")));
+            continue;
+        }
+        if ((*it)[1] == "/") continue;
+        const double fs = attr("font-size").empty() ? sizes.back() : std::stod(attr("font-size"));
+        const std::size_t from = static_cast<std::size_t>(it->position(0) + it->length(0));
+        std::string content = svg.substr(from, svg.find("</text>", from) - from);
+        content = std::regex_replace(content, std::regex("&[#a-zA-Z0-9]+;"), "e");
+        std::size_t chars = 0;
+        for (unsigned char c : content) chars += (c & 0xC0) != 0x80;
+        const double w = 0.62 * fs * static_cast<double>(chars) * (attr("font-weight") == "bold" ? 1.0 : 1.0);
+        double x, y;
+        const std::string tr = attr("transform");
+        const bool rotated = tr.find("rotate(-90)") != std::string::npos;
+        if (rotated) {
+            std::smatch t;
+            std::regex_search(tr, t, std::regex(R"(translate\(([-0-9.]+),([-0-9.]+)\))"));
+            x = std::stod(t[1]), y = std::stod(t[2]);
+        } else {
+            x = std::stod(attr("x")), y = std::stod(attr("y"));
+        }
+        const std::string anchor = attr("text-anchor");
+        const double a = anchor == "middle" ? w / 2 : anchor == "end" ? w : 0.0;  // extent before the anchor point
+        const double lo = (rotated ? y - (w - a) : x - a), hi = lo + w;         // along the text
+        const double extent = rotated ? H : W;
+        if (lo < 0 || hi > extent || (rotated ? (x - fs < 0 || x > W) : (y - fs < 0 || y > H)))
+            return ::testing::AssertionFailure() << "text '" << content << "' at (" << x << ", " << y << "), " << w
+                                                 << " px wide, outside the " << W << " x " << H << " viewBox";
+        ++n;
+    }
+    if (n == 0) return ::testing::AssertionFailure() << "no text";
+    return ::testing::AssertionSuccess();
+}
+
+std::string h1_of(const std::string& html) {
+    std::smatch m;
+    return std::regex_search(html, m, std::regex("<h1>([^<]*)</h1>")) ? m[1].str() : "";
+}
+
+TEST_F(Report, EveryTextOfTheFiguresFitsInItsViewBox) {
+    const std::string long_title(300, 'W');
+    ASSERT_EQ(run_cli("report --angles " + p("angles.csv") + " --gait " + p("gait.json") + " --title " + long_title + " -o " +
+                      p("long.html")).status, 0);
+    for (const char* f : {"report_cycle.svg", "report_angle.svg", "both_cycle.svg", "both_angle.svg", "sts_angle.svg",
+                          "long_cycle.svg", "long_angle.svg"}) {
+        const std::string svg = slurp(dir_ / f);
+        EXPECT_TRUE(texts_fit(svg)) << f;
+        EXPECT_TRUE(well_formed_xml(svg)) << f;
+    }
+    // The legend's reference is there whole, on its own row if need be.
+    EXPECT_NE(slurp(dir_ / "report_cycle.svg").find(">(Kadaba et al. 1990; Perry &amp; Burnfield 2010)</text>"), std::string::npos);
+    // The check itself fails for a text past the edge.
+    EXPECT_FALSE(texts_fit(R"(<svg viewBox="0 0 100 50"><text x="60" y="20" font-size="11">healthy adults</text></svg>)"));
+}
+
+TEST_F(Report, AngleFigureDrawsNoAccelerometerTraceAndItsRangeIsTheFusedAngles) {
+    const std::string svg = slurp(dir_ / "report_angle.svg");
+    EXPECT_EQ(svg.find("acc-only"), std::string::npos);
+    EXPECT_NE(svg.find(R"RE(id="gyr-only" class="series" clip-path="url(#plot-area)")RE"), std::string::npos);
+    // The y ticks span the fused angle with little more: the largest tick within one tick step above its peak.
+    const auto a = kneeimu::load_angles_csv(p("angles.csv"));
+    const double peak = *std::max_element(a.knee_flexion_deg.begin(), a.knee_flexion_deg.end());
+    double top = -1e9;
+    static const std::regex tick(R"(<text x="[0-9.]+" y="[0-9.]+" text-anchor="end">(-?[0-9.]+)</text>)");
+    for (auto it = std::sregex_iterator(svg.begin(), svg.end(), tick); it != std::sregex_iterator(); ++it)
+        top = std::max(top, std::stod((*it)[1]));
+    EXPECT_GE(top, peak);
+    EXPECT_LE(top, peak + 20.0);
+}
+
+TEST_F(Report, TitleIsTheRecordingsNameOrTheGivenOne) {
+    using kneeimu::default_report_title;
+    using kneeimu::recording_title;
+    EXPECT_EQ(recording_title({"/d/S02-Trial-Walk-1-000_00B40C45.txt", "/d/S02-Trial-Walk-1-000_00B40C44.txt"}), "S02-Trial-Walk-1");
+    EXPECT_EQ(recording_title({"", "/d/visit3_thigh.csv", "/d/visit3_shank.csv"}), "visit3");
+    EXPECT_EQ(recording_title({"/d/thigh.csv", "/d/shank.csv"}), "");
+    EXPECT_EQ(default_report_title("/out/P8_v1/angles.csv"), "P8_v1");
+    EXPECT_EQ(default_report_title("/out/walk.csv"), "walk");
+    // Without a title: the folder's name, not "angles".
+    ASSERT_EQ(run_cli("report --angles " + p("angles.csv") + " -o " + p("untitled.html")).status, 0);
+    EXPECT_EQ(h1_of(slurp(dir_ / "untitled.html")), "Knee flexion report (side unknown): " + dir_.filename().string());
+    const auto r = run_cli("report --angles " + p("angles.csv") + " --title 'Patient 7, visit 2' -o " + p("titled.html"));
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_EQ(h1_of(slurp(dir_ / "titled.html")), "Knee flexion report (side unknown): Patient 7, visit 2");
+    EXPECT_NE(slurp(dir_ / "titled_angle.svg").find("Patient 7, visit 2"), std::string::npos);
+}
+
+TEST_F(Report, HeadingNamesTheSide) {
+    for (const std::string side : {"left", "right"}) {
+        const auto r = run_cli("report --angles " + p("angles.csv") + " --side " + side + " -o " + p(side + ".html"));
+        ASSERT_EQ(r.status, 0) << r.out;
+        EXPECT_EQ(h1_of(slurp(dir_ / (side + ".html"))).find("Knee flexion report (" + side + " knee): "), 0u);
+        EXPECT_NE(slurp(dir_ / (side + "_angle.svg")).find("(" + side + " knee)"), std::string::npos);
+    }
+    EXPECT_NE(h1_of(slurp(dir_ / "both.html")).find("(left and right knee)"), std::string::npos);
+    const auto bad = run_cli("report --angles " + p("angles.csv") + " --side Left -o " + p("x.html"));
+    EXPECT_NE(bad.status, 0);
+    EXPECT_FALSE(fs::exists(dir_ / "x.html"));
+}
+
+TEST_F(Report, WalkOverTimeWindowsLieWithinTheTrial) {
+    // The demo's walk is 30 s and the window 60 s: the one window ends with the trial.
+    const auto a = kneeimu::load_angles_csv(p("angles.csv"));
+    const json g = json::parse(slurp(dir_ / "gait.json"));
+    ASSERT_GT(g["walk_over_time"]["windows"][0]["end_s"].get<double>(), a.time_s.back());  // the case of the issue
+    const std::string html = slurp(dir_ / "report.html");
+    static const std::regex row(R"(<tr><td>([0-9.]+) \xE2\x80\x93 ([0-9.]+)( \(trial end; a 60 s window\))?</td>)");
+    std::size_t n = 0;
+    for (auto it = std::sregex_iterator(html.begin(), html.end(), row); it != std::sregex_iterator(); ++it, ++n) {
+        EXPECT_GE(std::stod((*it)[1]), a.time_s.front());
+        EXPECT_LE(std::stod((*it)[2]), a.time_s.back() + 0.05);
+        EXPECT_TRUE((*it)[3].matched);
+    }
+    EXPECT_EQ(n, g["walk_over_time"]["windows"].size());
+}
+
+// A copy of the demo's calibration.json with quality figures replaced.
+std::string calibration_with(const fs::path& from, const fs::path& to, const json& quality) {
+    json c = json::parse(slurp(from));
+    for (const auto& [k, v] : quality.items()) c["quality"][k] = v;
+    spit(to, c.dump(2));
+    return to.string();
+}
+
+std::string verdict_badge(const std::string& html) {
+    std::smatch m;
+    return std::regex_search(html, m, std::regex(R"(<span class="verdict [^"]*" data-key="calibration.quality.verdict" data-value="[^"]*">[^<]*</span>)"))
+               ? m[0].str() : "";
+}
+
+TEST_F(Report, GoodBadgeOnlyWithMarginsToTheLimits) {
+    // The demo's simulated calibration is far within every limit.
+    const auto clear = kneeimu::detail::calibration_margins(kneeimu::load_calibration(p("calibration.json")).quality);
+    for (const auto& m : clear) EXPECT_EQ(m.state, kneeimu::detail::MarginState::Clear) << m.name << " " << m.used;
+    EXPECT_EQ(verdict_badge(slurp(dir_ / "report.html")),
+              R"(<span class="verdict good" data-key="calibration.quality.verdict" data-value="good">good</span>)");
+    // The real walk's figures (issue 15: residual 1.02 of 2.22 rad/s, 46 % of 60 %): accepted by
+    // calibrate (verdict good), shown as near a limit.
+    const std::string near = calibration_with(p("calibration.json"), dir_ / "near.json",
+                                              {{"axis_rms_rad_s", 1.02}, {"motion_rms_rad_s", 2.22}, {"residual_ratio", 1.02 / 2.22}});
+    ASSERT_EQ(run_cli("report --angles " + p("angles.csv") + " --calibration " + near + " -o " + p("near.html")).status, 0);
+    const std::string html = slurp(dir_ / "near.html");
+    EXPECT_EQ(verdict_badge(html),
+              R"(<span class="verdict marginal" data-key="calibration.quality.verdict" data-value="good">good, near a limit</span>)");
+    EXPECT_NE(html.find(R"(<tr class="near"><td>gyroscope residual / motion (hinge fit)</td><td class="num">0.46</td><td class="num">at most 0.60</td><td class="num">77 %</td>)"),
+              std::string::npos);
+    // Poor (kept with --force) stays poor.
+    const std::string poor = calibration_with(p("calibration.json"), dir_ / "poor.json",
+                                              {{"verdict", "poor"}, {"problems", {"the knee hardly bent"}}});
+    ASSERT_EQ(run_cli("report --angles " + p("angles.csv") + " --calibration " + poor + " -o " + p("poor.html")).status, 0);
+    EXPECT_EQ(verdict_badge(slurp(dir_ / "poor.html")),
+              R"(<span class="verdict poor" data-key="calibration.quality.verdict" data-value="poor">poor</span>)");
+    // A lower limit: the thigh's motion at 0.4 rad/s of at least 0.3 is 75 % of its allowance.
+    kneeimu::CalibrationQuality q = kneeimu::load_calibration(p("calibration.json")).quality;
+    q.thigh_motion_rms_rad_s = 0.4;
+    for (const auto& m : kneeimu::detail::calibration_margins(q))
+        if (std::string(m.name).find("thigh motion") == 0) EXPECT_EQ(m.state, kneeimu::detail::MarginState::Near);
+}
+
+TEST_F(Report, GaitJsonOfAnotherTrialIsRefused) {
+    // The sit-to-stand trial's angles with the demo's walk gait.json.
+    const auto r = run_cli("report --angles " + p("sts.csv") + " --gait " + p("gait.json") + " -o " + p("mix.html"));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.out.rfind("kneeimu: error: " + p("gait.json") + ": does not belong to " + p("sts.csv") + ": the gait analysis read ", 0), 0u) << r.out;
+    EXPECT_EQ(count(r.out, "\n"), 1u) << r.out;
+    EXPECT_FALSE(fs::exists(dir_ / "mix.html"));
+    EXPECT_FALSE(fs::exists(dir_ / "mix_angle.svg"));
+    // The other leg of a two-sided gait.json: its angles are checked too.
+    const auto r2 = run_cli("report --angles " + p("angles.csv") + " --angles-right " + p("sts.csv") + " --gait " + p("gait2.json") +
+                            " -o " + p("mix.html"));
+    EXPECT_EQ(r2.status, 1);
+    EXPECT_NE(r2.out.find("(right leg)"), std::string::npos) << r2.out;
+    // gait.json records what it read; load_gait_json reads it back.
+    const auto g = kneeimu::load_gait_json(p("gait.json"));
+    const auto a = kneeimu::load_angles_csv(p("angles.csv"));
+    EXPECT_EQ(g.side.angles.samples, a.size());
+    EXPECT_DOUBLE_EQ(g.side.angles.end_s, a.time_s.back());
+    // A file from before the identity: accepted where its strides lie in the angles, refused where not.
+    json old = json::parse(slurp(dir_ / "gait.json"));
+    old.erase("angles");
+    spit(dir_ / "old.json", old.dump());
+    EXPECT_EQ(run_cli("report --angles " + p("angles.csv") + " --gait " + p("old.json") + " -o " + p("old.html")).status, 0);
+    for (auto& st : old["strides"]) st["start_s"] = st["start_s"].get<double>() + 100, st["end_s"] = st["end_s"].get<double>() + 100;
+    spit(dir_ / "old2.json", old.dump());
+    const auto r3 = run_cli("report --angles " + p("angles.csv") + " --gait " + p("old2.json") + " -o " + p("old2.html"));
+    EXPECT_EQ(r3.status, 1);
+    EXPECT_NE(r3.out.find("does not belong to"), std::string::npos) << r3.out;
+}
+
+TEST_F(Report, AMissingFolderIsNamedAsGivenAndNothingIsWritten) {
+    const fs::path cwd = fs::current_path();
+    fs::current_path(dir_);
+    const auto r = run_cli("report --angles angles.csv --gait gait.json -o nodir/r.html");
+    const auto a = run_cli("angle --calibration calibration.json --thigh walk_thigh.txt --shank walk_shank.txt -o nd.csv --report nodir/r.html");
+    const auto g = run_cli("gait --angles angles.csv -o nd.json --report nodir/r.html");
+    fs::current_path(cwd);
+    for (const auto& x : {r, a, g}) {
+        EXPECT_EQ(x.status, 1);
+        EXPECT_EQ(x.out, "kneeimu: error: nodir/r.html: its folder nodir does not exist\n");
+    }
+    EXPECT_FALSE(fs::exists(dir_ / "nd.csv"));   // angle --report: the angles are not written either
+    EXPECT_FALSE(fs::exists(dir_ / "nd.json"));  // gait --report: nor gait.json
+}
+
+TEST_F(Report, APageSaysWhichSectionsItLacks) {
+    ASSERT_EQ(run_cli("angle --calibration " + p("calibration.json") + " --thigh " + p("walk_thigh.txt") + " --shank " + p("walk_shank.txt") +
+                      " -o " + p("a2.csv") + " --report " + p("a2.html")).status, 0);
+    const std::string angle_page = slurp(dir_ / "a2.html");
+    EXPECT_NE(angle_page.find("Not in this report: the gait analysis"), std::string::npos);
+    EXPECT_NE(angle_page.find("id=\"calibration\""), std::string::npos);
+    const std::string gait_page = slurp(dir_ / "sts.html");
+    EXPECT_NE(gait_page.find("Not in this report: the calibration"), std::string::npos);
+    EXPECT_NE(gait_page.find("id=\"gait\""), std::string::npos);
+    EXPECT_EQ(slurp(dir_ / "report.html").find("Not in this report"), std::string::npos);  // the demo's: all three
 }
 
 }  // namespace

@@ -360,8 +360,17 @@ struct WalkWindow {
 /// walk_over_time) are over the level strides only, so stairs do not distort the clinical gait
 /// numbers; `strides` holds every accepted stride with its activity; stair strides are summarised
 /// in `stair_bouts`, `stair_ascent` and `stair_descent`.
+/// The angles a gait analysis read, so that a reader can tell whether a gait.json belongs to an
+/// angles.csv (the report refuses another trial's): samples, first and last time [s], mean knee
+/// flexion over all samples [deg]. samples = 0: unknown (files written before this was recorded).
+struct AnglesIdentity {
+    std::size_t samples = 0;
+    double start_s = 0.0, end_s = 0.0, mean_flexion_deg = 0.0;
+};
+
 struct GaitSide {
     std::string source;
+    AnglesIdentity angles;  ///< of the input tracks, all together
     SwingPolarity polarity = SwingPolarity::Positive;
     std::vector<GaitEvent> events;
     int bout_count = 0;

@@ -46,6 +46,9 @@ public:
     /// As stage, for a writer that makes a whole file itself: `write_file` is given the
     /// temporary's path and replaces it (e.g. with its own atomic write, or a copy).
     std::string stage_file(const std::string& path, const std::function<void(const std::string& tmp)>& write_file);
+    /// The temporary staged for `path` (as given to stage), empty when there is none: for a
+    /// writer that reads a staged output back (batch's report from its calibration.json).
+    std::string staged_path(const std::string& path) const;
     /// Renames every temporary to its target; if one rename fails, the targets already renamed
     /// are restored (from a hard link kept of each previous file) and kneeimu::Error is thrown.
     void commit();

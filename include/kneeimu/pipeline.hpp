@@ -245,6 +245,7 @@ struct BatchSettings {
     KneeAngleParams angle;
     GaitParams gait;
     SitToStandParams sts;
+    bool report = false;  ///< also each trial's report.html (and its SVG figures), titled from the manifest
 };
 
 struct BatchParams {

@@ -125,6 +125,19 @@ void find_stair_bouts(const GaitInput& in, const GaitParams& p, const std::vecto
     }
 }
 
+AnglesIdentity angles_identity(const std::vector<GaitInput>& tracks) {
+    AnglesIdentity id;
+    double sum_rad = 0.0;
+    for (const auto& in : tracks) {
+        id.samples += in.size();
+        for (double x : in.knee_flexion_rad) sum_rad += x;
+    }
+    id.start_s = tracks.front().time_s.front();
+    id.end_s = tracks.back().time_s.back();
+    id.mean_flexion_deg = sum_rad / static_cast<double>(id.samples) * kDegPerRad;
+    return id;
+}
+
 // Six-minute-walk style trend: windows of window_s from the first level stride, each with the
 // strides starting in it.
 std::vector<WalkWindow> walk_over_time(const std::vector<const Stride*>& level, double window_s) {
@@ -420,6 +433,7 @@ GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& pa
         p.polarity = resolve_swing_polarity(longest, p);
     }
     side.polarity = p.polarity;
+    side.angles = angles_identity(tracks);
     int bout_offset = 0;
     for (const auto& in : tracks) {
         const std::size_t first_stride = side.strides.size();

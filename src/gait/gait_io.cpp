@@ -36,6 +36,10 @@ ordered_json stride_json(const Stride& st) {
 ordered_json side_json(const GaitSide& s, const GaitParams& p) {
     ordered_json j;
     j["source"] = s.source;
+    j["angles"] = {{"samples", s.angles.samples},
+                   {"start_s", s.angles.start_s},
+                   {"end_s", s.angles.end_s},
+                   {"mean_knee_flexion_deg", s.angles.mean_flexion_deg}};
     j["swing_polarity"] = to_string(s.polarity);
     j["bout_count"] = s.bout_count;
     j["stride_count"] = s.strides.size();

@@ -161,6 +161,12 @@ GaitSide load_side(const Obj& o) {
     for (const char* key : {"strides", "excluded_strides", "mean_curve_deg", "sd_curve_deg"}) o.require(key, "an array");
     GaitSide s;
     s.source = o.text("source");
+    {  // older files lack it: unknown (samples 0)
+        const Obj a = o.object("angles");
+        const long long n = a.whole("samples");
+        if (n < 0) a.fail(a.name("samples"), "expected a count (0 or more)");
+        s.angles = {static_cast<std::size_t>(n), a.real("start_s"), a.real("end_s"), a.real("mean_knee_flexion_deg")};
+    }
     s.polarity = o.word("swing_polarity", SwingPolarity::Positive);
     s.bout_count = o.count("bout_count");
     s.cadence_steps_per_min = o.real("cadence_steps_per_min");

@@ -21,6 +21,7 @@
 
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait_files.hpp"
+#include "kneeimu/html_report.hpp"
 #include "kneeimu/output_files.hpp"
 #include "pipeline/batch_internal.hpp"
 
@@ -34,10 +35,13 @@ constexpr const char* kSummary = "summary.csv";             // every trial's row
 
 /// The files kneeimu writes in a trial's folder; anything else there is the user's and stays.
 const std::vector<std::string>& trial_outputs() {
-    static const std::vector<std::string> names{"calibration.json", "angles.csv", "gait.json", "gait_strides.csv",
-                                                kTrialSummary};
+    static const std::vector<std::string> names{"calibration.json", "angles.csv",       "gait.json",
+                                                "gait_strides.csv", kTrialSummary,      "report.html",
+                                                "report_angle.svg", "report_cycle.svg"};
     return names;
 }
+/// batch --report's files (with trial_outputs: replaced, and removed when the trial fails).
+bool is_report_output(const std::string& name) { return name.rfind("report", 0) == 0; }
 
 /// A calibration recording shared by several trials is calibrated once (per run_batch).
 class CalibrationCache {
@@ -143,7 +147,7 @@ std::optional<SummaryRow> earlier_result(const BatchTrial& t, const BatchSetting
         SummaryRow got = read_trial_summary(dir / kTrialSummary);
         if (got["status"] != "ok" || got["fingerprint"] != fingerprint(t, s)) return std::nullopt;
         for (const auto& n : trial_outputs())
-            if (!fs::is_regular_file(dir / n)) return std::nullopt;
+            if ((s.report || !is_report_output(n)) && !fs::is_regular_file(dir / n)) return std::nullopt;
         SummaryRow r = detail::base_row(t);
         take_summary_columns(r, got);
         return r;
@@ -191,6 +195,19 @@ Calibration trial_calibration(const BatchTrial& t, const TrialRun& ctx, const Pa
     });
     staged.stage_file(cal_out, [&](const std::string& tmp) { save_calibration(tmp, cal); });
     return cal;
+}
+
+/// batch --report: the trial's report from its staged outputs, shown under their own names and
+/// titled by the manifest row; committed with them.
+void stage_report(const BatchTrial& t, detail::StagedOutputs& staged, const std::string& angles_tmp,
+                  const std::string& gait_json, const std::string& cal_json, const std::string& html) {
+    ReportInputs in;
+    in.angles_csv = angles_tmp;
+    in.gait_json = staged.staged_path(gait_json);
+    in.calibration_json = staged.staged_path(cal_json);
+    in.shown = {"angles.csv", "gait.json", "calibration.json"};
+    in.title = fmt::format("patient {}, visit {}", t.patient, t.visit);
+    for (const auto& f : report_outputs(in, html)) staged.stage(f.path, f.write);
 }
 
 /// One trial: calibration (a calibration.json, a calibration recording calibrated once however
@@ -281,6 +298,7 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         const auto strides = gait_strides_output(out("gait_strides.csv"), side, nullptr);
         staged.stage(strides.path, strides.write);
         detail::fill_gait(row, side);
+        if (s.report) stage_report(t, staged, angles_tmp, gait_json.path, cal_out, out("report.html"));
 
         row["status"] = "ok";
         const std::string summary = detail::trial_summary_text(row, fingerprint(t, s));

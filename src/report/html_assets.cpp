@@ -6,7 +6,7 @@ namespace kneeimu::detail {
 
 std::string_view report_css() {
     return R"CSS(
-:root { --fg:#1d232b; --muted:#5b6570; --line:#d9dee3; --accent:#1f77b4; --good:#2e7d32; --poor:#c62828; }
+:root { --fg:#1d232b; --muted:#5b6570; --line:#d9dee3; --accent:#1f77b4; --good:#2e7d32; --marginal:#b26a00; --poor:#c62828; }
 * { box-sizing: border-box; }
 body { font: 14px/1.45 -apple-system, "Segoe UI", Roboto, Helvetica, Arial, sans-serif; color: var(--fg);
        margin: 0 auto; padding: 16px 24px 40px; max-width: 1200px; }
@@ -26,7 +26,7 @@ th, td { border-bottom: 1px solid var(--line); padding: 3px 10px 3px 6px; text-a
 th { background: #f3f5f7; font-weight: 600; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 .verdict { display: inline-block; padding: 1px 10px; border-radius: 10px; color: #fff; font-weight: 600; }
-.verdict.good { background: var(--good); } .verdict.poor { background: var(--poor); }
+.verdict.good { background: var(--good); } .verdict.marginal { background: var(--marginal); } .verdict.poor { background: var(--poor); }
 .swatch { display: inline-block; width: 14px; height: 10px; margin: 0 4px 0 10px; vertical-align: baseline; }
 details summary { cursor: pointer; color: var(--accent); margin: 4px 0; }
 .u-legend { font-size: 12px; }

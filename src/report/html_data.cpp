@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "html_model.hpp"
+#include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
 #include "kneeimu/units.hpp"
 
@@ -72,6 +73,33 @@ std::vector<std::vector<double>> stride_curves(const AngleData& a, const GaitSid
         out.push_back(normalised_curve_deg(in, st.start_s, st.end_s));
     }
     return out;
+}
+
+void check_gait_matches(const GaitSide& side, const AngleData& a, const std::string& gait_name, const std::string& leg) {
+    const AnglesIdentity& id = side.angles;
+    const std::string which = leg.empty() ? "" : " (" + leg + " leg)";
+    if (id.samples == 0) {  // a file from before the identity was recorded: its strides must lie in the angles
+        for (const auto& st : side.strides)
+            if (st.start_s < a.time_s.front() || st.end_s > a.time_s.back())
+                throw Error(gait_name, fmt::format("does not belong to {}{}: a stride at {:.2f}-{:.2f} s lies outside its "
+                                                   "{:.2f}-{:.2f} s",
+                                                   a.path, which, st.start_s, st.end_s, a.time_s.front(), a.time_s.back()));
+        return;
+    }
+    double sum = 0.0;
+    for (double x : a.knee_flexion_deg) sum += x;
+    const double mean = sum / static_cast<double>(a.size());
+    // The same file read twice gives the same numbers; the tolerance covers only rounding
+    // (the gait stage sums in radians).
+    auto same = [](double x, double y) { return std::abs(x - y) <= 1e-6 * std::max(1.0, std::abs(y)); };
+    if (id.samples == a.size() && same(id.start_s, a.time_s.front()) && same(id.end_s, a.time_s.back()) &&
+        same(id.mean_flexion_deg, mean))
+        return;
+    throw Error(gait_name, fmt::format("does not belong to {}{}: the gait analysis read {} samples over {:.2f}-{:.2f} s "
+                                       "(mean flexion {:.2f} deg), the angles file has {} samples over {:.2f}-{:.2f} s "
+                                       "(mean {:.2f} deg); give the gait.json made from these angles",
+                                       a.path, which, id.samples, id.start_s, id.end_s, id.mean_flexion_deg, a.size(),
+                                       a.time_s.front(), a.time_s.back(), mean));
 }
 
 std::string script_json(const nlohmann::json& j) {

@@ -1,5 +1,6 @@
 // Report stage: the gait sections of the page (gait cycle, parameters, stair bouts, strides and
 // exclusions, sit-to-stand, walk over time), from gait.json as load_gait_json read it.
+#include <algorithm>
 #include <cmath>
 #include <tuple>
 
@@ -41,7 +42,7 @@ accepted strides with its &#177; 1 SD band, each stride faint behind it, and the
 <div class="chart" id="chart-cycle-{}" data-chart="cycle"></div>
 <figcaption>{} accepted strides, {} excluded.</figcaption></figure>
 )HTML",
-                s.name.empty() ? "Knee" : (s.name == "left" ? "Left knee" : "Right knee"), id, id, s.side->strides.size(),
+                s.heading, id, id, s.side->strides.size(),
                 s.side->excluded.size());
     }
     html_to(o, "</div>\n<p class=\"note\" id=\"normative-source\">Grey band: {}</p>\n", kNormativeSource);
@@ -211,7 +212,8 @@ five-times sit-to-stand: from the start of the first to the end of the fifth rep
 
 void walk_section(std::string& o, const std::vector<SideView>& sides) {
     html_to(o, R"HTML(<section id="walk-over-time"><h2>Walk over time</h2>
-<p>Six-minute-walk style trend: cadence and mean peak swing flexion in consecutive windows from the first stride.</p>
+<p>Six-minute-walk style trend: cadence and mean peak swing flexion in consecutive windows from the first stride
+(strides starting in each window; the last window ends with the trial).</p>
 )HTML");
     bool chart = false;
     for (const auto& s : sides) {
@@ -226,7 +228,10 @@ void walk_section(std::string& o, const std::vector<SideView>& sides) {
                    "<th>mean peak swing flexion [deg]</th></tr>\n");
         for (std::size_t i = 0; i < w.size(); ++i) {
             const std::string k = fmt::format("{}walk_over_time.windows.{}.", s.prefix, i);
-            html_to(o, "<tr><td>{} \xE2\x80\x93 {}</td>{}{}{}</tr>\n", fixed_or_dash(w[i].start_s, 1), fixed_or_dash(w[i].end_s, 1),
+            // gait.json's windows are window_s long; the last is cut where the trial ends.
+            const double end = std::min(w[i].end_s, s.trial_end_s);
+            html_to(o, "<tr><td>{} \xE2\x80\x93 {}{}</td>{}{}{}</tr>\n", fixed_or_dash(w[i].start_s, 1), fixed_or_dash(end, 1),
+                    end < w[i].end_s ? html(" (trial end; a {} s window)", fixed_or_dash(w[i].end_s - w[i].start_s, 0)) : Html{},
                     cell(k + "stride_count", w[i].stride_count, 0), cell(k + "cadence_steps_per_min", w[i].cadence_steps_per_min, 1),
                     cell(k + "mean_peak_swing_flexion_deg", w[i].mean_peak_swing_flexion_deg, 1));
         }

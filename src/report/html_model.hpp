@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "kneeimu/angles_csv.hpp"
+#include "kneeimu/calibration.hpp"
 #include "kneeimu/gait.hpp"
 #include "kneeimu/html_report.hpp"
 #include "util/text.hpp"
@@ -51,6 +52,11 @@ struct CycleSide {
     std::vector<double> mean_deg, sd_deg;
     std::vector<std::vector<double>> strides;
 };
+
+/// Throws Error(gait_name, ...) unless the gait.json side was computed from these angles (its
+/// AnglesIdentity; in files without one, every stride must lie within the angles' time range).
+/// `leg`: "left"/"right" with two sides, for the message.
+void check_gait_matches(const GaitSide& side, const AngleData& a, const std::string& gait_name, const std::string& leg);
 
 std::string svg_angle_figure(const AngleData& a, const std::string& title);
 std::string svg_cycle_figure(const std::vector<CycleSide>& sides, const std::string& title);
@@ -125,6 +131,25 @@ Html html(html_format<A...> f, const A&... a) {
 /// `</script` nor `<!--` can occur in it; JSON.parse reads it back unchanged.
 std::string script_json(const nlohmann::json& j);
 
+// ---- The calibration section (html_calibration.cpp) ----
+
+/// A figure calibrate checks against a limit, and how much of the allowance it used.
+enum class MarginState { Clear, Near, Beyond };
+/// "Near a limit": more than this share of the allowance used (value/limit for an upper limit,
+/// limit/value for a lower one). The real walk in ../shared uses 77 % of the residual's [-].
+inline constexpr double kNearLimitShare = 2.0 / 3.0;
+struct CalibrationMargin {
+    const char* name;
+    double value, limit;
+    bool upper;          ///< true: at most `limit`; false: at least
+    const char* format;  ///< of value and limit
+    double used = 0.0;   ///< share of the allowance [-]
+    MarginState state = MarginState::Clear;
+};
+/// The figures of `q` against calibrate's default limits (CalibrationOptions{}).
+std::vector<CalibrationMargin> calibration_margins(const CalibrationQuality& q);
+void calibration_section(std::string& o, const Calibration& c, const std::string& path);
+
 // ---- The gait sections (html_gait.cpp), from gait.json as load_gait_json read it ----
 
 /// One knee of gait.json as the page shows it.
@@ -133,6 +158,8 @@ struct SideView {
     std::string prefix;  ///< "" or "right.": the side's place in gait.json (data-key)
     const GaitSide* side = nullptr;
     std::vector<std::vector<double>> strides;  ///< each stride's curve, from angles.csv
+    double trial_end_s = 0.0;                  ///< last sample of the side's angles [s]
+    std::string heading;                       ///< "Left knee", "Right knee", "Knee (side unknown)"
 };
 
 /// A table cell holding a gait.json number: shown with `decimals` ("–" when undetermined);

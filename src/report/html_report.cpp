@@ -3,8 +3,10 @@
 #include <cmath>
 #include <filesystem>
 #include <iterator>
+#include <memory>
 #include <optional>
 #include <random>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -36,7 +38,7 @@ json series(const std::vector<double>& v, int decimals) {
     return a;
 }
 
-void angle_section(std::string& o, const detail::AngleData& a) {
+void angle_section(std::string& o, const detail::AngleData& a, const std::string& name) {
     const double dur = a.time_s.back() - a.time_s.front();
     std::size_t lost = 0, bad = 0, gyro = 0;
     for (auto f : a.flags) {
@@ -79,67 +81,7 @@ Values at the cursor: legend.</div>
         }
         html_to(o, "</table></details>\n");
     }
-    html_to(o, "<p class=\"note\">Source: {}</p></section>\n", a.path);
-}
-
-std::string sources_text(const std::vector<std::string>& sources) {
-    std::string s;
-    for (const auto& x : sources) s += (s.empty() ? ", from " : ", ") + x;
-    return s;
-}
-
-void calibration_section(std::string& o, const Calibration& c, const std::string& path) {
-    const auto& q = c.quality;
-    const bool good = q.verdict == CalibrationVerdict::Good;
-    auto vec = [](const Eigen::Vector3d& v, int d) { return fmt::format("({}, {}, {})", fixed_or_dash(v.x(), d), fixed_or_dash(v.y(), d), fixed_or_dash(v.z(), d)); };
-    html_to(o, R"HTML(<section id="calibration"><h2>Calibration</h2>
-<p>Quality verdict: <span class="verdict {}" data-key="calibration.quality.verdict">{}</span></p>
-<p>{}</p>
-)HTML",
-            good ? "good" : "poor", to_string(q.verdict),
-            good ? markup("<b>Good</b>: the joint axes and positions are well determined by the calibration motion: every quality "
-                          "figure is within the limits kneeimu accepts (by default: 1-SD uncertainty of each axis at most 3&#176; "
-                          "and of each joint position at most 3 cm; enough rotation of each segment and of the knee itself). "
-                          "The angles below can be used as measured.")
-                 : markup("<b>Poor</b>: this calibration did not meet the limits kneeimu accepts and was kept only because it was "
-                          "forced (<code>--force</code>). The knee angle may carry a systematic error (a wrong axis tilts the "
-                          "plane in which flexion is measured). The reasons are listed below; record a new calibration motion "
-                          "(a few seconds of varied thigh and shank rotation, with clear knee bending) if you can."));
-    html_to(o, "<h3>Problems found</h3>\n");
-    if (q.problems.empty()) {
-        html_to(o, "<p>None.</p>\n");
-    } else {
-        html_to(o, "<ul class=\"problems\">\n");
-        for (const auto& p : q.problems) html_to(o, "<li>{}</li>\n", p);
-        html_to(o, "</ul>\n");
-    }
-    html_to(o, R"HTML(<h3>Axes and positions (sensor frames)</h3>
-<table><tr><th></th><th>value (x, y, z)</th><th>uncertainty (1 SD)</th></tr>
-<tr><td>knee axis, thigh sensor j<sub>1</sub></td><td class="num">{}</td><td class="num">&#177; {} deg</td></tr>
-<tr><td>knee axis, shank sensor j<sub>2</sub></td><td class="num">{}</td><td class="num">&#177; {} deg</td></tr>
-<tr><td>joint centre to thigh sensor o<sub>1</sub></td><td class="num">{} m</td><td class="num">&#177; {} m</td></tr>
-<tr><td>joint centre to shank sensor o<sub>2</sub></td><td class="num">{} m</td><td class="num">&#177; {} m</td></tr>
-</table>
-<h3>Quality figures</h3>
-<table>
-<tr><td>axis method</td><td>{}</td><td class="note">hinge: Seel's gyroscope constraint; level: axes sought in the horizontal plane of the standing pose</td></tr>
-<tr><td>gyroscope-constraint residual (RMS)</td><td class="num">{} rad/s</td><td class="note">of a motion of {} rad/s RMS</td></tr>
-<tr><td>accelerometer-constraint residual (RMS)</td><td class="num">{} m/s&#178;</td><td></td></tr>
-<tr><td>motion of thigh / shank (RMS)</td><td class="num">{} / {} rad/s</td><td></td></tr>
-<tr><td>knee's own rotation (RMS)</td><td class="num">{} rad/s</td><td class="note">near 0: the leg moved as one piece</td></tr>
-<tr><td>axis sign agreement</td><td class="num">{}</td><td class="note">correlation, 1 = clear</td></tr>
-<tr><td>largest tilt of the hinge-fit axes from horizontal</td><td class="num">{} deg</td><td></td></tr>
-<tr><td>zero (straight leg) from</td><td class="num">{} &#8211; {} s</td><td class="note">offset {} deg</td></tr>
-<tr><td>samples used / recorded</td><td class="num">{} / {}</td><td class="note">at {} Hz</td></tr>
-</table>
-<p class="note">Source: {}{}</p></section>
-)HTML",
-            vec(c.j_thigh, 3), fixed_or_dash(q.j_thigh_sd_deg, 2), vec(c.j_shank, 3), fixed_or_dash(q.j_shank_sd_deg, 2), vec(c.o_thigh_m, 3),
-            fixed_or_dash(q.o_thigh_sd_m, 3), vec(c.o_shank_m, 3), fixed_or_dash(q.o_shank_sd_m, 3), to_string(q.axis_method), fixed_or_dash(q.axis_rms_rad_s, 3),
-            fixed_or_dash(q.motion_rms_rad_s, 2), fixed_or_dash(q.position_rms_m_s2, 3), fixed_or_dash(q.thigh_motion_rms_rad_s, 2),
-            fixed_or_dash(q.shank_motion_rms_rad_s, 2), fixed_or_dash(q.relative_motion_rms_rad_s, 2), fixed_or_dash(q.sign_agreement, 2),
-            fixed_or_dash(q.hinge_tilt_deg, 1), fixed_or_dash(q.zero_start_s, 2), fixed_or_dash(q.zero_end_s, 2), fixed_or_dash(c.zero_offset_rad * kDegPerRad, 2),
-            q.samples_used, q.samples_total, fixed_or_dash(c.rate_hz, 1), path, sources_text(c.sources));
+    html_to(o, "<p class=\"note\">Source: {}</p></section>\n", name);
 }
 
 bool any_sts(const std::vector<detail::SideView>& sides) { return std::any_of(sides.begin(), sides.end(), detail::has_sts); }
@@ -230,7 +172,8 @@ void check_output_path(const std::string& path) {
     const auto st = fs::status(path, ec);
     if (ec || !fs::exists(st)) {
         const fs::path parent = fs::path(path).parent_path();
-        if (!parent.empty() && !fs::is_directory(parent, ec)) throw Error(path, "its folder does not exist");
+        if (!parent.empty() && !fs::is_directory(parent, ec))
+            throw Error(path, fmt::format("its folder {} does not exist", parent.string()));
         return;
     }
     if (fs::is_directory(st)) throw Error(path, "is a directory");
@@ -244,22 +187,80 @@ std::string report_figure_path(const std::string& html_path, const std::string& 
     return (p.parent_path() / (p.stem().string() + "_" + suffix + ".svg")).string();
 }
 
-ReportFiles write_report(const ReportInputs& in, const std::string& html_path) {
-    if (in.angles_csv.empty()) throw Error("report", "an angles.csv is required (--angles)");
-    ReportFiles files;
-    files.html = html_path;
-    files.angle_svg = report_figure_path(html_path, "angle");
-    const bool with_gait = !in.gait_json.empty();
-    if (with_gait) files.cycle_svg = report_figure_path(html_path, "cycle");
-    for (const auto& out : {files.html, files.angle_svg, files.cycle_svg}) {
+std::string default_report_title(const std::string& angles_csv) {
+    const fs::path p(angles_csv);
+    const std::string folder = fs::absolute(p).parent_path().filename().string();
+    return p.stem() == "angles" && !folder.empty() ? folder : p.stem().string();
+}
+
+std::string recording_title(const std::vector<std::string>& files) {
+    std::vector<std::string> stems;
+    for (const auto& f : files) {
+        if (f.empty()) continue;
+        std::string s = fs::path(f).filename().string();
+        if (const auto dot = s.rfind('.'); dot != std::string::npos && dot > 0 && s.find("-000_") != std::string::npos) s.resize(dot);
+        // Xsens MT Manager: PREFIX-000_DEVICEID.txt
+        if (const auto x = s.rfind("-000_"); x != std::string::npos) s.resize(x);
+        else s = fs::path(s).stem().string();
+        stems.push_back(s);
+    }
+    if (stems.empty()) return "";
+    std::string common = stems.front();
+    for (const auto& s : stems) {
+        std::size_t k = 0;
+        while (k < common.size() && k < s.size() && common[k] == s[k]) ++k;
+        common.resize(k);
+    }
+    while (!common.empty() && std::string_view("-_ .").find(common.back()) != std::string_view::npos) common.pop_back();
+    return common;
+}
+
+namespace {
+
+// The headings' knee: the side the inputs give, both with a two-sided gait.json.
+std::string knee_words(const std::string& side, bool two_sides) {
+    if (two_sides) return "left and right knee";
+    if (side == "left" || side == "right") return side + " knee";
+    return "side unknown";
+}
+
+// What a page without gait or calibration lacks, and the command that adds it.
+void missing_sections(std::string& o, bool gait, bool cal) {
+    if (gait && cal) return;
+    html_to(o, "<p class=\"missing no-print\">Not in this report: {}{}{}. <code>kneeimu report --angles ANGLES --gait GAIT "
+               "--calibration CALIBRATION -o REPORT</code> shows angles, calibration and gait on one page.</p>\n",
+            gait ? Html{} : markup("the gait analysis (<code>kneeimu gait</code> writes gait.json)"),
+            !gait && !cal ? markup("; ") : Html{},
+            cal ? Html{} : markup("the calibration (calibration.json from <code>kneeimu calibrate</code>)"));
+}
+
+// The page's name for an input: what the writer says it is called, else its path.
+const std::string& shown(const std::string& name, const std::string& path) { return name.empty() ? path : name; }
+
+}  // namespace
+
+void check_report_outputs(const std::string& html_path, bool with_gait, const std::vector<std::string>& inputs) {
+    // The page's own path first: a missing folder is named as the user gave it.
+    for (const auto& out : {html_path, report_figure_path(html_path, "angle"),
+                            with_gait ? report_figure_path(html_path, "cycle") : std::string()}) {
         if (out.empty()) continue;
-        for (const auto& src : {in.angles_csv, in.angles_right_csv, in.gait_json, in.calibration_json}) {
+        for (const auto& src : inputs) {
             std::error_code ec;
             if (!src.empty() && (out == src || fs::equivalent(out, src, ec)))
                 throw Error(out, "output would overwrite the input " + src);
         }
         check_output_path(out);
     }
+}
+
+std::vector<detail::OutputFile> report_outputs(const ReportInputs& in, const std::string& html_path) {
+    if (in.angles_csv.empty()) throw Error("report", "an angles.csv is required (--angles)");
+    ReportFiles files;
+    files.html = html_path;
+    files.angle_svg = report_figure_path(html_path, "angle");
+    const bool with_gait = !in.gait_json.empty();
+    if (with_gait) files.cycle_svg = report_figure_path(html_path, "cycle");
+    check_report_outputs(html_path, with_gait, {in.angles_csv, in.angles_right_csv, in.gait_json, in.calibration_json});
     // Read and check every input before anything is written.
     const detail::AngleData angles = detail::read_report_angles(in.angles_csv);
     std::optional<detail::AngleData> angles_right;
@@ -268,52 +269,63 @@ ReportFiles write_report(const ReportInputs& in, const std::string& html_path) {
     if (with_gait) gait = load_gait_json(in.gait_json);
     std::optional<Calibration> cal;
     if (!in.calibration_json.empty()) cal = load_calibration(in.calibration_json);
+    const std::string& angles_name = shown(in.shown.angles, in.angles_csv);
+    const std::string& gait_name = shown(in.shown.gait, in.gait_json);
+    const std::string& cal_name = shown(in.shown.calibration, in.calibration_json);
 
     std::vector<detail::SideView> sides;
     if (gait) {
         const bool two = gait->right.has_value();
-        sides.push_back({two ? "left" : "", "", &gait->side, detail::stride_curves(angles, gait->side)});
+        detail::check_gait_matches(gait->side, angles, gait_name, two ? "left" : "");
+        if (two && angles_right) detail::check_gait_matches(*gait->right, *angles_right, gait_name, "right");
+        const std::string one = in.side == "left" ? "Left knee" : in.side == "right" ? "Right knee" : "Knee (side unknown)";
+        sides.push_back({two ? "left" : "", "", &gait->side, detail::stride_curves(angles, gait->side), angles.time_s.back(),
+                         two ? "Left knee" : one});
         if (two)
             sides.push_back({"right", "right.", &*gait->right,
                              angles_right ? detail::stride_curves(*angles_right, *gait->right)
-                                          : std::vector<std::vector<double>>{}});
+                                          : std::vector<std::vector<double>>{},
+                             angles_right ? angles_right->time_s.back() : angles.time_s.back(), "Right knee"});
     }
-    const std::string title = in.title.empty() ? fs::path(in.angles_csv).stem().string() : in.title;
+    const std::string title = in.title.empty() ? default_report_title(angles_name) : in.title;
+    const std::string knee = knee_words(in.side, gait && gait->right);
+    const std::string heading = "Knee flexion report (" + knee + ")";
     const std::string nonce = make_nonce();
 
-    std::string h;
-    h.reserve(200000 + angles.size() * 40);
+    auto h = std::make_shared<std::string>();
+    h->reserve(200000 + angles.size() * 40);
     // The page needs no network and runs only its own two inline scripts; styles are inline.
-    html_to(h, R"HTML(<!DOCTYPE html>
+    html_to(*h, R"HTML(<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <meta http-equiv="Content-Security-Policy" content="default-src 'none'; script-src 'nonce-{}'; style-src 'unsafe-inline'; img-src data:; base-uri 'none'; form-action 'none'">
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <meta name="generator" content="kneeimu 0.1.0 report; uPlot {}">
 <link rel="icon" href="data:,">
-<title>Knee report: {}</title>
+<title>{}: {}</title>
 <style>{}</style>
 <style>{}</style>
 </head><body>
-<header><h1>Knee flexion report: {}</h1>
+<header><h1>{}: {}</h1>
 <p class="meta">Two-IMU knee flexion (kneeimu). Inputs: angles {}{}{}{}. Every number here is read from these files.</p>
 <nav class="toc no-print"><a href="#angle">Angle over time</a>{}{}{}{}<a href="#methods">Methods</a>
 <button id="print-button" class="no-print">Print / PDF</button></nav></header>
 )HTML",
-            nonce, detail::uplot_version(), title, Html{std::string(detail::uplot_css())},
-            Html{std::string(detail::report_css())}, title, in.angles_csv,
+            nonce, detail::uplot_version(), heading, title, Html{std::string(detail::uplot_css())},
+            Html{std::string(detail::report_css())}, heading, title, angles_name,
             angles_right ? html(", {}", in.angles_right_csv) : Html{},
-            gait ? html("; gait {}", in.gait_json) : Html{}, cal ? html("; calibration {}", in.calibration_json) : Html{},
+            gait ? html("; gait {}", gait_name) : Html{}, cal ? html("; calibration {}", cal_name) : Html{},
             cal ? markup("<a href=\"#calibration\">Calibration</a>") : Html{}, gait ? markup("<a href=\"#gait\">Gait</a>") : Html{},
             any_sts(sides) ? markup("<a href=\"#sit-to-stand\">Sit-to-stand</a>") : Html{},
             any_walk(sides) ? markup("<a href=\"#walk-over-time\">Walk over time</a>") : Html{});
-    angle_section(h, angles);
-    if (cal) calibration_section(h, *cal, in.calibration_json);
+    missing_sections(*h, gait.has_value(), cal.has_value());
+    angle_section(*h, angles, angles_name);
+    if (cal) detail::calibration_section(*h, *cal, cal_name);
     if (gait) {
-        detail::gait_section(h, *gait, in.gait_json, sides);
-        if (any_sts(sides)) detail::sts_section(h, sides);
-        if (any_walk(sides)) detail::walk_section(h, sides);
+        detail::gait_section(*h, *gait, gait_name, sides);
+        if (any_sts(sides)) detail::sts_section(*h, sides);
+        if (any_walk(sides)) detail::walk_section(*h, sides);
     }
-    html_to(h, R"HTML(<section id="methods"><h2>Methods and sources</h2>
+    html_to(*h, R"HTML(<section id="methods"><h2>Methods and sources</h2>
 <p>Knee flexion from two inertial sensors (thigh, shank): joint axes and positions calibrated from arbitrary leg motion
 (Seel et al. 2012/2014), a complementary filter of a drift-free accelerometer angle and a smooth gyroscope angle. Gait events
 from the shank gyroscope (Aminian et al. 2002; Salarian et al. 2004); definitions of every parameter: docs/gait.md.</p>
@@ -330,20 +342,27 @@ from the shank gyroscope (Aminian et al. 2002; Salarian et al. 2004); definition
             Html{detail::script_json(chart_data(angles, sides))}, nonce, Html{script_safe(detail::uplot_js())}, nonce,
             Html{script_safe(detail::report_js())});
 
-    const std::string svg_angle = detail::svg_angle_figure(angles, "Knee flexion over time: " + title);
-    std::string svg_cycle;
+    auto svg_angle = std::make_shared<std::string>(detail::svg_angle_figure(angles, "Knee flexion over time (" + knee + "): " + title));
+    std::vector<detail::OutputFile> outputs;
+    outputs.push_back({files.html, [h](std::ostream& out) { out << *h; }});
+    outputs.push_back({files.angle_svg, [svg_angle](std::ostream& out) { out << *svg_angle; }});
     if (gait) {
         std::vector<detail::CycleSide> cs;
         for (const auto& s : sides)
             cs.push_back({s.name, s.side->mean_curve_deg, s.side->sd_curve_deg, s.strides});
-        svg_cycle = detail::svg_cycle_figure(cs, "Knee flexion over the gait cycle: " + title);
+        auto svg_cycle = std::make_shared<std::string>(detail::svg_cycle_figure(cs, "Knee flexion over the gait cycle (" + knee + "): " + title));
+        outputs.push_back({files.cycle_svg, [svg_cycle](std::ostream& out) { out << *svg_cycle; }});
     }
+    return outputs;
+}
+
+ReportFiles write_report(const ReportInputs& in, const std::string& html_path) {
     // All written, then all renamed: a failure leaves every output as it was.
-    std::vector<detail::OutputFile> outputs;
-    outputs.push_back({files.angle_svg, [&](std::ostream& out) { out << svg_angle; }});
-    if (gait) outputs.push_back({files.cycle_svg, [&](std::ostream& out) { out << svg_cycle; }});
-    outputs.push_back({files.html, [&](std::ostream& out) { out << h; }});
-    detail::write_all_atomically(outputs);
+    detail::write_all_atomically(report_outputs(in, html_path));
+    ReportFiles files;
+    files.html = html_path;
+    files.angle_svg = report_figure_path(html_path, "angle");
+    if (!in.gait_json.empty()) files.cycle_svg = report_figure_path(html_path, "cycle");
     return files;
 }
 

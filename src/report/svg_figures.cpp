@@ -3,6 +3,11 @@
 #include <cmath>
 #include <iterator>
 #include <limits>
+#include <string>
+#include <string_view>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -10,6 +15,8 @@
 
 namespace kneeimu::detail {
 namespace {
+
+constexpr double kTextEm = 0.62;  // text width estimate per character [em]
 
 struct Frame {
     double x0, y0, w, h;           // plot area in px
@@ -137,15 +144,94 @@ std::string header(double w, double h, const std::string& title) {
         .s;
 }
 
+// Text width estimate, conservative for Helvetica/Arial (their widest common glyphs are about
+// 0.6 em; digits 0.56): every label is laid out with it, so no text runs past the figure.
+double text_width_px(std::string_view text, double font_px) {
+    std::size_t chars = 0;
+    for (unsigned char c : text) chars += (c & 0xC0) != 0x80 ? 1 : 0;  // UTF-8: count code points
+    return kTextEm * font_px * static_cast<double>(chars);
+}
+
+// A title that fits `width`: cut with an ellipsis (the <title> element keeps it whole).
+std::string fitted(std::string text, double font_px, double width) {
+    if (text_width_px(text, font_px) <= width) return text;
+    const auto max_chars = static_cast<std::size_t>(std::max(1.0, width / (kTextEm * font_px) - 1));
+    std::size_t k = 0, chars = 0;
+    while (k < text.size() && chars < max_chars) {
+        ++k;
+        while (k < text.size() && (static_cast<unsigned char>(text[k]) & 0xC0) == 0x80) ++k;
+        ++chars;
+    }
+    text.resize(k);
+    return text + "\xE2\x80\xA6";
+}
+
+struct LegendItem {
+    std::string label;
+    const char* colour;
+    enum Kind { Line, Dashed, Faint, Box, Text } kind;  ///< Text: no swatch (a label's continuation)
+    double opacity = 0.6;
+};
+constexpr double kLegendFont_px = 11, kLegendRow_px = 16, kLegendSwatch_px = 18, kLegendGap_px = 14;
+
+double swatch_px(const LegendItem& it) { return it.kind == LegendItem::Text ? 0.0 : kLegendSwatch_px; }
+
+// Where each item goes: left to right from x0, a new row before one would pass `right`.
+std::vector<std::pair<double, int>> legend_layout(const std::vector<LegendItem>& items, double x0, double right) {
+    std::vector<std::pair<double, int>> at;
+    double x = x0;
+    int row = 0;
+    for (const auto& it : items) {
+        const double w = std::min(right - x0, swatch_px(it) + text_width_px(it.label, kLegendFont_px));
+        if (x > x0 && x + w > right) x = x0, ++row;
+        at.emplace_back(x, row);
+        x += w + kLegendGap_px;
+    }
+    return at;
+}
+int legend_rows(const std::vector<LegendItem>& items, double x0, double right) {
+    const auto at = legend_layout(items, x0, right);
+    return at.empty() ? 0 : at.back().second + 1;
+}
+
+// The legend, its first row's text baseline at y0.
+void legend(std::string& o, const std::vector<LegendItem>& items, double x0, double y0, double right) {
+    const auto at = legend_layout(items, x0, right);
+    o += "<g class=\"legend\" font-size=\"11\">\n";
+    for (std::size_t i = 0; i < items.size(); ++i) {
+        const auto& it = items[i];
+        const double x = at[i].first, y = y0 + kLegendRow_px * at[i].second;
+        if (it.kind == LegendItem::Box) {
+            html_to(o, R"(<rect x="{:.1f}" y="{:.1f}" width="14" height="9" fill="{}" fill-opacity="{}"/>)", x, y - 8, it.colour, it.opacity);
+        } else if (it.kind != LegendItem::Text) {
+            html_to(o, R"(<line x1="{:.1f}" y1="{:.1f}" x2="{:.1f}" y2="{:.1f}" stroke="{}" stroke-width="2"{}/>)", x, y - 4, x + 14, y - 4,
+                    it.colour, it.kind == LegendItem::Dashed ? markup(R"( stroke-dasharray="4 2")")
+                               : it.kind == LegendItem::Faint ? markup(R"( stroke-opacity="0.3")") : Html{});
+        }
+        // A label longer than a whole row is cut (none of the figures' own labels is).
+        html_to(o, R"(<text x="{:.1f}" y="{:.1f}">{}</text>)"
+                   "\n",
+                x + swatch_px(it), y, fitted(it.label, kLegendFont_px, right - x0 - swatch_px(it)));
+    }
+    o += "</g>\n";
+}
+
 }  // namespace
 
 std::string svg_angle_figure(const AngleData& a, const std::string& title) {
-    const double W = 960, H = 380;
-    Frame f{64, 34, W - 64 - 20, H - 34 - 70, a.time_s.front(), a.time_s.back(), 0, 0};
+    const double W = 960;
+    std::vector<LegendItem> items{{"fused", "#1f77b4", LegendItem::Line}};
+    if (a.has_gyr_only) items.push_back({"gyroscope only", "#9467bd", LegendItem::Dashed});
+    items.push_back({"repaired gap", "#f4a259", LegendItem::Box});
+    items.push_back({"gyroscope-only stretch", "#9ecae1", LegendItem::Box});
+    const double plot_h = 276, top = 34;
+    Frame f{64, top, W - 64 - 20, plot_h, a.time_s.front(), a.time_s.back(), 0, 0};
+    const double H = top + plot_h + 50 + kLegendRow_px * legend_rows(items, f.x0, W - 10);
+    // The range is the fused angle's: the accelerometer-only estimate (up to +-180 deg where the
+    // accelerometer is not a clean inclination) is not drawn; the gyroscope-only one is clipped.
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (const auto* v : {&a.knee_flexion_deg, &a.gyr_only_deg, &a.acc_only_deg})
-        for (double x : *v)
-            if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
+    for (double x : a.knee_flexion_deg)
+        if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
     nice_range(lo, hi, 0.03);
     f.ymin = lo;
     f.ymax = hi;
@@ -153,7 +239,10 @@ std::string svg_angle_figure(const AngleData& a, const std::string& title) {
     auto out = std::back_inserter(o);
     html_to(o, R"(<text x="{}" y="20" font-size="14" font-weight="bold">{}</text>)"
                "\n",
-            f.x0, title);
+            f.x0, fitted(title, 14, W - f.x0 - 10));
+    fmt::format_to(out, R"(<clipPath id="plot-area"><rect x="{:.1f}" y="{:.1f}" width="{:.1f}" height="{:.1f}"/></clipPath>)"
+                        "\n",
+                   f.x0, f.y0, f.w, f.h);
     // Flagged stretches behind the curves (at least 1 px wide so that single samples show).
     const double half = 0.5 * (a.time_s.back() - a.time_s.front()) / static_cast<double>(a.size() - 1);
     for (const auto& [mask, cls, colour] : {std::tuple{std::uint8_t{3}, "flag-repaired", "#f4a259"},
@@ -170,43 +259,33 @@ std::string svg_angle_figure(const AngleData& a, const std::string& title) {
         o += "</g>\n";
     }
     axes(o, f, "time [s]", "knee flexion [deg]");
-    if (a.has_acc_only)
-        fmt::format_to(out, R"(<path id="acc-only" class="series" d="{}" fill="none" stroke="#2ca02c" stroke-width="0.8" stroke-opacity="0.8"/>)"
-                            "\n",
-                       path_data(f, a.time_s, a.acc_only_deg));
     if (a.has_gyr_only)
-        fmt::format_to(out, R"(<path id="gyr-only" class="series" d="{}" fill="none" stroke="#9467bd" stroke-width="0.8" stroke-dasharray="4 2"/>)"
+        fmt::format_to(out, R"SVG(<path id="gyr-only" class="series" clip-path="url(#plot-area)" d="{}" fill="none" stroke="#9467bd" stroke-width="0.8" stroke-dasharray="4 2"/>)SVG"
                             "\n",
                        path_data(f, a.time_s, a.gyr_only_deg));
     fmt::format_to(out, R"(<path id="fused" class="series" d="{}" fill="none" stroke="#1f77b4" stroke-width="1.4"/>)"
                         "\n",
                    path_data(f, a.time_s, a.knee_flexion_deg));
-    // Legend.
-    double lx = f.x0 + 8;
-    const double ly = H - 10;
-    auto item = [&](const char* label, const char* colour, bool box) {
-        if (box)
-            fmt::format_to(out, R"(<rect x="{:.1f}" y="{:.1f}" width="14" height="9" fill="{}" fill-opacity="0.6"/>)", lx, ly - 8, colour);
-        else
-            fmt::format_to(out, R"(<line x1="{0:.1f}" y1="{1:.1f}" x2="{2:.1f}" y2="{1:.1f}" stroke="{3}" stroke-width="2"/>)", lx,
-                           ly - 4, lx + 14, colour);
-        fmt::format_to(out, R"(<text x="{:.1f}" y="{:.1f}" font-size="11">{}</text>)"
-                            "\n",
-                       lx + 18, ly, label);
-        lx += 30 + 6.8 * static_cast<double>(std::string_view(label).size());
-    };
-    item("fused", "#1f77b4", false);
-    if (a.has_gyr_only) item("gyroscope only", "#9467bd", false);
-    if (a.has_acc_only) item("accelerometer only", "#2ca02c", false);
-    item("repaired gap", "#f4a259", true);
-    item("gyroscope-only stretch", "#9ecae1", true);
+    legend(o, items, f.x0, f.y0 + f.h + 54, W - 10);
     o += "</svg>\n";
     return o;
 }
 
 std::string svg_cycle_figure(const std::vector<CycleSide>& sides, const std::string& title) {
     const double PW = 480, PH = 360;
-    const double W = PW * static_cast<double>(std::max<std::size_t>(1, sides.size())), H = PH + 70;
+    const double W = PW * static_cast<double>(std::max<std::size_t>(1, sides.size()));
+    const std::vector<LegendItem> items{{"mean", "#1f77b4", LegendItem::Line},
+                                        {"\xC2\xB1 1 SD", "#1f77b4", LegendItem::Box, 0.25},
+                                        {"each stride", "#1f77b4", LegendItem::Faint},
+                                        {"healthy adults, approx. mean \xC2\xB1 1 SD", "#bbbbbb", LegendItem::Box},
+                                        {"(Kadaba et al. 1990; Perry & Burnfield 2010)", "", LegendItem::Text}};
+    // A title too long for the panel goes on two lines, split after its ": " (what, then whose).
+    const double title_w = W - 64 - 10;
+    std::vector<std::string> lines{title};
+    if (const auto colon = title.find(": "); text_width_px(title, 14) > title_w && colon != std::string::npos)
+        lines = {title.substr(0, colon + 1), title.substr(colon + 2)};
+    const double dy = 18.0 * static_cast<double>(lines.size() - 1);  // everything below moves down
+    const double H = PH + dy + 20 + kLegendRow_px * legend_rows(items, 64, W - 10);
     std::vector<double> pct(101), nlo(101), nhi(101), nmean(101);
     for (int i = 0; i <= 100; ++i) {
         const auto p = normative_at(i);
@@ -227,20 +306,21 @@ std::string svg_cycle_figure(const std::vector<CycleSide>& sides, const std::str
     nice_range(lo, hi, 0.02);
     std::string o = header(W, H, title);
     auto out = std::back_inserter(o);
-    html_to(o, R"(<text x="64" y="20" font-size="14" font-weight="bold">{}</text>)"
-               "\n",
-            title);
+    for (std::size_t i = 0; i < lines.size(); ++i)
+        html_to(o, R"(<text x="64" y="{:.0f}" font-size="14" font-weight="bold">{}</text>)"
+                   "\n",
+                20.0 + 18.0 * static_cast<double>(i), fitted(lines[i], 14, title_w));
     for (std::size_t si = 0; si < sides.size(); ++si) {
         const auto& s = sides[si];
         const double ox = PW * static_cast<double>(si);
-        Frame f{ox + 64, 52, PW - 64 - 16, PH - 52 - 40, 0, 100, lo, hi};
+        Frame f{ox + 64, 52 + dy, PW - 64 - 16, PH - 52 - 40, 0, 100, lo, hi};
         fmt::format_to(out, R"(<g class="panel" id="cycle-{}">)"
                             "\n",
                        s.name.empty() ? "knee" : s.name);
         if (!s.name.empty())
-            fmt::format_to(out, R"(<text x="{:.1f}" y="42" font-size="13" font-weight="bold">{} knee</text>)"
+            fmt::format_to(out, R"(<text x="{:.1f}" y="{:.0f}" font-size="13" font-weight="bold">{} knee</text>)"
                                 "\n",
-                           f.x0, s.name == "left" ? "Left" : "Right");
+                           f.x0, 42 + dy, s.name == "left" ? "Left" : "Right");
         fmt::format_to(out, R"(<path class="normative-band" d="{}" fill="#bbbbbb" fill-opacity="0.35" stroke="none"/>)"
                             "\n",
                        band_data(f, pct, nlo, nhi));
@@ -272,17 +352,7 @@ std::string svg_cycle_figure(const std::vector<CycleSide>& sides, const std::str
         }
         o += "</g>\n";
     }
-    // Legend.
-    const double ly = H - 30;
-    fmt::format_to(out,
-                   R"(<g font-size="11"><line x1="64" y1="{0:.1f}" x2="80" y2="{0:.1f}" stroke="#1f77b4" stroke-width="2"/>)"
-                   R"(<text x="84" y="{1:.1f}">mean</text>)"
-                   R"(<rect x="130" y="{2:.1f}" width="16" height="9" fill="#1f77b4" fill-opacity="0.25"/><text x="150" y="{1:.1f}">&#177; 1 SD</text>)"
-                   R"(<line x1="200" y1="{0:.1f}" x2="216" y2="{0:.1f}" stroke="#1f77b4" stroke-opacity="0.3"/><text x="220" y="{1:.1f}">each stride</text>)"
-                   R"(<rect x="300" y="{2:.1f}" width="16" height="9" fill="#bbbbbb" fill-opacity="0.6"/>)"
-                   R"(<text x="320" y="{1:.1f}">healthy adults, approx. mean &#177; 1 SD (Kadaba et al. 1990; Perry &amp; Burnfield 2010)</text></g>)"
-                   "\n",
-                   ly - 4, ly, ly - 8);
+    legend(o, items, 64, PH + dy + 16, W - 10);
     o += "</svg>\n";
     return o;
 }

@@ -250,6 +250,12 @@ int StagedOutputs::open_temporary(const std::string& path, mode_t& mode) {
     return fd;
 }
 
+std::string StagedOutputs::staged_path(const std::string& path) const {
+    for (const auto& e : entries_)
+        if (e.path == path) return e.tmp;
+    return {};
+}
+
 std::string StagedOutputs::stage_file(const std::string& path,
                                       const std::function<void(const std::string& tmp)>& write_file) {
     mode_t mode = 0;

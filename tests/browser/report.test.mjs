@@ -6,7 +6,9 @@
 // report from inputs full of markup: nothing injected runs or exists).
 //
 //   node tests/browser/report.test.mjs KNEEIMU_CLI ARTIFACT_DIR
-//   KNEEIMU_UPDATE_SCREENSHOT=1 ... also copies the screenshot to docs/report.png (for the README).
+//   KNEEIMU_UPDATE_SCREENSHOT=1 ... also copies the screenshot to docs/report.png (for the README)
+//   and the real trial's (../shared/data/neura-walk-left, skipped where absent) to docs/report-screenshots/.
+//   KNEEIMU_SHARED_WALK=DIR overrides where the real trial is.
 //   KNEEIMU_CHROMIUM=/path/to/chromium overrides the browser.
 import { execFileSync, spawnSync } from "node:child_process";
 import fs from "node:fs";
@@ -137,6 +139,80 @@ async function openReport(html, gaitJson, label, shots = null) {
   return page;
 }
 
+// Every text of an SVG figure inside its viewBox, as the browser lays it out (getBBox).
+async function checkSvgTexts(svgPath, label) {
+  const page = await context.newPage();
+  await page.goto(pathToFileURL(svgPath).href, { waitUntil: "load" });
+  const out = await page.evaluate(() => {
+    const svg = document.documentElement;
+    const vb = svg.viewBox.baseVal;
+    const bad = [];
+    const texts = [...document.querySelectorAll("text")];
+    for (const t of texts) {
+      const b = t.getBBox(), m = t.getCTM();
+      const pts = [[b.x, b.y], [b.x + b.width, b.y + b.height]].map(([x, y]) => new DOMPoint(x, y).matrixTransform(m));
+      const xs = pts.map((p) => p.x), ys = pts.map((p) => p.y);
+      if (Math.min(...xs) < vb.x - 0.5 || Math.max(...xs) > vb.x + vb.width + 0.5 ||
+          Math.min(...ys) < vb.y - 0.5 || Math.max(...ys) > vb.y + vb.height + 0.5) bad.push(t.textContent);
+    }
+    return { n: texts.length, bad };
+  });
+  check(out.n > 10 && out.bad.length === 0,
+        `${label}: ${out.n} texts inside the viewBox${out.bad.length ? "; outside: " + out.bad.join(" | ") : ""}`);
+  await page.close();
+}
+
+// The real walk of ../shared (left leg, Xsens): calibrated on itself, angles, gait, the report with
+// every input; screenshots of the page as a user sees it (docs/report-screenshots with
+// KNEEIMU_UPDATE_SCREENSHOT=1). Skipped where ../shared is absent.
+async function realTrial() {
+  const walk = process.env.KNEEIMU_SHARED_WALK || path.resolve(repo, "..", "shared", "data", "neura-walk-left");
+  const thigh = path.join(walk, "S02-Trial-Walk-1-000_00B40C45.txt"), shank = path.join(walk, "S02-Trial-Walk-1-000_00B40C44.txt");
+  if (!fs.existsSync(thigh) || !fs.existsSync(shank)) {
+    console.log(`skip  real trial: ${walk} not found`);
+    return;
+  }
+  const dir = path.join(artifacts, "real");
+  fs.mkdirSync(dir, { recursive: true });
+  const run = (args) => execFileSync(cli, args, { stdio: ["ignore", "ignore", "inherit"] });
+  const f = (n) => path.join(dir, n);
+  run(["calibrate", "--thigh", thigh, "--shank", shank, "-o", f("calibration.json")]);
+  run(["angle", "--calibration", f("calibration.json"), "--thigh", thigh, "--shank", shank, "-o", f("angles.csv")]);
+  run(["gait", "--angles", f("angles.csv"), "-o", f("gait.json")]);
+  run(["report", "--angles", f("angles.csv"), "--gait", f("gait.json"), "--calibration", f("calibration.json"),
+       "--side", "left", "--title", "S02-Trial-Walk-1", "-o", f("report.html")]);
+  const page = await openReport(f("report.html"), f("gait.json"), "real");
+  check((await page.textContent("h1")) === "Knee flexion report (left knee): S02-Trial-Walk-1", "real: heading names the side and the trial");
+  const badge = await page.$eval(".verdict", (e) => ({ cls: e.className, text: e.textContent, value: e.dataset.value }));
+  check(badge.cls === "verdict marginal" && badge.text === "good, near a limit" && badge.value === "good",
+        `real: calibration badge '${badge.text}' (${badge.cls}): accepted, near a limit`);
+  const trialEnd = JSON.parse(fs.readFileSync(f("gait.json"), "utf8")).angles.end_s;
+  const windows = await page.$$eval("table.walk tr td:first-child", (els) => els.map((e) => e.textContent));
+  check(windows.length > 0 && windows.every((w) => Number(w.split("\u2013")[1].trim().split(" ")[0]) <= trialEnd + 0.05),
+        `real: walk windows within the ${trialEnd} s trial (${windows.join("; ")})`);
+  const shots = path.join(artifacts, "real-shots");
+  fs.mkdirSync(shots, { recursive: true });
+  await page.setViewportSize({ width: 1100, height: 800 });
+  await page.screenshot({ path: path.join(shots, "top.png") });
+  for (const id of ["calibration", "gait", "walk-over-time"])
+    await page.locator(`#${id}`).screenshot({ path: path.join(shots, `${id}.png`) });
+  await page.close();
+  for (const svg of ["report_angle.svg", "report_cycle.svg"]) {
+    await checkSvgTexts(f(svg), `real ${svg}`);
+    const p = await context.newPage();
+    await p.setViewportSize({ width: 960, height: 420 });
+    await p.goto(pathToFileURL(f(svg)).href, { waitUntil: "load" });
+    await p.screenshot({ path: path.join(shots, svg.replace(".svg", ".png")), fullPage: true });
+    await p.close();
+  }
+  if (process.env.KNEEIMU_UPDATE_SCREENSHOT === "1") {
+    const to = path.join(repo, "docs", "report-screenshots");
+    fs.mkdirSync(to, { recursive: true });
+    for (const n of fs.readdirSync(shots)) fs.copyFileSync(path.join(shots, n), path.join(to, n));
+    console.log(`copied the real trial's screenshots to ${to}`);
+  }
+}
+
 try {
   const page = await openReport(path.join(demo, "report.html"), path.join(demo, "gait.json"), "demo", "report");
   // Print layout: controls hidden, a page break before each section; a PDF as artefact.
@@ -149,6 +225,9 @@ try {
   check(fs.statSync(path.join(artifacts, "report.pdf")).size > 10000, "print: PDF written");
   await page.close();
   await openReport(path.join(demo, "both.html"), path.join(demo, "gait_both.json"), "both", "report-both");
+  for (const f of ["report_angle.svg", "report_cycle.svg", "both_angle.svg", "both_cycle.svg"])
+    await checkSvgTexts(path.join(demo, f), `demo ${f}`);
+  await realTrial();
   if (process.env.KNEEIMU_UPDATE_SCREENSHOT === "1") {
     fs.copyFileSync(path.join(artifacts, "report.png"), path.join(repo, "docs", "report.png"));
     console.log("copied the screenshot to docs/report.png");
