@@ -202,7 +202,7 @@ async function realTrial() {
     const p = await context.newPage();
     await p.setViewportSize({ width: 960, height: 420 });
     await p.goto(pathToFileURL(f(svg)).href, { waitUntil: "load" });
-    await p.screenshot({ path: path.join(shots, svg.replace(".svg", ".png")), fullPage: true });
+    await p.locator("svg").screenshot({ path: path.join(shots, svg.replace(".svg", ".png")) });  // the figure only
     await p.close();
   }
   if (process.env.KNEEIMU_UPDATE_SCREENSHOT === "1") {
