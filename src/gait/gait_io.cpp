@@ -37,6 +37,10 @@ ordered_json side_json(const GaitSide& s, const GaitParams& p) {
     ordered_json j;
     j["source"] = s.source;
     j["side"] = s.side ? ordered_json(std::string(to_string(*s.side))) : ordered_json(nullptr);
+    j["angles"] = {{"samples", s.angles.samples},
+                   {"start_s", s.angles.start_s},
+                   {"end_s", s.angles.end_s},
+                   {"mean_knee_flexion_deg", s.angles.mean_flexion_deg}};
     j["swing_polarity"] = to_string(s.polarity);
     j["bout_count"] = s.bout_count;
     j["stride_count"] = s.strides.size();
