@@ -32,7 +32,7 @@ void register_angle(CLI::App& app) {
                     "Leg: left | right (the .mot column knee_angle_l / knee_angle_r) [default: the calibration's]")
         ->check(one_of({"left", "right"}));
     cmd->add_option("--report", o->report, "Also write the HTML report of these angles (and SVG figures beside it)");
-    cmd->callback([o, cmd] {
+    cmd->callback([o] {
         AngleParams& p = o->p;
         if (!o->report.empty() && is_mot_path(p.angles_path))
             throw Error(p.angles_path, "--report needs an angles.csv output, not .mot");
@@ -55,7 +55,7 @@ void register_angle(CLI::App& app) {
         in.angles_csv = p.angles_path;
         in.calibration_json = p.calibration_path;
         in.title = recording_title({p.input.recording, p.input.thigh_path, p.input.shank_path});
-        if (cmd->count("--side")) in.side = o->side;  // the default ("right", for .mot) is not a known side
+        if (r.side) in.side = to_string(*r.side);  // --side, else the calibration's
         fmt::print("{}", report_text(write_report(in, o->report)));
     });
 }

@@ -214,6 +214,7 @@ void stage_report(const BatchTrial& t, detail::StagedOutputs& staged, const std:
     in.calibration_json = staged.staged_path(cal_json);
     in.shown = {"angles.csv", "gait.json", "calibration.json"};
     in.title = fmt::format("patient {}, visit {}", t.patient, t.visit);
+    if (t.side) in.side = to_string(*t.side);
     for (const auto& f : report_outputs(in, html)) staged.stage(f.path, f.write);
 }
 

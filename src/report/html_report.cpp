@@ -273,12 +273,17 @@ std::vector<detail::OutputFile> report_outputs(const ReportInputs& in, const std
     const std::string& gait_name = shown(in.shown.gait, in.gait_json);
     const std::string& cal_name = shown(in.shown.calibration, in.calibration_json);
 
+    // The side named in the heading: as given, else as the gait analysis or the calibration recorded it.
+    std::string side = in.side;
+    if (side.empty() && gait && !gait->right && gait->side.side) side = to_string(*gait->side.side);
+    if (side.empty() && cal && cal->side) side = to_string(*cal->side);
+
     std::vector<detail::SideView> sides;
     if (gait) {
         const bool two = gait->right.has_value();
         detail::check_gait_matches(gait->side, angles, gait_name, two ? "left" : "");
         if (two && angles_right) detail::check_gait_matches(*gait->right, *angles_right, gait_name, "right");
-        const std::string one = in.side == "left" ? "Left knee" : in.side == "right" ? "Right knee" : "Knee (side unknown)";
+        const std::string one = side == "left" ? "Left knee" : side == "right" ? "Right knee" : "Knee (side unknown)";
         sides.push_back({two ? "left" : "", "", &gait->side, detail::stride_curves(angles, gait->side), angles.time_s.back(),
                          two ? "Left knee" : one});
         if (two)
@@ -288,7 +293,7 @@ std::vector<detail::OutputFile> report_outputs(const ReportInputs& in, const std
                              angles_right ? angles_right->time_s.back() : angles.time_s.back(), "Right knee"});
     }
     const std::string title = in.title.empty() ? default_report_title(angles_name) : in.title;
-    const std::string knee = knee_words(in.side, gait && gait->right);
+    const std::string knee = knee_words(side, gait && gait->right);
     const std::string heading = "Knee flexion report (" + knee + ")";
     const std::string nonce = make_nonce();
 
