@@ -4,8 +4,15 @@
 // walk starting bent, a zero period inside the walk) are calibrated with force; for each check
 // quantity the table gives its median, p95 and worst per class, so a threshold can be read off
 // between them. Run: build/bench/bench_calibration [--cases N]  (README "What kneeimu checks").
+// --dump FILE writes every case's calibration (axes, positions, zero, check quantities, verdict and
+// reasons) at full precision; --compare FILE sets them against such a dump (a change to the fits
+// must keep the answers: issue 16.3). --time N: calibrate() on 60 s at 100 Hz, N times, median.
 #include <algorithm>
+#include <chrono>
+#include <ctime>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <filesystem>
 #include <map>
 #include <numbers>
@@ -28,11 +35,13 @@ namespace {
 
 struct Row {
     std::string cls;     // case class
+    int index = 0;       // case number within the class (the grid's seed)
     bool bad = false;    // should be refused
     CalibrationQuality q;
     bool refused = false;
     std::string problems;
     double axis_err_deg = NAN;  // simulated: largest signed axis error against truth
+    Calibration cal;
 };
 
 double pct(std::vector<double> v, double p) {
@@ -52,6 +61,7 @@ Row run(const std::string& cls, bool bad, const AlignedSegment& seg, Calibration
     opt.force = true;
     try {
         const Calibration c = calibrate(seg, opt);
+        r.cal = c;
         r.q = c.quality;
         r.refused = !c.quality.problems.empty();
         for (const auto& p : c.quality.problems) r.problems += p.substr(0, 40) + " | ";
@@ -81,17 +91,156 @@ SimConfig cfg(SimMotion m, double s, SimMounting mount, std::uint64_t seed) {
     return c;
 }
 
+
+// The numbers of a calibration that the fits decide, in a fixed order (dump and compare).
+std::vector<double> numbers_of(const Row& r) {
+    const Calibration& c = r.cal;
+    const CalibrationQuality& q = r.q;
+    return {c.j_thigh.x(), c.j_thigh.y(), c.j_thigh.z(), c.j_shank.x(), c.j_shank.y(), c.j_shank.z(),
+            c.o_thigh_m.x(), c.o_thigh_m.y(), c.o_thigh_m.z(), c.o_shank_m.x(), c.o_shank_m.y(), c.o_shank_m.z(),
+            c.zero_offset_rad, q.j_thigh_sd_deg, q.j_shank_sd_deg, q.o_thigh_sd_m, q.o_shank_sd_m,
+            q.residual_ratio, q.split_axis_deg, q.split_position_m, q.sign_agreement, q.flexion_p02_deg,
+            q.flexion_p98_deg, q.axis_rms_rad_s, q.position_rms_m_s2, q.hinge_tilt_deg};
+}
+const char* const kNumberNames[] = {"j_thigh", "", "", "j_shank", "", "", "o_thigh", "", "", "o_shank", "", "",
+                                    "zero_offset_rad", "j_thigh_sd_deg", "j_shank_sd_deg", "o_thigh_sd_m",
+                                    "o_shank_sd_m", "residual_ratio", "split_axis_deg", "split_position_m",
+                                    "sign_agreement", "flexion_p02_deg", "flexion_p98_deg", "axis_rms_rad_s",
+                                    "position_rms_m_s2", "hinge_tilt_deg"};
+
+std::string key_of(const Row& r) { return fmt::format("{}#{}", r.cls, r.index); }
+
+// The reasons without their figures: a changed figure in a reason is a number's change, a changed
+// set of reasons a verdict's.
+std::string reasons_of(const Row& r) {
+    if (r.problems.rfind("ERROR: ", 0) == 0) return r.problems.substr(0, 60);
+    std::string s;
+    for (const auto& p : r.q.problems) s += p.substr(0, 20) + "|";
+    return s;
+}
+
+void dump(const std::string& path, const std::vector<Row>& rows) {
+    std::ofstream f(path);
+    for (const auto& r : rows) {
+        f << key_of(r) << '\t' << (r.refused ? 1 : 0) << '\t' << reasons_of(r);
+        for (double x : numbers_of(r)) f << '\t' << fmt::format("{:.17g}", x);
+        f << '\n';
+    }
+}
+
+// Largest change per number over all cases, and every case whose verdict or reasons changed.
+void compare(const std::string& path, const std::vector<Row>& rows) {
+    std::map<std::string, std::pair<std::string, std::vector<double>>> old;  // key -> (verdict+reasons, numbers)
+    std::ifstream f(path);
+    for (std::string line; std::getline(f, line);) {
+        std::istringstream ss(line);
+        std::string key, refused, reasons, x;
+        std::getline(ss, key, '\t');
+        std::getline(ss, refused, '\t');
+        std::getline(ss, reasons, '\t');
+        std::vector<double> v;
+        while (std::getline(ss, x, '\t')) v.push_back(std::stod(x));
+        old[key] = {refused + reasons, v};
+    }
+    const std::size_t nn = std::size(kNumberNames);
+    std::vector<double> worst(nn, 0.0);
+    std::vector<std::string> worst_case(nn);
+    double worst_axis_deg = 0, worst_pos_m = 0;
+    int compared = 0, changed = 0;
+    for (const auto& r : rows) {
+        const auto it = old.find(key_of(r));
+        if (it == old.end()) continue;
+        ++compared;
+        if (it->second.first != (r.refused ? "1" : "0") + reasons_of(r)) {
+            ++changed;
+            fmt::print("  verdict/reasons changed: {}\n    was {}\n    now {}{}\n", key_of(r), it->second.first,
+                       r.refused ? "1" : "0", reasons_of(r));
+        }
+        const auto now = numbers_of(r);
+        const auto& was = it->second.second;
+        for (std::size_t i = 0; i < nn && i < was.size(); ++i) {
+            const double d = std::isnan(now[i]) && std::isnan(was[i]) ? 0.0 : std::abs(now[i] - was[i]);
+            if (!(d <= worst[i])) {
+                worst[i] = d;
+                worst_case[i] = key_of(r);
+            }
+        }
+        const Eigen::Vector3d wj1(was[0], was[1], was[2]), wj2(was[3], was[4], was[5]);
+        const Eigen::Vector3d wo1(was[6], was[7], was[8]), wo2(was[9], was[10], was[11]);
+        auto ang = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+            return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDegPerRad;
+        };
+        worst_axis_deg = std::max({worst_axis_deg, ang(wj1, r.cal.j_thigh), ang(wj2, r.cal.j_shank)});
+        worst_pos_m = std::max({worst_pos_m, (wo1 - r.cal.o_thigh_m).norm(), (wo2 - r.cal.o_shank_m).norm()});
+    }
+    fmt::print("\nAgainst {}: {} cases compared ({} in the dump), {} with a changed verdict or reasons.\n"
+               "Largest axis change {:.3g} deg (signed: a flipped axis shows 180), position change {:.3g} mm.\n"
+               "Largest change per number (case):\n",
+               path, compared, old.size(), changed, worst_axis_deg, 1e3 * worst_pos_m);
+    std::string name;
+    for (std::size_t i = 0; i < nn; ++i) {
+        if (*kNumberNames[i]) name = kNumberNames[i];
+        fmt::print("  {:<18} {:.3g}  ({})\n", name + (i < 12 ? fmt::format("[{}]", i % 3) : ""), worst[i],
+                   worst_case[i]);
+    }
+}
+
+double thread_cpu_ms() {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+}
+
+// calibrate() on the 60 s calibration motion at 100 Hz (bench_speed's BM_Calibrate case), N times:
+// wall time and this thread's CPU time (the latter holds on a busy machine).
+void time_calibration(int n) {
+    const SimResult sim = simulate(test::sim_config(SimMotion::Calibration, 60.0, SimMounting::Random, 3, 1));
+    const auto seg = align(sim.thigh, sim.shank).front();
+    std::vector<double> wall, cpu;
+    for (int i = 0; i < n; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const double c0 = thread_cpu_ms();
+        const Calibration c = calibrate(seg);
+        cpu.push_back(thread_cpu_ms() - c0);
+        wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        if (c.quality.samples_used == 0) fmt::print("?");
+    }
+    std::sort(wall.begin(), wall.end());
+    std::sort(cpu.begin(), cpu.end());
+    fmt::print("calibrate(), 60 s at 100 Hz ({} samples), {} runs: wall median {:.2f} ms (min {:.2f}), CPU median "
+               "{:.2f} ms (min {:.2f})\n",
+               seg.size(), n, wall[wall.size() / 2], wall.front(), cpu[cpu.size() / 2], cpu.front());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     int cases = 20;
-    for (int i = 1; i + 1 < argc; ++i)
-        if (std::string(argv[i]) == "--cases") cases = std::stoi(argv[i + 1]);
+    std::string dump_to, compare_to;
+    for (int i = 1; i + 1 < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--cases") cases = std::stoi(argv[i + 1]);
+        if (a == "--dump") dump_to = argv[i + 1];
+        if (a == "--compare") compare_to = argv[i + 1];
+        if (a == "--time") {
+            time_calibration(std::stoi(argv[i + 1]));
+            return 0;
+        }
+    }
     std::vector<Row> rows;
     const SimMounting mounts[] = {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random};
     for (int i = 0; i < cases; ++i) {
         const auto seed = static_cast<std::uint64_t>(i + 1);
         const SimMounting mount = mounts[i % 3];
+        const std::size_t first = rows.size();
+        {
+            // Other rates and a 60 s recording (the fits then subsample: max_fit_samples).
+            SimConfig c = cfg(SimMotion::Calibration, i % 2 ? 20 : 60, mount, seed);
+            c.rate_hz = (i % 3 == 0) ? 50 : (i % 3 == 1 ? 200 : 100);
+            const SimResult sim = simulate(c);
+            rows.push_back(run("good: calibration motion, 50/100/200 Hz, 20/60 s", false,
+                               align(sim.thigh, sim.shank).front(), {}, &sim.truth));
+        }
         {
             const SimResult sim = simulate(cfg(SimMotion::Calibration, 20, mount, seed));
             const auto seg = align(sim.thigh, sim.shank).front();
@@ -153,17 +302,20 @@ int main(int argc, char** argv) {
             const SimResult sim = simulate(c);
             rows.push_back(run("bad: rigid knee", true, align(sim.thigh, sim.shank).front(), {}, &sim.truth));
         }
+        for (std::size_t k = first; k < rows.size(); ++k) rows[k].index = i;
     }
     const std::filesystem::path shared = KNEEIMU_SHARED_DIR "/data/neura-walk-left";
     if (std::filesystem::exists(shared)) {
         const auto f = [&](const char* id) { return (shared / fmt::format("S02-Trial-Walk-1-000_{}.txt", id)).string(); };
         for (const char* shank : {"00B40C44", "00B40BA5"}) {
+            const std::size_t first = rows.size();
             const auto seg = align(read_imu(f("00B40C45")), read_imu(f(shank))).front();
             rows.push_back(run("real: neura-walk-left", false, seg, {}, nullptr));
             rows.push_back(run("real: neura-walk-left swapped", true, swapped(seg), {}, nullptr));
             CalibrationOptions mid;
             mid.zero_s = std::make_pair(14.0, 16.0);
             rows.push_back(run("real: --zero inside the walk", true, seg, mid, nullptr));
+            for (std::size_t k = first; k < rows.size(); ++k) rows[k].index = shank[7] == '4' ? 0 : 1;
         }
     } else {
         fmt::print("(../shared absent: real rows skipped)\n");
@@ -214,4 +366,6 @@ int main(int argc, char** argv) {
     fmt::print("\nWrong verdicts (good refused or bad accepted):\n");
     for (const auto& r : rows)
         if (r.refused != r.bad) fmt::print("  {} : {}\n", r.cls, r.problems.empty() ? "(accepted)" : r.problems);
+    if (!dump_to.empty()) dump(dump_to, rows);
+    if (!compare_to.empty()) compare(compare_to, rows);
 }

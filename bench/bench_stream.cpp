@@ -1,6 +1,9 @@
 // Live path speed (Google Benchmark): per-sample latency of KneeAngleEstimator::update() as
 // median and 99th percentile, the in-process line path (parse -> assemble -> update -> format),
 // and end-to-end throughput of `kneeimu stream` on a piped recording. Figures: docs/stream.md.
+// --dump FILE writes every output of update() over simulated walks (each AngleCorrection, plain
+// and realistic sensors) at full precision, --compare FILE the largest change against such a dump
+// (a faster update() must give the same angles: issue 16.5).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -9,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,6 +27,7 @@
 #include "kneeimu/simulate.hpp"
 #include "support/sim_cases.hpp"
 #include "kneeimu/stream.hpp"
+#include "kneeimu/units.hpp"
 
 using namespace kneeimu;
 
@@ -145,6 +150,64 @@ void BM_CliStreamThroughput(benchmark::State& state) {
 }
 BENCHMARK(BM_CliStreamThroughput)->Arg(1'000'000)->Iterations(3)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Every output of update() on the walks, in a fixed order.
+std::vector<double> all_outputs() {
+    std::vector<double> v;
+    for (const bool realistic : {false, true}) {
+        for (const auto correction :
+             {AngleCorrection::Accelerometer, AngleCorrection::Inclination, AngleCorrection::Reliability}) {
+            const SimConfig c = realistic ? test::realistic_sim_config(SimMotion::Walking, 30.0, SimMounting::Random, 5, 6)
+                                          : test::sim_config(SimMotion::Walking, 30.0, SimMounting::Random, 5, 6);
+            const SimResult r = simulate(c);
+            KneeAngleParams p;
+            p.correction = correction;
+            // The true axes and positions: the estimator alone is compared, not the calibration.
+            Calibration cal;
+            cal.j_thigh = r.truth.j_thigh;
+            cal.j_shank = r.truth.j_shank;
+            cal.o_thigh_m = r.truth.o_thigh_m;
+            cal.o_shank_m = r.truth.o_shank_m;
+            cal.zero_offset_rad = 0.3;
+            for (const auto& a : estimate_angles(align(r.thigh, r.shank).front(), cal, p)) {
+                v.insert(v.end(), {a.fused_rad, a.target_rad, a.gyr_rad, a.acc_rad, a.incl_rad, a.shank_rate_rad_s,
+                                   static_cast<double>(a.flags)});
+            }
+        }
+    }
+    return v;
+}
+
+int dump_or_compare(const std::string& what, const std::string& path) {
+    const auto now = all_outputs();
+    if (what == "--dump") {
+        std::ofstream f(path);
+        for (double x : now) f << fmt::format("{:.17g}\n", x);
+        return 0;
+    }
+    std::ifstream f(path);
+    std::vector<double> was;
+    for (std::string line; std::getline(f, line);) was.push_back(std::stod(line));
+    double worst = 0;
+    std::size_t nan_changed = 0, exact = 0;
+    for (std::size_t i = 0; i < now.size() && i < was.size(); ++i) {
+        if (std::isnan(now[i]) != std::isnan(was[i])) ++nan_changed;
+        else if (!std::isnan(now[i])) worst = std::max(worst, std::abs(now[i] - was[i]));
+        exact += now[i] == was[i] || (std::isnan(now[i]) && std::isnan(was[i])) ? 1 : 0;
+    }
+    fmt::print("{} outputs ({} in the dump): {} bit-identical, {} defined/undefined changes, largest change "
+               "{:.3g} rad = {:.3g} deg\n",
+               now.size(), was.size(), exact, nan_changed, worst, worst * kDegPerRad);
+    return now.size() == was.size() && nan_changed == 0 && worst * kDegPerRad < 1e-9 ? 0 : 1;
+}
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+    if (argc == 3 && (std::string(argv[1]) == "--dump" || std::string(argv[1]) == "--compare")) {
+        return dump_or_compare(argv[1], argv[2]);
+    }
+    benchmark::Initialize(&argc, argv);
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}

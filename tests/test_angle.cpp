@@ -1,7 +1,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 
+#include "calibrate/plane_angle.hpp"
 #include "kneeimu/angle.hpp"
 #include "kneeimu/error.hpp"
 #include "sim_pipeline.hpp"
@@ -199,3 +202,30 @@ TEST(Angle, SwappedThighAndShankFilesAreRefusedAndWithForceStillGiveTheKneeAngle
 }
 
 }  // namespace
+
+// wrap_pi returns an angle already in (-pi, pi] unchanged (its fast path) and agrees with the
+// exact remainder beyond; the one-atan2 angle difference agrees with the difference of two.
+TEST(WrapPi, InRangeUnchangedAndExactBeyond) {
+    const double pi = std::numbers::pi;
+    for (double a : {0.0, 1e-300, -1e-300, 3.0, -3.0, pi, std::nextafter(-pi, 0.0)}) EXPECT_EQ(wrap_pi(a), a);
+    EXPECT_EQ(wrap_pi(-pi), pi);
+    for (double a : {pi + 1e-9, -pi - 1e-9, 7.0, -7.0, 100.0, 2 * pi, -2 * pi}) {
+        double r = std::remainder(a, 2.0 * pi);
+        if (r <= -pi) r += 2.0 * pi;
+        EXPECT_EQ(wrap_pi(a), r) << a;
+        EXPECT_GT(wrap_pi(a), -pi);
+        EXPECT_LE(wrap_pi(a), pi);
+    }
+}
+
+TEST(AngleDifference, OneAtan2IsTheWrappedDifferenceOfTwo) {
+    const double pi = std::numbers::pi;
+    for (int i = 0; i < 200; ++i) {
+        const double a1 = -3.1 + 0.031 * i, a2 = 3.05 - 0.047 * i, r1 = 0.5 + 0.01 * i, r2 = 9.0 - 0.04 * i;
+        const double d = detail::angle_difference_rad(r1 * std::cos(a1), r1 * std::sin(a1), r2 * std::cos(a2),
+                                                      r2 * std::sin(a2));
+        EXPECT_NEAR(d, wrap_pi(a2 - a1), 1e-12) << i;
+        EXPECT_GT(d, -pi);
+        EXPECT_LE(d, pi);
+    }
+}

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "calibrate/derivative.hpp"
+#include "calibrate/plane_angle.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/units.hpp"
 
@@ -36,11 +37,14 @@ void KneeAngleEstimator::reset() { state_ = KneeAngleState{}; }
 
 namespace {
 
-// Angle of v in the joint plane (x, y) [rad]; NaN where v lies within the plane fraction of the axis.
-double plane_angle(const Eigen::Vector3d& v, const Eigen::Vector3d& x, const Eigen::Vector3d& y, double min_fraction) {
-    const double u = v.dot(x), w = v.dot(y);
-    if (!(std::hypot(u, w) >= min_fraction * v.norm()) || !(v.squaredNorm() > 0)) return std::numeric_limits<double>::quiet_NaN();
-    return std::atan2(w, u);
+// Components of v in the joint plane (x, y); false where v lies within the plane fraction of the
+// axis (its angle there is undefined).
+bool plane_components(const Eigen::Vector3d& v, const Eigen::Vector3d& x, const Eigen::Vector3d& y,
+                      double min_fraction, double& u, double& w) {
+    u = v.dot(x);
+    w = v.dot(y);
+    const double len2 = v.squaredNorm();
+    return len2 > 0 && detail::in_joint_plane(u, w, len2, min_fraction);
 }
 
 }  // namespace
@@ -79,9 +83,11 @@ KneeAngleSample KneeAngleEstimator::update(const Eigen::Vector3d& acc1, const Ei
         const Eigen::Vector3d& up2 = incl2_.update(gyr2 - s.gyr2_bias_rad_s, acc2);
         s.incl_thigh = incl1_.state();
         s.incl_shank = incl2_.state();
-        const double a1 = plane_angle(up1, planes_.x1, planes_.y1, params_.min_plane_fraction);
-        const double a2 = plane_angle(up2, planes_.x2, planes_.y2, params_.min_plane_fraction);
-        if (std::isfinite(a1) && std::isfinite(a2)) incl = wrap_pi(a2 - a1 - cal_.zero_offset_rad);
+        double u1 = 0, w1 = 0, u2 = 0, w2 = 0;
+        if (plane_components(up1, planes_.x1, planes_.y1, params_.min_plane_fraction, u1, w1) &&
+            plane_components(up2, planes_.x2, planes_.y2, params_.min_plane_fraction, u2, w2)) {
+            incl = wrap_pi(detail::angle_difference_rad(u1, w1, u2, w2) - cal_.zero_offset_rad);
+        }
     }
     out.incl_rad = incl;
     double target = acc;  // AngleCorrection::Accelerometer

@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 
+#include "calibrate/plane_angle.hpp"
 #include "kneeimu/calibration.hpp"
 
 namespace kneeimu {
@@ -12,6 +13,8 @@ namespace kneeimu {
 using Eigen::Vector3d;
 
 double wrap_pi(double a) {
+    // Nearly always in range already: returned unchanged, as std::remainder would.
+    if (a > -std::numbers::pi && a <= std::numbers::pi) return a;
     a = std::remainder(a, 2.0 * std::numbers::pi);
     return a <= -std::numbers::pi ? a + 2.0 * std::numbers::pi : a;
 }
@@ -39,14 +42,15 @@ double raw_acc_angle_rad(const Calibration& c, const JointPlanes& p, const Vecto
     const Vector3d s2 = acc2 - gyr2.cross(gyr2.cross(c.o_shank_m)) - dgyr2.cross(c.o_shank_m);
     const double u1 = s1.dot(p.x1), v1 = s1.dot(p.y1);
     const double u2 = s2.dot(p.x2), v2 = s2.dot(p.y2);
-    const double n1 = std::hypot(u1, v1), n2 = std::hypot(u2, v2);
-    if (!(n1 >= min_plane_fraction * s1.norm()) || !(n2 >= min_plane_fraction * s2.norm()) ||
-        n1 < 1.0 || n2 < 1.0) {
+    if (!detail::in_joint_plane(u1, v1, s1.squaredNorm(), min_plane_fraction) ||
+        !detail::in_joint_plane(u2, v2, s2.squaredNorm(), min_plane_fraction) || !(u1 * u1 + v1 * v1 >= 1.0) ||
+        !(u2 * u2 + v2 * v2 >= 1.0)) {
         return std::numeric_limits<double>::quiet_NaN();
     }
     // Angle of the shank's view minus the thigh's view, matching the sign of the gyroscope angle
-    // integral of g1.j1 - g2.j2 (Eq. 4.8).
-    return wrap_pi(std::atan2(v2, u2) - std::atan2(v1, u1));
+    // integral of g1.j1 - g2.j2 (Eq. 4.8): the argument of z2 conj(z1), z = u + iv, is that
+    // difference already wrapped, in one atan2.
+    return detail::angle_difference_rad(u1, v1, u2, v2);
 }
 
 }  // namespace kneeimu

@@ -106,6 +106,7 @@ Motion collect_motion(const AlignedSegment& seg, const ZeroPose& zero, const Cal
     const std::size_t n = seg.size();
     const double rate = seg.rate_hz;
     Motion mo;
+    mo.moving.reserve(n);
     mo.gyr1.resize(n);
     mo.gyr2.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
@@ -125,6 +126,11 @@ Motion collect_motion(const AlignedSegment& seg, const ZeroPose& zero, const Cal
     }
     const std::size_t step =
         std::max<std::size_t>(1, (mo.moving.size() + opt.max_fit_samples - 1) / opt.max_fit_samples);
+    const std::size_t m = (mo.moving.size() + step - 1) / step;
+    for (auto* v : {&mo.fit.g1, &mo.fit.g2, &mo.fit.a1, &mo.fit.a2}) v->reserve(m);
+    mo.fit.G1.reserve(m);
+    mo.fit.G2.reserve(m);
+    mo.fit.sample.reserve(m);
     for (std::size_t i = 0; i < mo.moving.size(); i += step) {
         const std::size_t k = mo.moving[i];
         mo.fit.g1.push_back(mo.gyr1[k]);
@@ -203,20 +209,14 @@ std::pair<Vector3d, Vector3d> fit_joint_positions(const AlignedSegment& seg, con
     // Uncertainty: Jacobian of the accelerometer residuals, the unobservable slide along the axis
     // projected out.
     const int m = static_cast<int>(d.size());
-    Eigen::MatrixXd J(m, 6);
-    double cost = 0;
-    for (int i = 0; i < m; ++i) {
-        const Vector3d s1 = d.a1[i] - d.G1[i] * o1, s2 = d.a2[i] - d.G2[i] * o2;
-        const double l1 = std::sqrt(s1.squaredNorm() + 1e-12), l2 = std::sqrt(s2.squaredNorm() + 1e-12);
-        J.block<1, 3>(i, 0) = -(s1.transpose() * d.G1[i]) / l1;
-        J.block<1, 3>(i, 3) = (s2.transpose() * d.G2[i]) / l2;
-        const double r = l1 - l2;
-        cost += r * r;
-    }
+    Eigen::Matrix<double, 6, 1> o;
+    o << o1, o2;
+    const NormalEquations<6> ne = position_equations(d, 0.0, o);
+    const double cost = 2.0 * ne.cost;  // sum of squared residuals
     Eigen::MatrixXd null(6, 1);
     null << j1, j2;
     q.position_rms_m_s2 = std::sqrt(cost / m);
-    const Eigen::MatrixXd cov = covariance(J, cost / std::max(1, m - 5), null);
+    const Eigen::MatrixXd cov = covariance_from_normal(ne.JtJ, cost / std::max(1, m - 5), null);
     q.o_thigh_sd_m = max_sd(cov.block(0, 0, 3, 3));
     q.o_shank_sd_m = max_sd(cov.block(3, 3, 3, 3));
     return {o1, o2};

@@ -35,7 +35,10 @@ Eigen::Matrix<double, 3, 2> tangent_basis(const Vector3d& j) {
 // Returns +inf entries where the problem is (nearly) singular: the data do not determine that
 // unknown.
 Eigen::MatrixXd covariance(const Eigen::MatrixXd& J, double sigma2, const Eigen::MatrixXd& null_space) {
-    Eigen::MatrixXd JtJ = J.transpose() * J;
+    return covariance_from_normal(J.transpose() * J, sigma2, null_space);
+}
+
+Eigen::MatrixXd covariance_from_normal(const Eigen::MatrixXd& JtJ, double sigma2, const Eigen::MatrixXd& null_space) {
     const auto n = JtJ.rows();
     Eigen::MatrixXd P = Eigen::MatrixXd::Identity(n, n);
     if (null_space.cols() > 0) {
@@ -64,7 +67,11 @@ double max_sd(const Eigen::MatrixXd& cov_block) {
     return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
 }
 
-ceres::Solver::Options solver_options() {
+double solve_on_spheres(ceres::CostFunction* cost, Vector3d& j1, Vector3d& j2) {
+    ceres::Problem problem;
+    problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
+    problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
+    problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
     ceres::Solver::Options o;
     o.linear_solver_type = ceres::DENSE_QR;
     o.max_num_iterations = 100;
@@ -73,16 +80,8 @@ ceres::Solver::Options solver_options() {
     o.parameter_tolerance = 1e-12;
     o.logging_type = ceres::SILENT;
     o.num_threads = 1;
-    return o;
-}
-
-double solve_on_spheres(ceres::CostFunction* cost, Vector3d& j1, Vector3d& j2) {
-    ceres::Problem problem;
-    problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
-    problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
-    problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
     ceres::Solver::Summary summary;
-    ceres::Solve(solver_options(), &problem, &summary);
+    ceres::Solve(o, &problem, &summary);
     j1.normalize();
     j2.normalize();
     return summary.final_cost;

@@ -32,11 +32,12 @@ Eigen::Matrix<double, 3, 2> tangent_basis(const Eigen::Vector3d& j);
 /// Covariance sigma^2 (J^T J)^-1 of a least-squares solution, `null_space` directions projected
 /// out; +inf entries where the problem is (nearly) singular.
 Eigen::MatrixXd covariance(const Eigen::MatrixXd& J, double sigma2, const Eigen::MatrixXd& null_space);
+/// The same from the normal matrix J^T J.
+Eigen::MatrixXd covariance_from_normal(const Eigen::MatrixXd& JtJ, double sigma2, const Eigen::MatrixXd& null_space);
 /// Largest 1-sigma along any direction of a covariance block.
 double max_sd(const Eigen::MatrixXd& cov_block);
-ceres::Solver::Options solver_options();
 /// Minimises `cost` (parameters j1, j2, 3 each) with both axes on the unit sphere, from j1, j2 as
-/// given; returns the final cost, j1 and j2 normalised. Takes ownership of cost.
+/// given (Ceres; the Olsson fit); returns the final cost, j1 and j2 normalised. Takes ownership of cost.
 double solve_on_spheres(ceres::CostFunction* cost, Eigen::Vector3d& j1, Eigen::Vector3d& j2);
 /// First principal direction of the rates g within the subspace spanned by the orthonormal columns
 /// of B (sensor frame), with its standard error from the eigenvalue gap (Anderson 1963):
@@ -58,6 +59,58 @@ Eigen::Vector3d principal_direction(std::span<const Eigen::Vector3d> g, const Ei
     return Eigen::Vector3d((B * es.eigenvectors().col(D - 1)).normalized());
 }
 
+/// A least-squares problem linearised at one point: cost = 0.5 sum of the (robustified) squared
+/// residuals, and the (weighted) Gauss-Newton normal equations J^T J, J^T r.
+template <int N>
+struct NormalEquations {
+    double cost = 0.0;
+    Eigen::Matrix<double, N, N> JtJ = Eigen::Matrix<double, N, N>::Zero();
+    Eigen::Matrix<double, N, 1> Jtr = Eigen::Matrix<double, N, 1>::Zero();
+};
+
+/// Levenberg-Marquardt for the small fits, with analytic Jacobians (Ceres' per-problem set-up and
+/// automatic differentiation cost far more than these fits). It takes the steps Ceres' trust
+/// region minimiser takes with the options the fits used before (Jacobi scaling, LM diagonal,
+/// radius updates; tolerances 1e-12), so a multi-start search ends in the same local minima.
+/// `eval(x)` gives the normal equations at x, `step(x, delta)` x moved by delta (a retraction on
+/// a manifold). Returns the final cost; x is the minimiser.
+template <int N, typename X, typename Eval, typename Step>
+double levenberg_marquardt(X& x, const Eval& eval, const Step& step, int max_iterations = 100) {
+    using Vec = Eigen::Matrix<double, N, 1>;
+    constexpr double kTolerance = 1e-12;
+    NormalEquations<N> cur = eval(x);
+    // Jacobi scaling from the first Jacobian's column norms (Ceres: jacobi_scaling).
+    const Vec scale = (Vec::Ones() + cur.JtJ.diagonal().cwiseSqrt()).cwiseInverse();
+    double radius = 1e4, decrease_factor = 2.0;
+    for (int it = 0; it < max_iterations; ++it) {
+        const Eigen::Matrix<double, N, N> H = scale.asDiagonal() * cur.JtJ * scale.asDiagonal();
+        const Vec g = scale.cwiseProduct(cur.Jtr);
+        if (cur.Jtr.template lpNorm<Eigen::Infinity>() <= kTolerance) break;
+        Eigen::Matrix<double, N, N> A = H;
+        A.diagonal() += H.diagonal().cwiseMax(1e-6).cwiseMin(1e32) / radius;
+        const Vec ds = A.ldlt().solve(-g);
+        const Vec delta = scale.cwiseProduct(ds);
+        if (!delta.allFinite()) break;
+        const double model_decrease = -(ds.dot(g) + 0.5 * ds.dot(H * ds));
+        const X trial = step(x, delta);
+        const NormalEquations<N> next = eval(trial);
+        const double decrease = cur.cost - next.cost;
+        if (model_decrease > 0 && decrease / model_decrease > 1e-3) {
+            const double rho = decrease / model_decrease;
+            x = trial;
+            cur = next;
+            radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)));
+            decrease_factor = 2.0;
+            if (decrease <= kTolerance * (cur.cost + decrease) || delta.norm() <= kTolerance) break;
+        } else {
+            radius /= decrease_factor;
+            decrease_factor *= 2.0;
+            if (radius < 1e-32 || delta.norm() <= kTolerance) break;
+        }
+    }
+    return cur.cost;
+}
+
 /// Part of v perpendicular to the unit axis j.
 Eigen::Vector3d perpendicular(const Eigen::Vector3d& v, const Eigen::Vector3d& j);
 /// Angle between two lines (sign-free) [deg].
@@ -72,6 +125,9 @@ struct FitData {
     FitData part(std::size_t from, std::size_t to) const;
 };
 
+/// The accelerometer constraint's normal equations at o = (o1, o2) [m], with a Huber loss of width
+/// huber_m_s2 on each residual (0: plain least squares; then cost = 0.5 sum of squares).
+NormalEquations<6> position_equations(const FitData& d, double huber_m_s2, const Eigen::Matrix<double, 6, 1>& o);
 /// Positions from the accelerometer constraint (thesis Eq. 4.4), independent of the axis signs.
 std::pair<Eigen::Vector3d, Eigen::Vector3d> fit_positions(const FitData& d, double huber_m_s2);
 
