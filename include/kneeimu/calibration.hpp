@@ -234,8 +234,9 @@ AxisFit fit_olsson_axes(std::span<const Eigen::Vector3d> gyr1_rad_s, std::span<c
 /// McGrath et al. 2018: first principal component of each segment's angular rate. Signs not decided.
 AxisFit fit_pca_axes(std::span<const Eigen::Vector3d> gyr1_rad_s, std::span<const Eigen::Vector3d> gyr2_rad_s);
 
-/// Fits unit axes j1, j2 to  |g1(t) x j1| = |g2(t) x j2|  on the unit sphere (Ceres), from
-/// `starts` start points; the result is one of the four sign-equivalent minima.
+/// Fits unit axes j1, j2 to  |g1(t) x j1| = |g2(t) x j2|  on the unit sphere (Levenberg-Marquardt,
+/// analytic Jacobian), from start_directions^2 start pairs, the lowest cost winning; the result is
+/// one of the four sign-equivalent minima.
 AxisFit fit_joint_axes(std::span<const Eigen::Vector3d> gyr1_rad_s,
                        std::span<const Eigen::Vector3d> gyr2_rad_s, int start_directions = 3);
 

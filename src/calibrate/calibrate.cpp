@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -225,16 +226,24 @@ std::pair<Vector3d, Vector3d> fit_joint_positions(const AlignedSegment& seg, con
 // Axes or positions that move between the halves by more than the noise explains were not
 // determined by the motion, whatever the Jacobian says (its uncertainty assumes the model is
 // right and the residuals independent).
-void split_half(const AlignedSegment& seg, const Motion& mo, AxisMethod used, const ZeroPose& zero,
-                const Vector3d& j1, const Vector3d& j2, const CalibrationOptions& opt, CalibrationQuality& q) {
+SplitFits split_half_fits(const AlignedSegment& seg, const Motion& mo, AxisMethod used, const ZeroPose& zero,
+                          const CalibrationOptions& opt) {
     const FitData& d = mo.fit;
     const std::size_t half = d.size() / 2, cut = d.sample[half];
     const FitData a = d.part(0, half), b = d.part(half, d.size());
-    const AxisFit fa = fit_axes_with(used, seg, mo, a, 0, cut, zero, opt);
-    const AxisFit fb = fit_axes_with(used, seg, mo, b, cut, seg.size(), zero, opt);
-    q.split_axis_deg = std::max(axis_angle_deg(fa.j1, fb.j1), axis_angle_deg(fa.j2, fb.j2));
-    const auto [oa1, oa2] = fit_positions(a, opt.position_huber_m_s2);
-    const auto [ob1, ob2] = fit_positions(b, opt.position_huber_m_s2);
+    SplitFits f;
+    f.used = used;
+    f.axes_a = fit_axes_with(used, seg, mo, a, 0, cut, zero, opt);
+    f.axes_b = fit_axes_with(used, seg, mo, b, cut, seg.size(), zero, opt);
+    f.positions_a = fit_positions(a, opt.position_huber_m_s2);
+    f.positions_b = fit_positions(b, opt.position_huber_m_s2);
+    return f;
+}
+
+void split_half(const SplitFits& f, const Eigen::Vector3d& j1, const Eigen::Vector3d& j2, CalibrationQuality& q) {
+    q.split_axis_deg = std::max(axis_angle_deg(f.axes_a.j1, f.axes_b.j1), axis_angle_deg(f.axes_a.j2, f.axes_b.j2));
+    const auto& [oa1, oa2] = f.positions_a;
+    const auto& [ob1, ob2] = f.positions_b;
     q.split_position_m = std::max(perpendicular(oa1 - ob1, j1).norm(), perpendicular(oa2 - ob2, j2).norm());
 }
 
@@ -286,10 +295,16 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt, 
     q.zero_end_s = seg.time_s(zero.z1 - 1);
     q.zero_still_fraction = zero.still_fraction;
 
+    // The split-half fits need nothing of the whole fit but its method (Auto: Hinge unless the
+    // hinge axes tilt): they run on a second thread meanwhile, and again if the guess was wrong.
+    const AxisMethod guess = opt.axis_method == AxisMethod::Auto ? AxisMethod::Hinge : opt.axis_method;
+    auto halves = std::async(std::launch::async, [&] { return split_half_fits(seg, mo, guess, zero, opt); });
     const AxisFit axes = estimate_axes(seg, mo, zero, opt, q);
     Vector3d j1 = axes.j1, j2 = axes.j2;
     const auto [o1, o2] = fit_joint_positions(seg, mo, j1, j2, opt, q);
-    split_half(seg, mo, q.axis_method, zero, j1, j2, opt, q);
+    SplitFits split = halves.get();
+    if (split.used != q.axis_method) split = split_half_fits(seg, mo, q.axis_method, zero, opt);
+    split_half(split, j1, j2, q);
     // Standing: the joint centre lies below the thigh sensor and above the shank sensor.
     q.thigh_sensor_above_knee = offset_cosine(o1, zero.up1, j1, opt.min_geometry_offset_m);
     q.shank_sensor_below_knee = -offset_cosine(o2, zero.up2, j2, opt.min_geometry_offset_m);

@@ -56,10 +56,16 @@ double decide_relative_sign(const AlignedSegment& seg, const Motion& mo, const E
                             const Eigen::Vector3d& o2, const Eigen::Vector3d& j1, Eigen::Vector3d& j2,
                             double lowpass_s);
 
-/// Split-half check: the same fits on each half of the motion alone, into q.
-void split_half(const AlignedSegment& seg, const Motion& mo, AxisMethod used, const ZeroPose& zero,
-                const Eigen::Vector3d& j1, const Eigen::Vector3d& j2, const CalibrationOptions& opt,
-                CalibrationQuality& q);
+/// Split-half check: the same fits (method `used`) on each half of the motion alone...
+struct SplitFits {
+    AxisMethod used = AxisMethod::Hinge;
+    AxisFit axes_a, axes_b;
+    std::pair<Eigen::Vector3d, Eigen::Vector3d> positions_a, positions_b;
+};
+SplitFits split_half_fits(const AlignedSegment& seg, const Motion& mo, AxisMethod used, const ZeroPose& zero,
+                          const CalibrationOptions& opt);
+/// ...and how far they differ, into q (positions perpendicular to the final axes j1, j2).
+void split_half(const SplitFits& f, const Eigen::Vector3d& j1, const Eigen::Vector3d& j2, CalibrationQuality& q);
 
 /// Zero offset, global and (where the accelerations are unclear) relative sign, the knee's range:
 /// flexion positive, 0 = the zero pose. Fills cal's axes and zero, q's range and sign fields.
