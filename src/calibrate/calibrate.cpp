@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -106,6 +107,7 @@ Motion collect_motion(const AlignedSegment& seg, const ZeroPose& zero, const Cal
     const std::size_t n = seg.size();
     const double rate = seg.rate_hz;
     Motion mo;
+    mo.moving.reserve(n);
     mo.gyr1.resize(n);
     mo.gyr2.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
@@ -125,6 +127,11 @@ Motion collect_motion(const AlignedSegment& seg, const ZeroPose& zero, const Cal
     }
     const std::size_t step =
         std::max<std::size_t>(1, (mo.moving.size() + opt.max_fit_samples - 1) / opt.max_fit_samples);
+    const std::size_t m = (mo.moving.size() + step - 1) / step;
+    for (auto* v : {&mo.fit.g1, &mo.fit.g2, &mo.fit.a1, &mo.fit.a2}) v->reserve(m);
+    mo.fit.G1.reserve(m);
+    mo.fit.G2.reserve(m);
+    mo.fit.sample.reserve(m);
     for (std::size_t i = 0; i < mo.moving.size(); i += step) {
         const std::size_t k = mo.moving[i];
         mo.fit.g1.push_back(mo.gyr1[k]);
@@ -203,20 +210,14 @@ std::pair<Vector3d, Vector3d> fit_joint_positions(const AlignedSegment& seg, con
     // Uncertainty: Jacobian of the accelerometer residuals, the unobservable slide along the axis
     // projected out.
     const int m = static_cast<int>(d.size());
-    Eigen::MatrixXd J(m, 6);
-    double cost = 0;
-    for (int i = 0; i < m; ++i) {
-        const Vector3d s1 = d.a1[i] - d.G1[i] * o1, s2 = d.a2[i] - d.G2[i] * o2;
-        const double l1 = std::sqrt(s1.squaredNorm() + 1e-12), l2 = std::sqrt(s2.squaredNorm() + 1e-12);
-        J.block<1, 3>(i, 0) = -(s1.transpose() * d.G1[i]) / l1;
-        J.block<1, 3>(i, 3) = (s2.transpose() * d.G2[i]) / l2;
-        const double r = l1 - l2;
-        cost += r * r;
-    }
+    Eigen::Matrix<double, 6, 1> o;
+    o << o1, o2;
+    const NormalEquations<6> ne = position_equations(d, 0.0, o);
+    const double cost = 2.0 * ne.cost;  // sum of squared residuals
     Eigen::MatrixXd null(6, 1);
     null << j1, j2;
     q.position_rms_m_s2 = std::sqrt(cost / m);
-    const Eigen::MatrixXd cov = covariance(J, cost / std::max(1, m - 5), null);
+    const Eigen::MatrixXd cov = covariance_from_normal(ne.JtJ, cost / std::max(1, m - 5), null);
     q.o_thigh_sd_m = max_sd(cov.block(0, 0, 3, 3));
     q.o_shank_sd_m = max_sd(cov.block(3, 3, 3, 3));
     return {o1, o2};
@@ -225,16 +226,24 @@ std::pair<Vector3d, Vector3d> fit_joint_positions(const AlignedSegment& seg, con
 // Axes or positions that move between the halves by more than the noise explains were not
 // determined by the motion, whatever the Jacobian says (its uncertainty assumes the model is
 // right and the residuals independent).
-void split_half(const AlignedSegment& seg, const Motion& mo, AxisMethod used, const ZeroPose& zero,
-                const Vector3d& j1, const Vector3d& j2, const CalibrationOptions& opt, CalibrationQuality& q) {
+SplitFits split_half_fits(const AlignedSegment& seg, const Motion& mo, AxisMethod used, const ZeroPose& zero,
+                          const CalibrationOptions& opt) {
     const FitData& d = mo.fit;
     const std::size_t half = d.size() / 2, cut = d.sample[half];
     const FitData a = d.part(0, half), b = d.part(half, d.size());
-    const AxisFit fa = fit_axes_with(used, seg, mo, a, 0, cut, zero, opt);
-    const AxisFit fb = fit_axes_with(used, seg, mo, b, cut, seg.size(), zero, opt);
-    q.split_axis_deg = std::max(axis_angle_deg(fa.j1, fb.j1), axis_angle_deg(fa.j2, fb.j2));
-    const auto [oa1, oa2] = fit_positions(a, opt.position_huber_m_s2);
-    const auto [ob1, ob2] = fit_positions(b, opt.position_huber_m_s2);
+    SplitFits f;
+    f.used = used;
+    f.axes_a = fit_axes_with(used, seg, mo, a, 0, cut, zero, opt);
+    f.axes_b = fit_axes_with(used, seg, mo, b, cut, seg.size(), zero, opt);
+    f.positions_a = fit_positions(a, opt.position_huber_m_s2);
+    f.positions_b = fit_positions(b, opt.position_huber_m_s2);
+    return f;
+}
+
+void split_half(const SplitFits& f, const Eigen::Vector3d& j1, const Eigen::Vector3d& j2, CalibrationQuality& q) {
+    q.split_axis_deg = std::max(axis_angle_deg(f.axes_a.j1, f.axes_b.j1), axis_angle_deg(f.axes_a.j2, f.axes_b.j2));
+    const auto& [oa1, oa2] = f.positions_a;
+    const auto& [ob1, ob2] = f.positions_b;
     q.split_position_m = std::max(perpendicular(oa1 - ob1, j1).norm(), perpendicular(oa2 - ob2, j2).norm());
 }
 
@@ -286,10 +295,16 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt, 
     q.zero_end_s = seg.time_s(zero.z1 - 1);
     q.zero_still_fraction = zero.still_fraction;
 
+    // The split-half fits need nothing of the whole fit but its method (Auto: Hinge unless the
+    // hinge axes tilt): they run on a second thread meanwhile, and again if the guess was wrong.
+    const AxisMethod guess = opt.axis_method == AxisMethod::Auto ? AxisMethod::Hinge : opt.axis_method;
+    auto halves = std::async(std::launch::async, [&] { return split_half_fits(seg, mo, guess, zero, opt); });
     const AxisFit axes = estimate_axes(seg, mo, zero, opt, q);
     Vector3d j1 = axes.j1, j2 = axes.j2;
     const auto [o1, o2] = fit_joint_positions(seg, mo, j1, j2, opt, q);
-    split_half(seg, mo, q.axis_method, zero, j1, j2, opt, q);
+    SplitFits split = halves.get();
+    if (split.used != q.axis_method) split = split_half_fits(seg, mo, q.axis_method, zero, opt);
+    split_half(split, j1, j2, q);
     // Standing: the joint centre lies below the thigh sensor and above the shank sensor.
     q.thigh_sensor_above_knee = offset_cosine(o1, zero.up1, j1, opt.min_geometry_offset_m);
     q.shank_sensor_below_knee = -offset_cosine(o2, zero.up2, j2, opt.min_geometry_offset_m);
