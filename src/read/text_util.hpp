@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -157,9 +158,12 @@ class LineReader {
 public:
     static constexpr std::size_t kBlockBytes = std::size_t{1} << 20;
     LineReader(const std::string& path, const char* what, std::size_t max_line_bytes = kBlockBytes)
-        : path_(path), max_line_(max_line_bytes), in_(path, what) {
-        buf_.resize(kBlockBytes + max_line_ + 1);  // once: fill() reads into it, never resizes
-    }
+        : path_(path),
+          max_line_(max_line_bytes),
+          in_(path, what),
+          // Once, not zeroed: fill() reads into it and never resizes. Zeroing 2 MiB per reader was
+          // a seventh of a whole `kneeimu calibrate` (memset and page faults on pages never read).
+          buf_(std::make_unique_for_overwrite<char[]>(kBlockBytes + max_line_ + 1)) {}
     /// The next line (without its end of line) and its 1-based number; false at the end.
     /// The view is valid until the next call.
     bool next(std::string_view& line, std::size_t& line_no) {
@@ -196,14 +200,14 @@ public:
 
 private:
     // The bytes read and not yet consumed start at buf_[pos_]; buf_ beyond size_ is free space.
-    std::string_view held() const { return std::string_view(buf_.data(), size_); }
+    std::string_view held() const { return std::string_view(buf_.get(), size_); }
     void fill() {
         // What is left is less than a line (next() checked): it and a block fit in buf_.
-        std::memmove(buf_.data(), buf_.data() + pos_, size_ - pos_);
+        std::memmove(buf_.get(), buf_.get() + pos_, size_ - pos_);
         size_ -= pos_;
         consumed_ += pos_;
         pos_ = 0;
-        const std::size_t got = in_.read(buf_.data() + size_, kBlockBytes);
+        const std::size_t got = in_.read(buf_.get() + size_, kBlockBytes);
         size_ += got;
         if (got == 0) eof_ = true;
         if (first_fill_) {
@@ -222,7 +226,7 @@ private:
     std::string path_;
     std::size_t max_line_;
     InputFile in_;
-    std::string buf_;
+    std::unique_ptr<char[]> buf_;
     std::size_t size_ = 0;       // bytes held in buf_
     std::size_t pos_ = 0;        // start of the next line in buf_
     bool eof_ = false, first_fill_ = true;
