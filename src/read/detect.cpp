@@ -222,18 +222,28 @@ ImuRecording pick(const std::string& path, ImuFormat f, MultiRead m, const ReadO
 
 }  // namespace
 
+namespace {
+
+// One sample into a summary's counts (samples, counters, lost packets, bad values): the same
+// for a recording in memory and for rows read one by one.
+void tally_sample(std::int64_t counter, const Eigen::Vector3d& acc_m_s2, const Eigen::Vector3d& gyr_rad_s,
+                  DeviceSummary& ds) {
+    if (ds.samples == 0) ds.first_counter = counter;
+    else ds.lost_packets += static_cast<std::size_t>(counter - ds.last_counter - 1);
+    ds.last_counter = counter;
+    ++ds.samples;
+    for (int k = 0; k < 3; ++k) ds.bad_values += (!std::isfinite(acc_m_s2[k])) + (!std::isfinite(gyr_rad_s[k]));
+}
+
+double tallied_duration_s(const DeviceSummary& ds, double rate_hz) {
+    return rate_hz > 0 ? double(ds.last_counter - ds.first_counter) / rate_hz : 0.0;
+}
+
+}  // namespace
+
 void count_samples(const ImuRecording& r, DeviceSummary& ds) {
-    ds.samples = r.size();
-    if (!r.counter.empty()) {
-        ds.first_counter = r.counter.front();
-        ds.last_counter = r.counter.back();
-    }
-    for (std::size_t i = 1; i < r.size(); ++i)
-        ds.lost_packets += static_cast<std::size_t>(r.counter[i] - r.counter[i - 1] - 1);
-    for (std::size_t i = 0; i < r.size(); ++i)
-        for (int k = 0; k < 3; ++k)
-            ds.bad_values += (!std::isfinite(r.acc_m_s2[i][k])) + (!std::isfinite(r.gyr_rad_s[i][k]));
-    ds.duration_s = r.rate_hz > 0 ? double(ds.last_counter - ds.first_counter) / r.rate_hz : 0.0;
+    for (std::size_t i = 0; i < r.size(); ++i) tally_sample(r.counter[i], r.acc_m_s2[i], r.gyr_rad_s[i], ds);
+    ds.duration_s = tallied_duration_s(ds, r.rate_hz);
 }
 
 // An Xsens text export's summary row by row: memory stays bounded whatever the file's length.
@@ -247,15 +257,8 @@ DeviceSummary summarize_xsens_text(const std::string& path, const ReadOptions& o
     ds.rate_origin = reader.rate_origin();
     ds.channels = xsens_column_groups(reader.columns());
     ImuRow row;
-    while (reader.next(row)) {
-        if (ds.samples == 0) ds.first_counter = row.counter;
-        else ds.lost_packets += static_cast<std::size_t>(row.counter - ds.last_counter - 1);
-        ds.last_counter = row.counter;
-        ++ds.samples;
-        for (int k = 0; k < 3; ++k)
-            ds.bad_values += (!std::isfinite(row.acc_m_s2[k])) + (!std::isfinite(row.gyr_rad_s[k]));
-    }
-    ds.duration_s = ds.rate_hz > 0 ? double(ds.last_counter - ds.first_counter) / ds.rate_hz : 0.0;
+    while (reader.next(row)) tally_sample(row.counter, row.acc_m_s2, row.gyr_rad_s, ds);
+    ds.duration_s = tallied_duration_s(ds, ds.rate_hz);
     return ds;
 }
 
