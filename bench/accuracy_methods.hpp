@@ -328,6 +328,7 @@ void method_table(int cases, int jobs, const std::string& only) {
                        r.m->rmse_offset_removed, r.m->r, r.refused ? "poor" : "good", r.axis_err_deg, r.lag_frames);
         }
     }
+    oracle_table();
 }
 
 }  // namespace

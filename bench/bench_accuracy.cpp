@@ -9,7 +9,9 @@
 // --grid-only (skip the fixed cases above), --methods (only the table of axis method x scenario; --methods-real its real rows only,
 // issue 13: simulated grid median / p95 / worst and each real trial and shank sensor; with the
 // orientation-based angle, the reliability-weighted fusions, the per-recording axis choice and the
-// prosthesis gyro data's axes: docs/accuracy.md).
+// prosthesis gyro data's axes: docs/accuracy.md), --oracle (only the ORACLE table: the real walk with
+// the axes and positions fitted to Vicon, a bound that reads the reference, never a method; also
+// printed after --methods' real rows).
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -278,11 +280,12 @@ void run_grid(int cases, int jobs) {
 
 }  // namespace
 
+#include "accuracy_oracle.hpp"
 #include "accuracy_methods.hpp"
 
 int main(int argc, char** argv) {
     int cases = 100, jobs = 1;
-    bool grid_only = false, methods_only = false;
+    bool grid_only = false, methods_only = false, oracle_only = false;
     std::string only;  // --methods: only the scenarios whose name holds this
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -293,10 +296,15 @@ int main(int argc, char** argv) {
         else if (a == "--methods") methods_only = true;
         else if (a == "--methods-real") methods_only = true, cases = 0;
         else if (a == "--only" && i + 1 < argc) only = argv[++i];
+        else if (a == "--oracle") oracle_only = true;
         else {
-            std::fprintf(stderr, "usage: bench_accuracy [--cases N | --quick] [--jobs N] [--grid-only] [--methods [--only TEXT] | --methods-real]\n");
+            std::fprintf(stderr, "usage: bench_accuracy [--cases N | --quick] [--jobs N] [--grid-only] [--methods [--only TEXT] | --methods-real | --oracle]\n");
             return 2;
         }
+    }
+    if (oracle_only) {
+        oracle_table();
+        return 0;
     }
     if (methods_only) {
         method_table(cases, jobs, only);
