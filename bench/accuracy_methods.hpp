@@ -24,9 +24,11 @@ struct MethodRow {
     std::string name;
     CalibrationOptions opt;
     std::optional<AxisSelectCriterion> select;  // chosen per recording among the methods (issue 13.1)
+    bool relative_orientation = false;          // axes from the relative orientation (axis_refine.hpp)
 };
 
 Calibration calibrate_row(const AlignedSegment& seg, const MethodRow& row, std::vector<std::string> sources = {}) {
+    if (row.relative_orientation) return calibrate_relative_orientation(seg, row.opt, std::move(sources));
     if (!row.select) return calibrate(seg, row.opt, std::move(sources));
     return calibrate_selecting_axes(seg, row.opt, *row.select, {AxisMethod::Hinge, AxisMethod::Level, AxisMethod::Olsson, AxisMethod::Pca},
                                     std::move(sources))
@@ -45,6 +47,7 @@ std::vector<MethodRow> methods() {
     o.force = true;
     m.push_back({"select by split-half", o, AxisSelectCriterion::SplitHalf});
     m.push_back({"select by consensus", o, AxisSelectCriterion::Consensus});
+    m.push_back({"from the relative orientation (both gyroscopes)", o, std::nullopt, true});
     return m;
 }
 

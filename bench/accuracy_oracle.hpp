@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "accuracy_common.hpp"
+#include "kneeimu/axis_refine.hpp"
 #include "kneeimu/read.hpp"
 
 namespace {
@@ -132,26 +133,6 @@ Eigen::Vector3d tangent_axis(const Eigen::Vector3d& j0, double a, double b) {
     return (j0 + a * e1 + b * e2).normalized();
 }
 
-// The calibration with other axes / positions, its zero recomputed as calibrate() does (circular
-// mean of the raw accelerometer angle over the zero period, still: no rotation terms).
-Calibration with_geometry(const RealShank& r, const Eigen::Vector3d& j1, const Eigen::Vector3d& j2,
-                          const Eigen::Vector3d& o1, const Eigen::Vector3d& o2) {
-    Calibration c = r.cal;
-    c.j_thigh = j1, c.j_shank = j2, c.o_thigh_m = o1, c.o_shank_m = o2;
-    const JointPlanes planes = JointPlanes::from(j1, j2);
-    const Eigen::Vector3d z = Eigen::Vector3d::Zero();
-    double s = 0, co = 0;
-    for (std::size_t k = 0; k < r.seg.size(); ++k) {
-        const double t = r.seg.time_s(k);
-        if (t < c.quality.zero_start_s || t > c.quality.zero_end_s) continue;
-        const double a = raw_acc_angle_rad(c, planes, r.seg.thigh_acc_m_s2[k], z, z, r.seg.shank_acc_m_s2[k], z, z,
-                                           kDefaultMinPlaneFraction);
-        if (std::isfinite(a)) s += std::sin(a), co += std::cos(a);
-    }
-    c.zero_offset_rad = std::atan2(s, co);
-    return c;
-}
-
 struct OracleFit {
     Calibration cal;
     double thigh_moved_deg = 0, shank_moved_deg = 0;  // from today's axes
@@ -163,7 +144,7 @@ Calibration oracle_cal(const RealShank& r, const std::vector<double>& x) {
     const Eigen::Vector3d j1 = tangent_axis(r.cal.j_thigh, x[0], x[1]), j2 = tangent_axis(r.cal.j_shank, x[2], x[3]);
     Eigen::Vector3d o1 = r.cal.o_thigh_m, o2 = r.cal.o_shank_m;
     if (x.size() == 10) o1 += Eigen::Vector3d(x[4], x[5], x[6]), o2 += Eigen::Vector3d(x[7], x[8], x[9]);
-    return with_geometry(r, j1, j2, o1, o2);
+    return calibration_with_axes(r.seg, r.cal, j1, j2, o1, o2);
 }
 
 OracleFit fit_oracle(const RealShank& r, const std::function<double(const Calibration&)>& cost, std::vector<double> x,
@@ -229,6 +210,44 @@ void oracle_held_out(const RealShank& r) {
                r.id, held, fitted, today);
 }
 
+// (No oracle) the standing pose's gravity in both sensors as a constraint on Seel's gyroscope fit:
+// one physical axis has the same elevation above the horizontal in both frames (j1.up1 = j2.up2);
+// the level method's special case is elevation 0. The hinge cost over (elevation, azimuth in each
+// frame), started from today's (level) axes. Measured on the real walk only: it loses on both sensors.
+Calibration standing_hinge_cal(const RealShank& r) {
+    Eigen::Vector3d up1 = Eigen::Vector3d::Zero(), up2 = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < r.seg.size(); ++k) {
+        const double t = r.seg.time_s(k);
+        if (t >= r.cal.quality.zero_start_s && t <= r.cal.quality.zero_end_s) up1 += r.seg.thigh_acc_m_s2[k], up2 += r.seg.shank_acc_m_s2[k];
+    }
+    up1.normalize(), up2.normalize();
+    const Eigen::Vector3d x1 = (r.cal.j_thigh - r.cal.j_thigh.dot(up1) * up1).normalized(), y1 = up1.cross(x1);
+    const Eigen::Vector3d x2 = (r.cal.j_shank - r.cal.j_shank.dot(up2) * up2).normalized(), y2 = up2.cross(x2);
+    std::vector<Eigen::Vector3d> g1, g2;
+    for (std::size_t k = 0; k < r.seg.size(); ++k) {
+        const Eigen::Vector3d a = r.seg.thigh_gyr_rad_s[k] - r.cal.quality.thigh_gyr_bias_rad_s;
+        const Eigen::Vector3d b = r.seg.shank_gyr_rad_s[k] - r.cal.quality.shank_gyr_bias_rad_s;
+        if (a.norm() > 0.15 || b.norm() > 0.15) g1.push_back(a), g2.push_back(b);
+    }
+    auto axes = [&](const std::vector<double>& x) {
+        return std::make_pair(std::cos(x[2]) * (std::cos(x[0]) * x1 + std::sin(x[0]) * y1) + std::sin(x[2]) * up1,
+                              std::cos(x[2]) * (std::cos(x[1]) * x2 + std::sin(x[1]) * y2) + std::sin(x[2]) * up2);
+    };
+    auto cost = [&](const std::vector<double>& x) {
+        const auto [j1, j2] = axes(x);
+        return hinge_rms_rad_s(g1, g2, j1, j2);
+    };
+    std::vector<double> x(3, 0.0);
+    for (double step : {0.2, 0.05}) x = nelder_mead(cost, x, step, 800);
+    const auto [j1, j2] = axes(x);
+    return calibration_with_axes(r.seg, r.cal, j1, j2, r.cal.o_thigh_m, r.cal.o_shank_m);
+}
+
+OracleFit unfitted(const RealShank& r, const Calibration& c) {
+    auto deg = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * kDegPerRad; };
+    return OracleFit{c, deg(c.j_thigh, r.cal.j_thigh), deg(c.j_shank, r.cal.j_shank), {}};
+}
+
 void oracle_table() {
     fmt::print("\n## ORACLE (uses the Vicon reference; a bound, not a method): kneeimu's angle with the axes "
                "(and positions) that best explain Vicon\n\n");
@@ -244,7 +263,11 @@ void oracle_table() {
             fmt::print("../shared absent: oracle skipped\n");
             return;
         }
-        oracle_row(*r, "today's default (no oracle)", OracleFit{r->cal, 0, 0});
+        oracle_row(*r, "today's default (no oracle)", OracleFit{r->cal, 0, 0, {}});
+        const RelativeAxisFit rel = fit_relative_orientation_axes(r->seg, r->cal);
+        oracle_row(*r, "(no oracle) axes from the relative orientation",
+                   unfitted(*r, calibration_with_axes(r->seg, r->cal, rel.j_thigh, rel.j_shank, r->cal.o_thigh_m, r->cal.o_shank_m)));
+        oracle_row(*r, "(no oracle) hinge fit at equal elevation in the standing pose", unfitted(*r, standing_hinge_cal(*r)));
         auto gyro = [&](const Calibration& c) { return detrended_gyro_rmse(*r, estimate_angles(r->seg, c)); };
         auto causal = [&](const Calibration& c) { return bout_metrics(*r, estimate_angles(r->seg, c)).rmse_offset_removed; };
         auto zero_phase = [&](const Calibration& c) {
