@@ -139,11 +139,17 @@ struct OracleFit {
     std::vector<double> x;                            // the parameters (oracle_cal)
 };
 
-// x = (a1, b1, a2, b2[, o1, o2 offsets in m]) around today's axes and positions.
+// x around today's axes and positions: (a1, b1, a2, b2) the axes; (a1 .. b2, o1, o2 offsets in m)
+// axes and positions; (o1, o2 offsets) the positions alone.
 Calibration oracle_cal(const RealShank& r, const std::vector<double>& x) {
-    const Eigen::Vector3d j1 = tangent_axis(r.cal.j_thigh, x[0], x[1]), j2 = tangent_axis(r.cal.j_shank, x[2], x[3]);
+    const bool axes = x.size() != 6;
+    const Eigen::Vector3d j1 = axes ? tangent_axis(r.cal.j_thigh, x[0], x[1]) : r.cal.j_thigh;
+    const Eigen::Vector3d j2 = axes ? tangent_axis(r.cal.j_shank, x[2], x[3]) : r.cal.j_shank;
     Eigen::Vector3d o1 = r.cal.o_thigh_m, o2 = r.cal.o_shank_m;
-    if (x.size() == 10) o1 += Eigen::Vector3d(x[4], x[5], x[6]), o2 += Eigen::Vector3d(x[7], x[8], x[9]);
+    if (x.size() >= 6) {
+        const std::size_t p = axes ? 4 : 0;
+        o1 += Eigen::Vector3d(x[p], x[p + 1], x[p + 2]), o2 += Eigen::Vector3d(x[p + 3], x[p + 4], x[p + 5]);
+    }
     return calibration_with_axes(r.seg, r.cal, j1, j2, o1, o2);
 }
 
@@ -188,7 +194,8 @@ void oracle_row(const RealShank& r, const std::string& name, const OracleFit& o)
 // Held out: the 10-parameter causal oracle fitted on one half of the bout and scored on the other
 // (both ways; offset removed per half), against today's default on the same halves. Tells how much
 // of the bound is the fit following this trial's noise (10 parameters, about 480 samples).
-void oracle_held_out(const RealShank& r) {
+// positions_only: the 6 position offsets alone at today's axes.
+void oracle_held_out(const RealShank& r, bool positions_only) {
     const std::size_t mid = (kBoutFrom + kBoutTo) / 2;
     const std::pair<std::size_t, std::size_t> halves[2] = {{kBoutFrom, mid}, {mid, kBoutTo}};
     double today = 0, held = 0, fitted = 0;
@@ -197,17 +204,20 @@ void oracle_held_out(const RealShank& r) {
         const auto [s0, s1] = halves[1 - h];
         auto cost = [&](const Calibration& c) { return bout_metrics(r, estimate_angles(r.seg, c), f0, f1).rmse_offset_removed; };
         // The same chain as the whole-bout oracle, on this half only (no start value has seen the other).
-        std::vector<double> x = fit_oracle(r, cost, std::vector<double>(4, 0.0), 600).x;
-        x.resize(10, 0.0);
-        const OracleFit o = fit_oracle(r, cost, x, 1500);
+        std::vector<double> x(6, 0.0);
+        if (!positions_only) {
+            x = fit_oracle(r, cost, std::vector<double>(4, 0.0), 600).x;
+            x.resize(10, 0.0);
+        }
+        const OracleFit o = fit_oracle(r, cost, x, positions_only ? 1000 : 1500);
         const auto a = estimate_angles(r.seg, o.cal);
         held += 0.5 * bout_metrics(r, a, s0, s1).rmse_offset_removed;
         fitted += 0.5 * bout_metrics(r, a, f0, f1).rmse_offset_removed;
         today += 0.5 * bout_metrics(r, estimate_angles(r.seg, r.cal), s0, s1).rmse_offset_removed;
     }
-    fmt::print("| {} | ORACLE held out: axes and positions fitted (causal) on one half of the bout, scored on the other "
+    fmt::print("| {} | ORACLE held out: {} fitted (causal) on one half of the bout, scored on the other "
                "| - | - | {:.2f} held out ({:.2f} on the half fitted; today's default {:.2f} on the same halves) | - | - | - |\n",
-               r.id, held, fitted, today);
+               r.id, positions_only ? "positions (today's axes)" : "axes and positions", held, fitted, today);
 }
 
 // (No oracle) the standing pose's gravity in both sensors as a constraint on Seel's gyroscope fit:
@@ -243,6 +253,29 @@ Calibration standing_hinge_cal(const RealShank& r) {
     return calibration_with_axes(r.seg, r.cal, j1, j2, r.cal.o_thigh_m, r.cal.o_shank_m);
 }
 
+// ORACLE, one parameter: today's (level) axes raised to a common elevation e above the standing
+// pose's horizontal (same azimuths), e chosen by the causal fused angle against Vicon (0.5 deg grid).
+Calibration tilted_level_oracle(const RealShank& r) {
+    Eigen::Vector3d up1 = Eigen::Vector3d::Zero(), up2 = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < r.seg.size(); ++k) {
+        const double t = r.seg.time_s(k);
+        if (t >= r.cal.quality.zero_start_s && t <= r.cal.quality.zero_end_s) up1 += r.seg.thigh_acc_m_s2[k], up2 += r.seg.shank_acc_m_s2[k];
+    }
+    auto raise = [](const Eigen::Vector3d& j, const Eigen::Vector3d& up, double e) {
+        const Eigen::Vector3d u = up.normalized(), h = (j - j.dot(u) * u).normalized();
+        return Eigen::Vector3d(std::cos(e) * h + std::sin(e) * u);
+    };
+    Calibration best = r.cal;
+    double best_rmse = INFINITY;
+    for (double e = -30.0; e <= 30.0; e += 0.5) {
+        const Calibration c = calibration_with_axes(r.seg, r.cal, raise(r.cal.j_thigh, up1, e * kRadPerDeg),
+                                                    raise(r.cal.j_shank, up2, e * kRadPerDeg), r.cal.o_thigh_m, r.cal.o_shank_m);
+        const double x = bout_metrics(r, estimate_angles(r.seg, c)).rmse_offset_removed;
+        if (x < best_rmse) best_rmse = x, best = c;
+    }
+    return best;
+}
+
 OracleFit unfitted(const RealShank& r, const Calibration& c) {
     auto deg = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * kDegPerRad; };
     return OracleFit{c, deg(c.j_thigh, r.cal.j_thigh), deg(c.j_shank, r.cal.j_shank), {}};
@@ -265,7 +298,7 @@ void oracle_table() {
         }
         oracle_row(*r, "today's default (no oracle)", OracleFit{r->cal, 0, 0, {}});
         const RelativeAxisFit rel = fit_relative_orientation_axes(r->seg, r->cal);
-        oracle_row(*r, "(no oracle) axes from the relative orientation",
+        oracle_row(*r, fmt::format("(no oracle) axes from the relative orientation (share of the relative rate about the axis {:.2f})", rel.hinge_fraction),
                    unfitted(*r, calibration_with_axes(r->seg, r->cal, rel.j_thigh, rel.j_shank, r->cal.o_thigh_m, r->cal.o_shank_m)));
         oracle_row(*r, "(no oracle) hinge fit at equal elevation in the standing pose", unfitted(*r, standing_hinge_cal(*r)));
         auto gyro = [&](const Calibration& c) { return detrended_gyro_rmse(*r, estimate_angles(r->seg, c)); };
@@ -274,6 +307,10 @@ void oracle_table() {
             return bout_metrics(*r, estimate_angles_zero_phase(r->seg, c)).rmse_offset_removed;
         };
         const std::vector<double> axes(4, 0.0);
+        oracle_row(*r, "ORACLE: today's axes raised to the common elevation that fits Vicon best (1 parameter)",
+                   unfitted(*r, tilted_level_oracle(*r)));
+        oracle_row(*r, "ORACLE: positions fitted by the causal fused angle (today's axes)",
+                   fit_oracle(*r, causal, std::vector<double>(6, 0.0), 1000));
         const OracleFit g = fit_oracle(*r, gyro, axes, 600);
         oracle_row(*r, "ORACLE: fitted to Vicon by the gyro-only angle (today's positions)", g);
         const OracleFit c4 = fit_oracle(*r, causal, g.x, 600);
@@ -286,7 +323,8 @@ void oracle_table() {
         oracle_row(*r, "ORACLE: fitted to Vicon by the causal fused angle (axes and positions)", c10);
         const OracleFit z10 = fit_oracle(*r, zero_phase, widened(c4.x), 1500);
         oracle_row(*r, "ORACLE: fitted to Vicon by the zero-phase fused angle (axes and positions)", z10);
-        oracle_held_out(*r);
+        oracle_held_out(*r, false);
+        oracle_held_out(*r, true);
         std::fflush(stdout);
     }
 }
