@@ -10,6 +10,7 @@ foreach(f IN LISTS KNEEIMU_TEST_SOURCES)
 endforeach()
 # Each test links only the stage it tests (and what that stage needs).
 set(test_xsens_text_LIBS kneeimu::read)
+set(test_plain_row_LIBS kneeimu::read)
 set(test_align_LIBS kneeimu::align)
 set(test_simulate_LIBS kneeimu::simulate)
 set(test_calibrate_LIBS kneeimu::calibrate kneeimu::simulate)

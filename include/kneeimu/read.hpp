@@ -54,6 +54,8 @@ public:
     const std::string& rate_origin() const;
     /// Every column of the file's header, as written (Acc_X, ..., and those kneeimu does not use).
     const std::vector<std::string>& columns() const;
+    /// The rows still to come, estimated from the file's size (0 when unknown): for reserving memory.
+    std::size_t rows_hint() const;
 
 private:
     struct Impl;

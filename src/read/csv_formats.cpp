@@ -14,6 +14,7 @@
 #include "kneeimu/error.hpp"
 #include "kneeimu/units.hpp"
 #include "kneeimu/read.hpp"
+#include "read/plain_row.hpp"
 #include "read/readers.hpp"
 #include "read/text_util.hpp"
 
@@ -67,6 +68,16 @@ double acc_factor(const std::string& unit, const std::string& where) {
     throw Error(where, fmt::format("unknown accelerometer unit '{}': use m/s^2 or g", unit));
 }
 
+/// Room for `rows` rows: growing by doubling copied every row about twice (a third of a read).
+void reserve_rows(ImuRecording& rec, std::size_t rows, bool with_counter) {
+    if (with_counter) rec.counter.reserve(rows);
+    rec.acc_m_s2.reserve(rows);
+    rec.gyr_rad_s.reserve(rows);
+    rec.line.reserve(rows);
+}
+
+bool is_packet_counter(double v) { return v >= 0 && v <= 4294967295.0 && v == std::floor(v); }
+
 }  // namespace
 
 // ---- Movella DOT --------------------------------------------------------------------------
@@ -113,23 +124,36 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
                                                        : "Gyr_" + std::string(1, char('X' + k))));
     }
     const double gf = kRadPerDeg;  // DOT gyroscope: deg/s
+    // Values by slot: PacketCounter, SampleTimeFine, Acc_X..Z, Gyr_X..Z.
+    const std::array<std::ptrdiff_t, 8> field_of{pc, stf, acc[0], acc[1], acc[2], gyr[0], gyr[1], gyr[2]};
+    const PlainRowScanner plain_row(',', field_of);
+    std::size_t need = 0;
+    for (auto x : field_of)
+        if (x >= 0) need = std::max(need, std::size_t(x) + 1);
     std::vector<double> stf_v;
+    reserve_rows(rec, lines.size() - hl, true);
+    if (stf >= 0) stf_v.reserve(lines.size() - hl);
     std::int64_t c = 0;
     std::optional<std::uint32_t> prev;
     for (std::size_t i = hl + 1; i < lines.size(); ++i) {
         if (trim(lines[i]).empty()) continue;
         const At where{path, i + 1};
-        split(lines[i], ',', f);
-        std::size_t need = 0;
-        for (auto x : {pc, stf, acc[0], acc[1], acc[2], gyr[0], gyr[1], gyr[2]})
-            if (x >= 0) need = std::max(need, std::size_t(x) + 1);
-        if (f.size() < need)
-            throw Error(where, fmt::format("row has {} fields, the header (line {}) needs {}", f.size(), hl + 1, need));
+        double v[8];
+        // The common row in one pass; anything else split and read field by field, in the order
+        // (and with the messages) of the checks below.
+        const bool plain = plain_row.scan(lines[i], v) && (pc < 0 || is_packet_counter(v[0]));
+        if (!plain) {
+            split(lines[i], ',', f);
+            if (f.size() < need)
+                throw Error(where, fmt::format("row has {} fields, the header (line {}) needs {}", f.size(), hl + 1, need));
+            if (pc >= 0) {
+                v[0] = number(f[pc], where, "PacketCounter");
+                if (!is_packet_counter(v[0]))
+                    throw Error(where, fmt::format("column PacketCounter: '{}' is not a packet counter", trim(f[pc])));
+            }
+        }
         if (pc >= 0) {
-            const double v = number(f[pc], where, "PacketCounter");
-            if (!(v >= 0 && v <= 4294967295.0 && v == std::floor(v)))
-                throw Error(where, fmt::format("column PacketCounter: '{}' is not a packet counter", trim(f[pc])));
-            const auto raw = static_cast<std::uint32_t>(v);
+            const auto raw = static_cast<std::uint32_t>(v[0]);
             if (prev) {
                 const std::uint32_t d = raw - *prev;  // uint32 wrap
                 if (d == 0) throw Error(where, fmt::format("PacketCounter {} repeats the previous row", raw));
@@ -141,11 +165,18 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
         } else {
             c = static_cast<std::int64_t>(rec.size());
         }
-        if (stf >= 0) stf_v.push_back(number(f[stf], where, "SampleTimeFine"));
+        if (!plain) {
+            if (stf >= 0) v[1] = number(f[stf], where, "SampleTimeFine");
+            for (int k = 0; k < 3; ++k) {
+                v[2 + k] = number(f[acc[k]], where, h[acc[k]]);
+                v[5 + k] = number(f[gyr[k]], where, h[gyr[k]]);
+            }
+        }
+        if (stf >= 0) stf_v.push_back(v[1]);
         Eigen::Vector3d a, g;
         for (int k = 0; k < 3; ++k) {
-            a[k] = number(f[acc[k]], where, h[acc[k]]);
-            g[k] = number(f[gyr[k]], where, h[gyr[k]]) * gf;
+            a[k] = v[2 + k];
+            g[k] = v[5 + k] * gf;
         }
         rec.counter.push_back(c);
         rec.acc_m_s2.push_back(a);
@@ -276,24 +307,43 @@ MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o) {
             if (s.acc[k] < 0 || s.gyr[k] < 0)
                 throw Error(path, fmt::format("sensor {}: no {} {} column: kneeimu needs accelerometer and gyroscope",
                                               s.id, s.acc[k] < 0 ? "accelerometer" : "gyroscope", char('X' + k)));
-    // Data
+    // Data. Values by slot: the time, then per sensor Acc X..Z, Gyr X..Z.
+    std::vector<std::ptrdiff_t> field_of{0};
+    for (const Sensor& S : sensors) {
+        field_of.insert(field_of.end(), S.acc.begin(), S.acc.end());
+        field_of.insert(field_of.end(), S.gyr.begin(), S.gyr.end());
+    }
+    const PlainRowScanner plain_row(',', field_of);
+    std::vector<double> v(field_of.size());
     std::vector<double> t;
+    const std::size_t rows = lines.size() > first_data ? lines.size() - first_data : 0;
+    t.reserve(rows);
     std::vector<ImuRecording> recs(sensors.size());
+    for (auto& r : recs) reserve_rows(r, rows, false);
     for (std::size_t i = first_data; i < lines.size(); ++i) {
         if (trim(lines[i]).empty()) continue;
         const At where{path, i + 1};
-        split(lines[i], ',', f);
-        const double ti = number(f[0], where, "Time");
-        if (std::isnan(ti)) throw Error(where, "blank or NaN time");
-        t.push_back(ti);
+        // The common row in one pass; anything else split and read field by field.
+        const bool plain = plain_row.scan(lines[i], v.data());
+        if (!plain) {
+            split(lines[i], ',', f);
+            v[0] = number(f[0], where, "Time");
+        }
+        if (std::isnan(v[0])) throw Error(where, "blank or NaN time");
+        t.push_back(v[0]);
         for (std::size_t s = 0; s < sensors.size(); ++s) {
             const Sensor& S = sensors[s];
+            double* const sv = &v[1 + 6 * s];
             Eigen::Vector3d a, g;
             for (int k = 0; k < 3; ++k) {
-                if (std::size_t(std::max(S.acc[k], S.gyr[k])) >= f.size())
-                    throw Error(where, fmt::format("row has {} fields: sensor {} columns are missing", f.size(), S.id));
-                a[k] = number(f[S.acc[k]], where, "acc") * S.af;
-                g[k] = number(f[S.gyr[k]], where, "gyro") * S.gf;
+                if (!plain) {
+                    if (std::size_t(std::max(S.acc[k], S.gyr[k])) >= f.size())
+                        throw Error(where, fmt::format("row has {} fields: sensor {} columns are missing", f.size(), S.id));
+                    sv[k] = number(f[S.acc[k]], where, "acc");
+                    sv[3 + k] = number(f[S.gyr[k]], where, "gyro");
+                }
+                a[k] = sv[k] * S.af;
+                g[k] = sv[3 + k] * S.gf;
             }
             recs[s].acc_m_s2.push_back(a);
             recs[s].gyr_rad_s.push_back(g);
@@ -392,9 +442,29 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     const std::array<std::string, 6> n_imu{map["acc_x"], map["acc_y"], map["acc_z"],
                                            map["gyr_x"], map["gyr_y"], map["gyr_z"]};
     const std::string n_time = map.count("time") ? map["time"] : "", n_counter = map.count("counter") ? map["counter"] : "";
+    // Values by slot: time, counter, acc x..z, gyr x..z.
+    const std::array<std::ptrdiff_t, 8> field_of{c_time, c_counter, c_imu[0], c_imu[1], c_imu[2],
+                                                 c_imu[3], c_imu[4], c_imu[5]};
+    const PlainRowScanner plain_row(delim, field_of);
+    reserve_rows(rec, lines.size() - hl, c_counter >= 0);
+    if (c_time >= 0) t.reserve(lines.size() - hl);
+    const auto add_counter = [&](double c, const At& where) {
+        if (!rec.counter.empty() && c <= double(rec.counter.back())) throw Error(where, "counter does not increase");
+        rec.counter.push_back(static_cast<std::int64_t>(c));
+    };
     for (std::size_t i = hl + 1; i < lines.size(); ++i) {
         if (trim(lines[i]).empty() || lines[i].substr(0, 1) == "#") continue;
         const At where{path, i + 1};
+        double x[8];
+        // The common row in one pass; anything else split and read field by field below.
+        if (plain_row.scan(lines[i], x) && (c_counter < 0 || x[1] == std::floor(x[1]))) {
+            if (c_time >= 0) t.push_back(x[0] * ts);
+            if (c_counter >= 0) add_counter(x[1], where);
+            rec.acc_m_s2.emplace_back(x[2] * af, x[3] * af, x[4] * af);
+            rec.gyr_rad_s.emplace_back(x[5] * gf, x[6] * gf, x[7] * gf);
+            rec.line.push_back(i + 1);
+            continue;
+        }
         split(lines[i], delim, f);
         if (f.size() < need)
             for (const auto& [k, c] : col)
@@ -406,9 +476,7 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
             const double c = v(c_counter, n_counter);
             if (!std::isfinite(c) || c != std::floor(c))
                 throw Error(where, fmt::format("counter '{}' is not an integer", trim(f[c_counter])));
-            if (!rec.counter.empty() && c <= double(rec.counter.back()))
-                throw Error(where, "counter does not increase");
-            rec.counter.push_back(static_cast<std::int64_t>(c));
+            add_counter(c, where);
         }
         rec.acc_m_s2.emplace_back(v(c_imu[0], n_imu[0]) * af, v(c_imu[1], n_imu[1]) * af, v(c_imu[2], n_imu[2]) * af);
         rec.gyr_rad_s.emplace_back(v(c_imu[3], n_imu[3]) * gf, v(c_imu[4], n_imu[4]) * gf, v(c_imu[5], n_imu[5]) * gf);

@@ -75,33 +75,6 @@ inline std::optional<double> parse_double(std::string_view f, bool decimal_comma
     return v;
 }
 
-/// The longest plain decimal "[-]D+[.D+]" at p (no exponent, at most 19 digits, mantissa <= 2^53,
-/// at most 22 decimals) as a double: exact digits, one correctly rounded division by an exact
-/// power of ten (Clinger's fast path), so the same double fast_float gives. Returns where it
-/// stopped, or nullptr when the text is not such a decimal (then fast_float reads it).
-inline const char* scan_plain_decimal(const char* p, const char* end, double& out) {
-    static constexpr double kPow10d[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
-                                         1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
-    const bool negative = p != end && *p == '-';
-    if (negative) ++p;
-    std::uint64_t m = 0;
-    int digits = 0, decimals = 0;
-    for (; p != end && static_cast<unsigned>(*p - '0') < 10; ++p, ++digits) m = m * 10 + static_cast<unsigned>(*p - '0');
-    if (digits == 0) return nullptr;
-    if (p != end && *p == '.') {
-        const char* first = ++p;
-        for (; p != end && static_cast<unsigned>(*p - '0') < 10; ++p) m = m * 10 + static_cast<unsigned>(*p - '0');
-        decimals = static_cast<int>(p - first);
-        digits += decimals;
-        if (decimals == 0) return nullptr;
-    }
-    if (digits > 19 || decimals > 22 || m > (std::uint64_t{1} << 53)) return nullptr;
-    if (p != end && (*p == 'e' || *p == 'E')) return nullptr;
-    const double v = static_cast<double>(m) / kPow10d[decimals];
-    out = negative ? -v : v;
-    return p;
-}
-
 /// Splits on the single delimiter character; consecutive delimiters give empty fields.
 inline void split(std::string_view line, char delim, std::vector<std::string_view>& out) {
     out.clear();
@@ -187,6 +160,19 @@ public:
     /// Offset of the next line from the start of the file [bytes]: where to seek() back to.
     std::uint64_t offset() const { return consumed_ + std::min(pos_, size_); }
     std::size_t lines_read() const { return line_no_; }
+    /// Lines still to come, estimated from the bytes left in the file and the mean length of the
+    /// lines held in the buffer (over-estimated a little: for reserving memory, which untouched
+    /// costs no page); 0 when unknown (a pipe, no whole line held).
+    std::size_t lines_left_estimate() const {
+        if (!in_.regular() || pos_ >= size_) return 0;
+        std::string_view sample = held().substr(pos_, std::size_t{1} << 16);
+        sample = sample.substr(0, sample.rfind(eol_) + 1);  // whole lines only (npos + 1 == 0)
+        const auto lines = static_cast<std::size_t>(std::count(sample.begin(), sample.end(), eol_));
+        const std::uint64_t size = in_.regular_size(), at = offset();
+        if (lines == 0 || at >= size) return 0;
+        const double per_line = static_cast<double>(sample.size()) / static_cast<double>(lines);
+        return static_cast<std::size_t>(1.05 * static_cast<double>(size - at) / per_line) + 16;
+    }
     /// Continues reading at byte `offset`, the start of line `lines_before` + 1. (A pipe's
     /// bytes are held by InputFile, so this works for pipes too.)
     void seek(std::uint64_t offset, std::size_t lines_before) {

@@ -22,6 +22,7 @@
 #include <fmt/format.h>
 
 #include "kneeimu/error.hpp"
+#include "read/plain_row.hpp"
 #include "read/text_util.hpp"
 #include "util/atomic_write.hpp"
 
@@ -199,10 +200,6 @@ bool XsensTextReader::Impl::parse_plain_row(std::string_view line, std::size_t l
     const char* const end = p + line.size();
     double v[6];
     std::uint32_t raw = 0, ticks = 0;
-    auto field_end = [&](const char* from) {
-        const auto* q = static_cast<const char*>(std::memchr(from, delim, static_cast<std::size_t>(end - from)));
-        return q ? q : end;
-    };
     for (std::size_t i = 0; i < needed_fields; ++i) {
         const std::uint8_t slot = slot_of[i];
         const char* q;
@@ -212,15 +209,10 @@ bool XsensTextReader::Impl::parse_plain_row(std::string_view line, std::size_t l
             q = r.ptr;
             if (p == q || r.ec != std::errc()) return false;
         } else if (slot != kSkip) {
-            double& x = v[slot - kAcc];
-            q = detail::scan_plain_decimal(p, end, x);
-            if (!q || (q != end && *q != delim)) {  // an exponent, a decimal comma, ...: fast_float
-                q = field_end(p);
-                const auto r = fast_float::from_chars(p, q, x);
-                if (r.ec != std::errc() || r.ptr != q || !std::isfinite(x)) return false;
-            }
+            q = detail::scan_number_field(p, end, delim, v[slot - kAcc]);
+            if (!q) return false;
         } else {
-            q = field_end(p);
+            q = detail::field_end(p, end, delim);
         }
         if (q != end && *q != delim) return false;  // more in the field than a number
         if (q == end && i + 1 < needed_fields) return false;  // too few fields: parse_row says which is missing
@@ -409,6 +401,7 @@ const std::string& XsensTextReader::device_id() const { return impl_->device_id;
 double XsensTextReader::rate_hz() const { return impl_->rate_hz; }
 const std::string& XsensTextReader::rate_origin() const { return impl_->rate_source; }
 const std::vector<std::string>& XsensTextReader::columns() const { return impl_->header_columns; }
+std::size_t XsensTextReader::rows_hint() const { return impl_->lines.lines_left_estimate(); }
 
 ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& options) {
     XsensTextReader reader(path, options);
@@ -421,12 +414,22 @@ ImuRecording read_xsens_text(XsensTextReader& reader) {
     rec.rate_hz = reader.rate_hz();
     rec.device_id = reader.device_id();
     ImuRow row;
-    while (reader.next(row)) {
+    auto add = [&] {
         rec.counter.push_back(row.counter);
         rec.acc_m_s2.push_back(row.acc_m_s2);
         rec.gyr_rad_s.push_back(row.gyr_rad_s);
         rec.line.push_back(row.line);
-    }
+    };
+    if (!reader.next(row)) return rec;
+    // Reserved once the first block is read: growing by doubling copied every row about twice
+    // and page-faulted on each copy, two fifths of reading a file into memory (perf).
+    const std::size_t expected = reader.rows_hint() + 1;
+    rec.counter.reserve(expected);
+    rec.acc_m_s2.reserve(expected);
+    rec.gyr_rad_s.reserve(expected);
+    rec.line.reserve(expected);
+    add();
+    while (reader.next(row)) add();
     return rec;
 }
 
