@@ -192,15 +192,27 @@ const TextInput& text_input(ImuFormat f) {
     return made[f] = in;
 }
 
+/// Minor page faults of this thread so far.
+long thread_page_faults() {
+    rusage u{};
+    getrusage(RUSAGE_THREAD, &u);
+    return u.ru_minflt;
+}
+
 // read_imu (format detection, the reader, the checks) on one 10-minute sensor file.
+// page_faults: per read; where the allocator hands back fresh pages for the recording each time
+// they are a large part of the figure (a fault costs ~14 us in this machine's VM).
 void BM_Read(benchmark::State& state) {
     const auto f = static_cast<ImuFormat>(state.range(0));
     const TextInput& in = text_input(f);
     const double bytes = static_cast<double>(fs::file_size(in.path));
     double total_s = 0.0;
+    const long faults0 = thread_page_faults();
     for (auto _ : state) {
         total_s += seconds_of([&] { benchmark::DoNotOptimize(read_imu(in.path, in.options).acc_m_s2.data()); });
     }
+    state.counters["page_faults"] =
+        static_cast<double>(thread_page_faults() - faults0) / static_cast<double>(state.iterations());
     const double floor_s = median_s([&] { benchmark::DoNotOptimize(count_lines(in.path)); });
     report_against_floor(state, bytes, total_s / static_cast<double>(state.iterations()), floor_s,
                          "counting the file's lines in-process");

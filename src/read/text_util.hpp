@@ -134,9 +134,10 @@ public:
         : path_(path),
           max_line_(max_line_bytes),
           in_(path, what),
-          // Once, not zeroed: fill() reads into it and never resizes. Zeroing 2 MiB per reader was
-          // a seventh of a whole `kneeimu calibrate` (memset and page faults on pages never read).
-          buf_(std::make_unique_for_overwrite<char[]>(kBlockBytes + max_line_ + 1)) {}
+          buf_(take_buffer(kBlockBytes + max_line_ + 1)) {}
+    ~LineReader() { give_back_buffer(std::move(buf_), kBlockBytes + max_line_ + 1); }
+    LineReader(const LineReader&) = delete;
+    LineReader& operator=(const LineReader&) = delete;
     /// The next line (without its end of line) and its 1-based number; false at the end.
     /// The view is valid until the next call.
     bool next(std::string_view& line, std::size_t& line_no) {
@@ -176,15 +177,39 @@ public:
     /// Continues reading at byte `offset`, the start of line `lines_before` + 1. (A pipe's
     /// bytes are held by InputFile, so this works for pipes too.)
     void seek(std::uint64_t offset, std::size_t lines_before) {
+        line_no_ = lines_before;
+        if (offset >= consumed_ && offset <= consumed_ + size_) {  // still held: not read again
+            pos_ = static_cast<std::size_t>(offset - consumed_);
+            return;
+        }
         in_.seek(offset);
         size_ = 0;
         pos_ = 0;
         eof_ = false;
         consumed_ = offset;
-        line_no_ = lines_before;
     }
 
 private:
+    // The block buffer of the last reader of this thread, kept for the next one: a fresh buffer
+    // page-faults on every page the file is read into, and on this machine's VM a page fault
+    // costs ~14 us (a 5 MB export read into memory: 1170 faults, two thirds of its time).
+    // Once, not zeroed: zeroing it was a seventh of a whole `kneeimu calibrate`.
+    static std::unique_ptr<char[]>& spare_buffer(std::size_t bytes) {
+        thread_local std::unique_ptr<char[]> spare;
+        thread_local std::size_t spare_bytes = 0;
+        if (spare && spare_bytes != bytes) spare.reset();
+        spare_bytes = bytes;
+        return spare;
+    }
+    static std::unique_ptr<char[]> take_buffer(std::size_t bytes) {
+        auto& spare = spare_buffer(bytes);
+        return spare ? std::move(spare) : std::make_unique_for_overwrite<char[]>(bytes);
+    }
+    static void give_back_buffer(std::unique_ptr<char[]> buf, std::size_t bytes) {
+        auto& spare = spare_buffer(bytes);
+        if (!spare) spare = std::move(buf);
+    }
+
     // The bytes read and not yet consumed start at buf_[pos_]; buf_ beyond size_ is free space.
     std::string_view held() const { return std::string_view(buf_.get(), size_); }
     void fill() {
