@@ -162,16 +162,18 @@ public:
     std::uint64_t offset() const { return consumed_ + std::min(pos_, size_); }
     std::size_t lines_read() const { return line_no_; }
     /// Lines still to come, estimated from the bytes left in the file and the mean length of the
-    /// lines held in the buffer (over-estimated a little: for reserving memory, which untouched
-    /// costs no page); 0 when unknown (a pipe, no whole line held).
-    std::size_t lines_left_estimate() const {
+    /// lines held in the buffer, taken as at least `min_line_bytes` (blank lines at the start must
+    /// not make it reserve many times the file). Over-estimated a little: for reserving memory,
+    /// which untouched costs no page. 0 when unknown (a pipe, no whole line held).
+    std::size_t lines_left_estimate(std::size_t min_line_bytes) const {
         if (!in_.regular() || pos_ >= size_) return 0;
         std::string_view sample = held().substr(pos_, std::size_t{1} << 16);
         sample = sample.substr(0, sample.rfind(eol_) + 1);  // whole lines only (npos + 1 == 0)
         const auto lines = static_cast<std::size_t>(std::count(sample.begin(), sample.end(), eol_));
         const std::uint64_t size = in_.regular_size(), at = offset();
         if (lines == 0 || at >= size) return 0;
-        const double per_line = static_cast<double>(sample.size()) / static_cast<double>(lines);
+        const double per_line = std::max(static_cast<double>(sample.size()) / static_cast<double>(lines),
+                                         static_cast<double>(std::max<std::size_t>(min_line_bytes, 1)));
         return static_cast<std::size_t>(1.05 * static_cast<double>(size - at) / per_line) + 16;
     }
     /// Continues reading at byte `offset`, the start of line `lines_before` + 1. (A pipe's

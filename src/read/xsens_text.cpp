@@ -401,7 +401,10 @@ const std::string& XsensTextReader::device_id() const { return impl_->device_id;
 double XsensTextReader::rate_hz() const { return impl_->rate_hz; }
 const std::string& XsensTextReader::rate_origin() const { return impl_->rate_source; }
 const std::vector<std::string>& XsensTextReader::columns() const { return impl_->header_columns; }
-std::size_t XsensTextReader::rows_hint() const { return impl_->lines.lines_left_estimate(); }
+std::size_t XsensTextReader::rows_hint() const {
+    // A data row has at least one character and a delimiter (or its end of line) per needed field.
+    return impl_->lines.lines_left_estimate(2 * impl_->needed_fields);
+}
 
 ImuRecording read_xsens_text(const std::string& path, const XsensReadOptions& options) {
     XsensTextReader reader(path, options);
