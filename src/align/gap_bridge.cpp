@@ -124,7 +124,7 @@ void GapBridge::push(std::int64_t slot, const SensorReading* thigh, const Sensor
     }
     if (starts) {
         waiting_.clear();
-    } else {
+    } else if (!waiting_.empty()) {  // the common case, nothing to repair, costs nothing here
         interpolate_waiting(w);
         for (const Waiting& e : waiting_) emit(e, true, false);
         waiting_.clear();

@@ -24,27 +24,66 @@ constexpr std::size_t kMaxPipedBytes = std::size_t{2} << 30;
 
 }  // namespace
 
+namespace {
+
+// Rows are formatted into a block on the stack and appended to the output a block at a time.
+class RowBlock {
+public:
+    explicit RowBlock(std::string& out) : out_(out) {}
+    ~RowBlock() { flush(); }
+    RowBlock(const RowBlock&) = delete;
+    RowBlock& operator=(const RowBlock&) = delete;
+
+    // Room for one more row: 5 numbers, 6 separators, a flag byte.
+    void make_room() {
+        if (p_ > block_ + sizeof block_ - (5 * detail::kMaxFixedChars + 16)) flush();
+    }
+    template <int Digits>
+    void number(double v) {
+        if (char* end = detail::put_fixed<Digits>(p_, v)) {
+            p_ = end;
+            return;
+        }
+        flush();  // the rare value only fmt writes exactly
+        detail::append_fixed_by_fmt(out_, v, Digits);
+    }
+    void put(char c) { *p_++ = c; }
+    void put_uint(unsigned n) { p_ = detail::put_uint(p_, n); }
+
+private:
+    void flush() {
+        out_.append(block_, static_cast<std::size_t>(p_ - block_));
+        p_ = block_;
+    }
+    std::string& out_;
+    char block_[16384];
+    char* p_ = block_;
+};
+
+}  // namespace
+
 void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
                             const std::vector<KneeAngleSample>& angles, std::size_t begin, std::size_t end) {
     end = std::min(end, angles.size());
     // What fmt's "{:.4f},{:.4f},{:.4f},{:.4f},{:.3f},{}" wrote, through the fixed-point formatter
     // (byte-identical, pinned by test_angles_format); acc_only_deg is empty when undefined.
     buf.reserve(buf.size() + (end > begin ? end - begin : 0) * 48);
+    RowBlock out(buf);
     for (std::size_t k = begin; k < end; ++k) {
         const auto& a = angles[k];
-        detail::append_fixed(buf, segment.time_s(k), 4);
-        buf.push_back(',');
-        detail::append_fixed(buf, a.fused_rad * kDegPerRad, 4);
-        buf.push_back(',');
-        detail::append_fixed(buf, a.gyr_rad * kDegPerRad, 4);
-        buf.push_back(',');
-        if (std::isfinite(a.acc_rad)) detail::append_fixed(buf, a.acc_rad * kDegPerRad, 4);
-        buf.push_back(',');
-        detail::append_fixed(buf, a.shank_rate_rad_s * kDegPerRad, 3);
-        buf.push_back(',');
-        char flags[4];
-        buf.append(flags, static_cast<std::size_t>(detail::put_uint(flags, a.flags) - flags));
-        buf.push_back('\n');
+        out.make_room();
+        out.number<4>(segment.time_s(k));
+        out.put(',');
+        out.number<4>(a.fused_rad * kDegPerRad);
+        out.put(',');
+        out.number<4>(a.gyr_rad * kDegPerRad);
+        out.put(',');
+        if (std::isfinite(a.acc_rad)) out.number<4>(a.acc_rad * kDegPerRad);
+        out.put(',');
+        out.number<3>(a.shank_rate_rad_s * kDegPerRad);
+        out.put(',');
+        out.put_uint(a.flags);
+        out.put('\n');
     }
 }
 

@@ -107,6 +107,10 @@ bool is_mot_path(const std::string& path) {
 }
 
 namespace {
+// Samples per aligned chunk of `angle`: a chunk, its angles and its rows stay in the cache between
+// the stages (16384, AlignStream's default, did not: 4 % more cpu on the one-hour walk).
+constexpr std::size_t kAngleChunkSamples = 2048;
+
 std::vector<std::string> angle_outputs(const AngleParams& p) {
     std::vector<std::string> outs{p.angles_path};
     outs.insert(outs.end(), p.other_outputs.begin(), p.other_outputs.end());
@@ -145,7 +149,7 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
     PairSources src = open_pair(p.input, angle_outputs(p));
     // Before anything is computed: a calibration of other sensors gives wrong angles silently.
     check_calibration_matches(cal, src.thigh_source(), src.shank_source(), p.calibration_path, p.force);
-    AlignStream stream(*src.thigh, *src.shank, src.align);
+    AlignStream stream(*src.thigh, *src.shank, src.align, kAngleChunkSamples);
     TrialAngles run([&stream](std::vector<AlignedChunk>& c) { return stream.next(c); }, cal, stream.rate_hz(),
                     p.angle);
     AngleResult res;

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <iterator>
 #include <string>
 
@@ -14,50 +15,69 @@ namespace kneeimu::detail {
 
 inline constexpr std::uint64_t kPow10[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000};
 
-/// Writes the decimal digits of n (no padding) at p; returns the end.
-inline char* put_uint(char* p, std::uint64_t n) {
-    char tmp[20];
-    int k = 0;
-    do {
-        tmp[k++] = static_cast<char>('0' + n % 10);
-        n /= 10;
-    } while (n != 0);
-    while (k > 0) *p++ = tmp[--k];
-    return p;
+// "00" "01" ... "99": two digits per division (the division by 100 is a multiplication).
+inline constexpr char kDigitPairs[] =
+    "0001020304050607080910111213141516171819202122232425262728293031323334353637383940414243444546474849"
+    "5051525354555657585960616263646566676869707172737475767778798081828384858687888990919293949596979899";
+
+/// The `len` low digits of n (zero-padded) ending at `end`, written backwards.
+inline void put_digits_before(char* end, std::uint64_t n, int len) {
+    for (; len >= 2; len -= 2) {
+        end -= 2;
+        std::memcpy(end, kDigitPairs + 2 * (n % 100), 2);
+        n /= 100;
+    }
+    if (len == 1) end[-1] = static_cast<char>('0' + n % 10);
 }
 
-/// Appends v with `digits` (1..8) decimals, byte for byte as fmt::format("{:.{}f}", v, digits).
-/// The scaled integer round(v * 10^digits) serves wherever the product's rounding cannot change
-/// the result (far from a halfway point, |v * 10^digits| < 2^50); anything else (ties, huge
-/// values, NaN, Inf) goes to fmt itself.
-inline void append_fixed(std::string& out, double v, int digits) {
-    const double x = v * static_cast<double>(kPow10[digits]);
+/// Writes the decimal digits of n (no padding) at p; returns the end.
+inline char* put_uint(char* p, std::uint64_t n) {
+    int len = 1;
+    for (std::uint64_t t = n; t >= 10; t /= 10) ++len;
+    put_digits_before(p + len, n, len);
+    return p + len;
+}
+
+/// The longest text put_fixed writes: '-', 16 integer digits (below 2^50 / 10), '.', 8 decimals.
+inline constexpr std::size_t kMaxFixedChars = 26;
+
+/// Writes v with `Digits` (1..8) decimals at p (room for kMaxFixedChars), byte for byte as
+/// fmt::format("{:.Nf}", v) would, and returns the end; nullptr (nothing written) where only fmt
+/// itself can: the scaled integer round(v * 10^Digits) serves wherever the product's rounding cannot
+/// change the result (far from a halfway point, |v * 10^Digits| < 2^50), not for ties, huge values,
+/// NaN or Inf.
+template <int Digits>
+inline char* put_fixed(char* p, double v) {
+    static_assert(Digits >= 1 && Digits <= 8);
+    constexpr std::uint64_t scale = kPow10[Digits];
+    const double x = v * static_cast<double>(scale);
     const double ax = std::fabs(x);
-    if (!(ax < 1125899906842624.0)) {  // 2^50; also NaN and Inf
-        fmt::format_to(std::back_inserter(out), "{:.{}f}", v, digits);
-        return;
-    }
+    if (!(ax < 1125899906842624.0)) return nullptr;  // 2^50; also NaN and Inf
     const double fl = std::floor(ax);
     const double frac = ax - fl;  // exact below 2^52
-    // The product is within 2^-53 |x| of the exact v * 10^digits: keep well clear of the tie.
-    if (std::fabs(frac - 0.5) <= ax * 0x1p-48 + 0x1p-60) {
-        fmt::format_to(std::back_inserter(out), "{:.{}f}", v, digits);
-        return;
-    }
+    // The product is within 2^-53 |x| of the exact v * 10^Digits: keep well clear of the tie.
+    if (std::fabs(frac - 0.5) <= ax * 0x1p-48 + 0x1p-60) return nullptr;
     const auto n = static_cast<std::uint64_t>(fl) + (frac > 0.5 ? 1u : 0u);
-    const std::uint64_t scale = kPow10[digits];
-    char buf[48];
-    char* p = buf;
     if (std::signbit(v)) *p++ = '-';
     p = put_uint(p, n / scale);
     *p++ = '.';
-    std::uint64_t f = n % scale;
-    for (int k = digits - 1; k >= 0; --k) {
-        p[k] = static_cast<char>('0' + f % 10);
-        f /= 10;
-    }
-    p += digits;
-    out.append(buf, static_cast<std::size_t>(p - buf));
+    put_digits_before(p + Digits, n % scale, Digits);
+    return p + Digits;
+}
+
+/// fmt's own "{:.Nf}" (what put_fixed declines), appended.
+inline void append_fixed_by_fmt(std::string& out, double v, int digits) {
+    fmt::format_to(std::back_inserter(out), "{:.{}f}", v, digits);
+}
+
+/// Appends v with `digits` (3 or 4) decimals, byte for byte as fmt::format("{:.{}f}", v, digits).
+inline void append_fixed(std::string& out, double v, int digits) {
+    char buf[kMaxFixedChars];
+    char* end = digits == 4 ? put_fixed<4>(buf, v) : digits == 3 ? put_fixed<3>(buf, v) : nullptr;
+    if (end)
+        out.append(buf, static_cast<std::size_t>(end - buf));
+    else
+        append_fixed_by_fmt(out, v, digits);
 }
 
 }  // namespace kneeimu::detail
