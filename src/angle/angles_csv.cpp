@@ -36,7 +36,7 @@ public:
 
     // Room for one more row: 5 numbers, 6 separators, a flag byte.
     void make_room() {
-        if (p_ > block_ + sizeof block_ - (5 * detail::kMaxFixedChars + 16)) flush();
+        if (p_ > block_ + sizeof block_ - (5 * detail::kFixedRoom + 16)) flush();
     }
     template <int Digits>
     void number(double v) {

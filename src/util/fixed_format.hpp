@@ -38,14 +38,15 @@ inline char* put_uint(char* p, std::uint64_t n) {
     return p + len;
 }
 
-/// The longest text put_fixed writes: '-', 16 integer digits (below 2^50 / 10), '.', 8 decimals.
-inline constexpr std::size_t kMaxFixedChars = 26;
+/// The bytes put_fixed may write at p (its text is at most 26: '-', 16 integer digits below
+/// 2^50 / 10, '.', 8 decimals; the common case stores 16 at once).
+inline constexpr std::size_t kFixedRoom = 32;
 
-/// Writes v with `Digits` (1..8) decimals at p (room for kMaxFixedChars), byte for byte as
-/// fmt::format("{:.Nf}", v) would, and returns the end; nullptr (nothing written) where only fmt
-/// itself can: the scaled integer round(v * 10^Digits) serves wherever the product's rounding cannot
-/// change the result (far from a halfway point, |v * 10^Digits| < 2^50), not for ties, huge values,
-/// NaN or Inf.
+/// Writes v with `Digits` (1..8) decimals at p (room for kFixedRoom bytes), byte for byte as
+/// fmt::format("{:.Nf}", v) would, and returns the end of the text; nullptr (nothing written)
+/// where only fmt itself can: the scaled integer round(v * 10^Digits) serves wherever the
+/// product's rounding cannot change the result (far from a halfway point, |v * 10^Digits| <
+/// 2^50), not for ties, huge values, NaN or Inf.
 template <int Digits>
 inline char* put_fixed(char* p, double v) {
     static_assert(Digits >= 1 && Digits <= 8);
@@ -53,16 +54,31 @@ inline char* put_fixed(char* p, double v) {
     const double x = v * static_cast<double>(scale);
     const double ax = std::fabs(x);
     if (!(ax < 1125899906842624.0)) return nullptr;  // 2^50; also NaN and Inf
-    const double fl = std::floor(ax);
-    const double frac = ax - fl;  // exact below 2^52
+    const auto fl = static_cast<std::int64_t>(ax);   // floor (ax >= 0); signed: one instruction
+    const double frac = ax - static_cast<double>(fl);  // exact below 2^52
     // The product is within 2^-53 |x| of the exact v * 10^Digits: keep well clear of the tie.
     if (std::fabs(frac - 0.5) <= ax * 0x1p-48 + 0x1p-60) return nullptr;
-    const auto n = static_cast<std::uint64_t>(fl) + (frac > 0.5 ? 1u : 0u);
-    if (std::signbit(v)) *p++ = '-';
-    p = put_uint(p, n / scale);
-    *p++ = '.';
-    put_digits_before(p + Digits, n % scale, Digits);
-    return p + Digits;
+    const auto n = static_cast<std::uint64_t>(fl + (frac > 0.5 ? 1 : 0));
+    *p = '-';  // kept only for a negative value (and -0.0): no branch on the sign
+    p += std::signbit(v) ? 1 : 0;
+    const std::uint64_t whole = n / scale;
+    if (whole >= 10000) {
+        p = put_uint(p, whole);
+        *p++ = '.';
+        put_digits_before(p + Digits, n % scale, Digits);
+        return p + Digits;
+    }
+    // Below 10000 (angles, rates, times within 2.7 h): four integer digits, point and decimals
+    // built in place, the leading zeros skipped by where the copy starts.
+    char buf[32] = {};  // the bytes after the text copied too: defined ones
+    std::memcpy(buf, kDigitPairs + 2 * (whole / 100), 2);
+    std::memcpy(buf + 2, kDigitPairs + 2 * (whole % 100), 2);
+    buf[4] = '.';
+    put_digits_before(buf + 5 + Digits, n % scale, Digits);
+    const int len = 1 + (whole >= 10) + (whole >= 100) + (whole >= 1000);
+    static_assert(5 + Digits <= 16 && 1 + 16 <= kFixedRoom);
+    std::memcpy(p, buf + 4 - len, 16);
+    return p + len + 1 + Digits;
 }
 
 /// fmt's own "{:.Nf}" (what put_fixed declines), appended.
@@ -72,7 +88,7 @@ inline void append_fixed_by_fmt(std::string& out, double v, int digits) {
 
 /// Appends v with `digits` (3 or 4) decimals, byte for byte as fmt::format("{:.{}f}", v, digits).
 inline void append_fixed(std::string& out, double v, int digits) {
-    char buf[kMaxFixedChars];
+    char buf[kFixedRoom];
     char* end = digits == 4 ? put_fixed<4>(buf, v) : digits == 3 ? put_fixed<3>(buf, v) : nullptr;
     if (end)
         out.append(buf, static_cast<std::size_t>(end - buf));
