@@ -62,7 +62,7 @@ struct AlignStream::Impl final : BridgeSink {
 
     // The next row of sensor k into row[k]; counters must increase.
     bool read(int k) {
-        ImuRow r;
+        ImuRow& r = row[k];  // read in place (no copy); not looked at again once it returns false
         if (!src[k]->next(r)) return have[k] = false;
         if (rows_read[k] > 0 && r.counter <= last_counter[k])
             throw Error(at_line(sensor[k].file, r.line),
@@ -74,7 +74,6 @@ struct AlignStream::Impl final : BridgeSink {
         }
         last_counter[k] = r.counter;
         last_line[k] = r.line;
-        row[k] = r;
         return have[k] = true;
     }
 

@@ -14,7 +14,7 @@ class ReadAhead final : public ImuRowSource {
 public:
     explicit ReadAhead(std::unique_ptr<ImuRowSource> rows)
         : src_(std::move(rows)), source_(src_->source()), device_id_(src_->device_id()), rate_hz_(src_->rate_hz()) {
-        for (auto& b : blocks_) b.rows.reserve(kReadAheadRows);
+        for (auto& b : blocks_) b.rows.resize(kReadAheadRows);
         for (std::size_t i = 1; i < kBlocks; ++i) free_.push_back(&blocks_[i]);
         cur_ = &blocks_[0];  // empty: the first next() takes a filled block
         thread_ = std::thread([this] { produce(); });
@@ -31,7 +31,7 @@ public:
     ReadAhead& operator=(const ReadAhead&) = delete;
 
     bool next(ImuRow& row) override {
-        while (i_ >= cur_->rows.size()) {
+        while (i_ >= cur_->count) {
             if (cur_->error) std::rethrow_exception(cur_->error);
             if (cur_->end) return false;
             std::unique_lock lock(m_);
@@ -51,8 +51,9 @@ public:
 
 private:
     struct Block {
-        std::vector<ImuRow> rows;
-        std::exception_ptr error;  // met after `rows`
+        std::vector<ImuRow> rows;  // kReadAheadRows, the first `count` of them read
+        std::size_t count = 0;
+        std::exception_ptr error;  // met after those rows
         bool end = false;          // no rows after these
     };
     static constexpr std::size_t kBlocks = 4;
@@ -67,11 +68,10 @@ private:
                 b = free_.back();
                 free_.pop_back();
             }
-            b->rows.clear();
-            try {
-                ImuRow r;
-                while (b->rows.size() < kReadAheadRows && src_->next(r)) b->rows.push_back(r);
-                b->end = b->rows.size() < kReadAheadRows;
+            b->count = 0;
+            try {  // read in place: no copy of each row
+                while (b->count < kReadAheadRows && src_->next(b->rows[b->count])) ++b->count;
+                b->end = b->count < kReadAheadRows;
             } catch (...) {
                 b->error = std::current_exception();
                 b->end = true;
