@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <bit>
 #include <cstring>
 #include <iterator>
 #include <string>
@@ -30,6 +31,16 @@ inline void put_digits_before(char* end, std::uint64_t n, int len) {
     if (len == 1) end[-1] = static_cast<char>('0' + n % 10);
 }
 
+/// The four digits of n < 10000 (zero-padded) as text in a word: byte 0 the first digit
+/// (little-endian; put_fixed needs no other order).
+inline std::uint32_t digits4(std::uint32_t n) {
+    static_assert(std::endian::native == std::endian::little, "put_fixed's word order");
+    std::uint16_t hi, lo;
+    std::memcpy(&hi, kDigitPairs + 2 * (n / 100), 2);
+    std::memcpy(&lo, kDigitPairs + 2 * (n % 100), 2);
+    return static_cast<std::uint32_t>(hi) | static_cast<std::uint32_t>(lo) << 16;
+}
+
 /// Writes the decimal digits of n (no padding) at p; returns the end.
 inline char* put_uint(char* p, std::uint64_t n) {
     int len = 1;
@@ -39,7 +50,7 @@ inline char* put_uint(char* p, std::uint64_t n) {
 }
 
 /// The bytes put_fixed may write at p (its text is at most 26: '-', 16 integer digits below
-/// 2^50 / 10, '.', 8 decimals; the common case stores 16 at once).
+/// 2^50 / 10, '.', 8 decimals; it may store a few bytes past its text).
 inline constexpr std::size_t kFixedRoom = 32;
 
 /// Writes v with `Digits` (1..8) decimals at p (room for kFixedRoom bytes), byte for byte as
@@ -68,17 +79,21 @@ inline char* put_fixed(char* p, double v) {
         put_digits_before(p + Digits, n % scale, Digits);
         return p + Digits;
     }
-    // Below 10000 (angles, rates, times within 2.7 h): four integer digits, point and decimals
-    // built in place, the leading zeros skipped by where the copy starts.
-    char buf[32] = {};  // the bytes after the text copied too: defined ones
-    std::memcpy(buf, kDigitPairs + 2 * (whole / 100), 2);
-    std::memcpy(buf + 2, kDigitPairs + 2 * (whole % 100), 2);
-    buf[4] = '.';
-    put_digits_before(buf + 5 + Digits, n % scale, Digits);
+    // Below 10000 (angles, rates, times within 2.7 h): the digits built in registers and stored
+    // four bytes at a time (a store of text just built in memory and loaded back stalls), the
+    // leading zeros shifted out; the bytes stored past the text are overwritten after.
     const int len = 1 + (whole >= 10) + (whole >= 100) + (whole >= 1000);
-    static_assert(5 + Digits <= 16 && 1 + 16 <= kFixedRoom);
-    std::memcpy(p, buf + 4 - len, 16);
-    return p + len + 1 + Digits;
+    const std::uint32_t w = digits4(static_cast<std::uint32_t>(whole)) >> (8 * (4 - len));
+    std::memcpy(p, &w, 4);
+    p += len;
+    *p++ = '.';
+    if constexpr (Digits == 4 || Digits == 3) {
+        const std::uint32_t f = digits4(static_cast<std::uint32_t>(n % scale)) >> (Digits == 3 ? 8 : 0);
+        std::memcpy(p, &f, 4);
+    } else {
+        put_digits_before(p + Digits, n % scale, Digits);
+    }
+    return p + Digits;
 }
 
 /// fmt's own "{:.Nf}" (what put_fixed declines), appended.
