@@ -287,15 +287,32 @@ BENCHMARK(BM_OneHourPipeline)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // ---- Whole processes ----------------------------------------------------------------------
 
-/// Median CPU time of the command (user + sys) [s] (run `runs` times after one warm-up; must exit 0).
-double process_s(const std::vector<std::string>& argv, int runs = 5) {
+/// Medians of a whole process: CPU (user + sys) and wall [s].
+struct ProcessTimes {
+    double cpu_s = 0.0, wall_s = 0.0;
+};
+
+/// The command's medians (run `runs` times after one warm-up; must exit 0). Wall time is kept
+/// beside CPU time because threads (the two readers) overlap: on a quiet machine it is the figure
+/// a user waits for.
+ProcessTimes process_times(const std::vector<std::string>& argv, int runs = 5) {
     test::RunOptions o;
     o.timeout_s = 120.0;
     auto run = [&] {
         if (test::run_command(argv, o).status != 0) throw std::runtime_error(argv[0] + " " + argv[1] + " failed");
     };
     run();
-    return median_s(run, runs);
+    std::vector<double> cpu, wall;
+    for (int i = 0; i < runs; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        cpu.push_back(seconds_of(run));
+        wall.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    auto median = [](std::vector<double>& v) {
+        std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+        return v[v.size() / 2];
+    };
+    return {median(cpu), median(wall)};
 }
 
 // `kneeimu COMMAND` on the hour (or --version) against its floor, both whole processes.
@@ -323,14 +340,18 @@ void BM_Process(benchmark::State& state) {
             floor = {"/usr/bin/wc", "-l", h.thigh, h.shank};
             floor_name = "wc -l on the same two files";
     }
-    double s = 0.0;
-    for (auto _ : state) s = process_s(cmd);
-    const double floor_s = process_s(floor);
-    if (bytes > 0) report_against_floor(state, bytes, s, floor_s, floor_name);
-    state.counters["ms"] = s * 1e3;
-    state.counters["floor_ms"] = floor_s * 1e3;
-    state.counters["x_floor"] = s / floor_s;
-    state.SetLabel(fmt::format("kneeimu {} (whole process, cpu s, median of 5); floor: {}", cmd[1], floor_name));
+    ProcessTimes t;
+    for (auto _ : state) t = process_times(cmd);
+    const ProcessTimes f = process_times(floor);
+    if (bytes > 0) report_against_floor(state, bytes, t.cpu_s, f.cpu_s, floor_name);
+    state.counters["ms"] = t.cpu_s * 1e3;
+    state.counters["floor_ms"] = f.cpu_s * 1e3;
+    state.counters["x_floor"] = t.cpu_s / f.cpu_s;
+    state.counters["wall_ms"] = t.wall_s * 1e3;
+    state.counters["floor_wall_ms"] = f.wall_s * 1e3;
+    state.counters["x_floor_wall"] = t.wall_s / f.wall_s;
+    state.SetLabel(fmt::format("kneeimu {} (whole process, cpu s and wall s, medians of 5); floor: {}", cmd[1],
+                               floor_name));
 }
 BENCHMARK(BM_Process)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->Iterations(1);
 
