@@ -43,15 +43,13 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 include(cmake/modules.cmake)
 
 # The APDM .h5 reader is the module libkneeimu_apdm_h5.so (the read stage's apdm_h5_loader.cpp
-# loads it); the calibration fit, everything in src/calibrate that calibrate() and the public fit_*
-# functions run, is the module libkneeimu_fit.so (fit_loader.cpp). The calibrate stage library keeps
-# the calibration's names, file I/O, trial matching and the accelerometer angle, which the later
-# stages use without fitting.
+# loads it); Olsson's axis fit, the one calibration fit that uses Ceres, is the module
+# libkneeimu_olsson.so (olsson_loader.cpp). The default fits are in the calibrate stage library.
 set(KNEEIMU_APDM_H5_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/read/apdm_h5.cpp)
 list(REMOVE_ITEM KNEEIMU_read_SOURCES ${KNEEIMU_APDM_H5_SOURCES})
-set(KNEEIMU_FIT_SOURCES ${KNEEIMU_calibrate_SOURCES})
-list(FILTER KNEEIMU_FIT_SOURCES EXCLUDE REGEX "/(names|calibration_io|calibration_match|acc_angle|fit_loader)\\.cpp$")
-list(REMOVE_ITEM KNEEIMU_calibrate_SOURCES ${KNEEIMU_FIT_SOURCES})
+set(KNEEIMU_OLSSON_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/calibrate/axis_olsson.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/calibrate/olsson_module.cpp)
+list(REMOVE_ITEM KNEEIMU_calibrate_SOURCES ${KNEEIMU_OLSSON_SOURCES})
 
 kneeimu_stage(util SOURCES ${KNEEIMU_util_SOURCES} PRIVATE_DEPS ${CMAKE_DL_LIBS})
 target_compile_definitions(kneeimu_util PRIVATE KNEEIMU_MODULE_VERSION="${KNEEIMU_MODULE_VERSION}"
@@ -65,8 +63,7 @@ kneeimu_stage(simulate SOURCES ${KNEEIMU_simulate_SOURCES}
   DEPS kneeimu_read PRIVATE_DEPS nlohmann_json::nlohmann_json)
 kneeimu_stage(calibrate SOURCES ${KNEEIMU_calibrate_SOURCES}
   DEPS kneeimu_align PRIVATE_DEPS nlohmann_json::nlohmann_json)
-kneeimu_module(fit SOURCES ${KNEEIMU_FIT_SOURCES}
-  DEPS kneeimu_calibrate Ceres::ceres nlohmann_json::nlohmann_json)
+kneeimu_module(olsson SOURCES ${KNEEIMU_OLSSON_SOURCES} DEPS kneeimu_calibrate Ceres::ceres)
 # The stages the modules link: their code goes into a shared object too.
 foreach(stage util read align calibrate)
   set_property(TARGET kneeimu_${stage} PROPERTY POSITION_INDEPENDENT_CODE ON)

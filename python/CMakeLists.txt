@@ -53,7 +53,7 @@ set_target_properties(kneeimu_python PROPERTIES OUTPUT_NAME _kneeimu LIBRARY_OUT
 # kneeimu's modules (cmake/modules.cmake) beside the extension, which looks for them there (and
 # setup.py installs them from there).
 set(module_copies)
-foreach(module kneeimu_apdm_h5_module kneeimu_fit_module)
+foreach(module kneeimu_apdm_h5_module kneeimu_olsson_module)
   get_target_property(name ${module} OUTPUT_NAME)
   set(copy "${pkg_dir}/lib${name}.so")
   add_custom_command(OUTPUT "${copy}" COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:${module}> "${copy}"

@@ -1,7 +1,8 @@
-// kneeimu's modules (issue 16.4, docs/modules.md): the APDM .h5 reader and the calibration fit are
-// shared objects loaded on first use. A command that needs neither loads neither HDF5 nor Ceres; a
-// module that cannot be loaded is one line naming the file, the module and why; the installed tree
-// (`cmake --install`) finds its modules relative to the program, wherever the tree is moved.
+// kneeimu's modules (issue 16.4, docs/modules.md): the APDM .h5 reader and Olsson's axis fit are
+// shared objects loaded on first use. A command that needs neither loads neither HDF5 nor Ceres (the
+// default calibration needs no module); a module that cannot be loaded is one line naming the file,
+// the module and why; the installed tree (`cmake --install`) finds its modules relative to the
+// program, wherever the tree is moved. Olsson's module, which no command loads: test_modules_olsson.
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
@@ -29,12 +30,6 @@ protected:
         H5Gclose(s);
         H5Fclose(f);
         return path;
-    }
-    /// A simulated calibration recording (cal_thigh.txt, cal_shank.txt) and its calibration c.json.
-    void calibration() {
-        ASSERT_EQ(run_shell(cli() + " simulate --motion calibration --duration 15 -o " + p("cal")).status, 0);
-        const auto r = run_shell(cli() + " calibrate " + cal_inputs() + " -o " + p("c.json"));
-        ASSERT_EQ(r.status, 0) << r.out << r.err;
     }
     std::string cal_inputs() const { return "--thigh " + p("cal_thigh.txt") + " --shank " + p("cal_shank.txt"); }
     /// The program under test, with KNEEIMU_MODULE_DIR set to `module_dir` where that is not empty.
@@ -81,23 +76,19 @@ TEST_F(Modules, MissingModuleIsOneLine) {
                          0),
               0u)
         << line;
-
-    calibration();
-    r = run_shell(cli(p("none")) + " calibrate " + cal_inputs() + " -o " + p("c2.json"));
-    EXPECT_EQ(r.status, 1);
-    EXPECT_EQ(one_line(r).rfind("kneeimu: error: " + p("cal_thigh.txt") +
-                                    ": calibrating needs kneeimu's module libkneeimu_fit.so, which is in none of ",
-                                0),
-              0u)
-        << r.err;
-    EXPECT_FALSE(fs::exists(p("c2.json")));
 }
 
-// Reading text exports and applying a saved calibration need no module.
-TEST_F(Modules, TextAndSavedCalibrationNeedNoModule) {
-    calibration();
+// Reading text exports, calibrating (the default fits) and applying a saved calibration need no
+// module, and calibrating maps none of Ceres' libraries.
+TEST_F(Modules, TextCalibrateAndSavedCalibrationNeedNoModule) {
+    ASSERT_EQ(run_shell(cli() + " simulate --motion calibration --duration 15 -o " + p("cal")).status, 0);
     fs::create_directories(p("none"));
-    auto r = run_shell(cli(p("none")) + " info " + p("cal_thigh.txt"));
+    auto r = run_shell("LD_DEBUG=files " + cli(p("none")) + " calibrate " + cal_inputs() + " -o " + p("c.json"));
+    ASSERT_EQ(r.status, 0) << r.out << r.err;
+    EXPECT_NE(r.err.find("generating link map"), std::string::npos) << "LD_DEBUG=files printed nothing: " << r.err;
+    for (const char* lib : {"ceres", "cholmod", "gfortran", "glog", "libkneeimu_"})
+        EXPECT_EQ(r.err.find(lib), std::string::npos) << lib << " loaded by calibrate";
+    r = run_shell(cli(p("none")) + " info " + p("cal_thigh.txt"));
     EXPECT_EQ(r.status, 0) << r.out << r.err;
     r = run_shell(cli(p("none")) + " angle --calibration " + p("c.json") + " " + cal_inputs() + " -o " +
                   p("angles.csv"));
@@ -113,7 +104,7 @@ TEST_F(Modules, ModuleDirAndForeignModule) {
     EXPECT_EQ(r.status, 0) << r.out << r.err;
     // A shared object without the module's entry point.
     fs::create_directories(p("foreign"));
-    fs::copy_file(fs::path(KNEEIMU_MODULE_BUILD_DIR) / "libkneeimu_fit.so", p("foreign/libkneeimu_apdm_h5.so"));
+    fs::copy_file(fs::path(KNEEIMU_MODULE_BUILD_DIR) / "libkneeimu_olsson.so", p("foreign/libkneeimu_apdm_h5.so"));
     r = run_shell(cli(p("foreign")) + " info " + h5);
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(one_line(r).find("is not a kneeimu module (no kneeimu_apdm_h5_module)"), std::string::npos) << r.err;

@@ -17,7 +17,12 @@ namespace kneeimu {
 namespace {
 
 using Eigen::Vector3d;
-using detail::smooth_norm;
+
+// sqrt(x.x) that stays differentiable at 0: the gyroscope cost has zero-rate samples.
+template <typename T>
+T smooth_norm(const Eigen::Matrix<T, 3, 1>& v) {
+    return ceres::sqrt(v.squaredNorm() + T(1e-12));
+}
 
 // One gyroscope residual w_g (|g1 x j1| - |g2 x j2|) per sample, one accelerometer residual
 // w_a (a1.j1 - a2.j2) per acceleration sample.
@@ -45,6 +50,28 @@ double window_min_abs(const std::vector<double>& x, std::size_t k, std::size_t h
     for (std::size_t i = a; i < b; ++i)
         if (std::abs(x[i]) < std::abs(best)) best = x[i];
     return best;
+}
+
+// Minimises `cost` (parameters j1, j2, 3 each) with both axes on the unit sphere, from j1, j2 as
+// given; returns the final cost, j1 and j2 normalised. Takes ownership of cost.
+double solve_on_spheres(ceres::CostFunction* cost, Vector3d& j1, Vector3d& j2) {
+    ceres::Problem problem;
+    problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
+    problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
+    problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = 100;
+    o.function_tolerance = 1e-12;
+    o.gradient_tolerance = 1e-12;
+    o.parameter_tolerance = 1e-12;
+    o.logging_type = ceres::SILENT;
+    o.num_threads = 1;
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem, &summary);
+    j1.normalize();
+    j2.normalize();
+    return summary.final_cost;
 }
 
 }  // namespace
@@ -104,7 +131,7 @@ AxisFit fit_olsson_axes(std::span<const Vector3d> gyr1, std::span<const Vector3d
     AxisFit fit = start;
     for (double s : {1.0, -1.0}) {
         Vector3d j1 = start.j1, j2 = s * start.j2;
-        const double cost = detail::solve_on_spheres(
+        const double cost = solve_on_spheres(
             new ceres::AutoDiffCostFunction<OlssonCost, ceres::DYNAMIC, 3, 3>(new OlssonCost{g1, g2, a1, a2, wg, wa}, m),
             j1, j2);
         if (cost < best_cost) {

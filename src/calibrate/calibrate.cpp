@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "calibrate/derivative.hpp"
+#include "calibrate/olsson_module.hpp"
 #include "calibrate/steps.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/units.hpp"
@@ -267,6 +268,8 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt, 
                                                                      opt.min_still_s),
                                        opt.min_motion_s));
     }
+    // Olsson's fit is a module: one that cannot be loaded is an error naming the recording.
+    if (opt.axis_method == AxisMethod::Olsson) olsson_module(where);
     const ZeroPose zero = estimate_zero_pose(seg, opt, where);
     const Motion mo = collect_motion(seg, zero, opt, where);
     const FitData& d = mo.fit;

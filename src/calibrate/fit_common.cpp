@@ -1,4 +1,4 @@
-// Shared pieces of the calibration fits: Jacobian covariance, tangent bases, solver settings.
+// Shared pieces of the calibration fits: Jacobian covariance, tangent bases, the fit samples.
 #include "calibrate/fit_common.hpp"
 
 #include <algorithm>
@@ -65,26 +65,6 @@ double max_sd(const Eigen::MatrixXd& cov_block) {
     if (!cov_block.allFinite()) return std::numeric_limits<double>::infinity();
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(cov_block);
     return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
-}
-
-double solve_on_spheres(ceres::CostFunction* cost, Vector3d& j1, Vector3d& j2) {
-    ceres::Problem problem;
-    problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
-    problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
-    problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
-    ceres::Solver::Options o;
-    o.linear_solver_type = ceres::DENSE_QR;
-    o.max_num_iterations = 100;
-    o.function_tolerance = 1e-12;
-    o.gradient_tolerance = 1e-12;
-    o.parameter_tolerance = 1e-12;
-    o.logging_type = ceres::SILENT;
-    o.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(o, &problem, &summary);
-    j1.normalize();
-    j2.normalize();
-    return summary.final_cost;
 }
 
 Vector3d perpendicular(const Vector3d& v, const Vector3d& j) { return v - v.dot(j) * j; }

@@ -10,7 +10,6 @@
 #include <cmath>
 #include <limits>
 
-#include <ceres/ceres.h>
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
@@ -18,12 +17,6 @@
 #include "kneeimu/units.hpp"
 
 namespace kneeimu::detail {
-
-// sqrt(x.x) that stays differentiable at 0: the gyroscope cost has zero-rate samples.
-template <typename T>
-T smooth_norm(const Eigen::Matrix<T, 3, 1>& v) {
-    return ceres::sqrt(v.squaredNorm() + T(1e-12));
-}
 
 /// Rotation-induced acceleration at a point o of a rigid body: g x (g x o) + dg x o (Eq. 4.4).
 Eigen::Matrix3d gamma_matrix(const Eigen::Vector3d& g, const Eigen::Vector3d& dg);
@@ -36,9 +29,6 @@ Eigen::MatrixXd covariance(const Eigen::MatrixXd& J, double sigma2, const Eigen:
 Eigen::MatrixXd covariance_from_normal(const Eigen::MatrixXd& JtJ, double sigma2, const Eigen::MatrixXd& null_space);
 /// Largest 1-sigma along any direction of a covariance block.
 double max_sd(const Eigen::MatrixXd& cov_block);
-/// Minimises `cost` (parameters j1, j2, 3 each) with both axes on the unit sphere, from j1, j2 as
-/// given (Ceres; the Olsson fit); returns the final cost, j1 and j2 normalised. Takes ownership of cost.
-double solve_on_spheres(ceres::CostFunction* cost, Eigen::Vector3d& j1, Eigen::Vector3d& j2);
 /// First principal direction of the rates g within the subspace spanned by the orthonormal columns
 /// of B (sensor frame), with its standard error from the eigenvalue gap (Anderson 1963):
 /// var = l1 l2 / (n (l1 - l2)^2) [deg].
