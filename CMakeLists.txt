@@ -63,6 +63,8 @@ kneeimu_stage(simulate SOURCES ${KNEEIMU_simulate_SOURCES}
   DEPS kneeimu_read PRIVATE_DEPS nlohmann_json::nlohmann_json)
 kneeimu_stage(calibrate SOURCES ${KNEEIMU_calibrate_SOURCES}
   DEPS kneeimu_align PRIVATE_DEPS nlohmann_json::nlohmann_json)
+# The hinge fit's per-sample loop vectorises only where sqrt need not set errno (its argument is >= 1e-12).
+set_source_files_properties(src/calibrate/axis_hinge.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 kneeimu_module(olsson SOURCES ${KNEEIMU_OLSSON_SOURCES} DEPS kneeimu_calibrate Ceres::ceres)
 # The stages the modules link: their code goes into a shared object too.
 foreach(stage util read align calibrate)

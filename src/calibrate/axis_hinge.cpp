@@ -18,8 +18,7 @@ namespace {
 
 using Eigen::Vector3d;
 
-// Gyroscope constraint, thesis Eq. 4.1: |g1 x j1| - |g2 x j2| = 0 for every sample; cost
-// 0.5 sum e^2 with the analytic Jacobian in the tangent planes of both axes (4 unknowns).
+// The two axes, each on the unit sphere (4 unknowns: two tangent-plane steps).
 struct Axes {
     Vector3d j1, j2;
 };
@@ -43,34 +42,102 @@ Eigen::Matrix<double, 3, 2> householder_basis(const Vector3d& x) {
     return H.leftCols<2>();
 }
 
-// The samples with their squared rates, which every evaluation needs.
-struct HingeSamples {
-    std::span<const Vector3d> g1, g2;
-    std::vector<double> n1, n2;  ///< |g1|^2, |g2|^2 [rad^2/s^2]
-    HingeSamples(std::span<const Vector3d> a, std::span<const Vector3d> b) : g1(a), g2(b) {
-        n1.reserve(a.size());
-        n2.reserve(b.size());
-        for (const auto& g : a) n1.push_back(g.squaredNorm());
-        for (const auto& g : b) n2.push_back(g.squaredNorm());
+// One sensor's samples as columns (one array per coordinate, so that the per-sample arithmetic
+// vectorises) with their squared rates |g|^2 [rad/s, rad^2/s^2], which every evaluation needs.
+struct SensorColumns {
+    std::vector<double> x, y, z, n;
+    explicit SensorColumns(std::span<const Vector3d> g) : x(g.size()), y(g.size()), z(g.size()), n(g.size()) {
+        for (std::size_t i = 0; i < g.size(); ++i) {
+            x[i] = g[i].x();
+            y[i] = g[i].y();
+            z[i] = g[i].z();
+            n[i] = g[i].squaredNorm();
+        }
     }
+    std::size_t size() const { return x.size(); }
 };
 
-// |g x j|^2 = |g|^2 - (g.j)^2 for a unit j, and its gradient ((g x j) x g) / |g x j| = (|g|^2 j -
-// (g.j) g) / |g x j| has the tangent-plane components -(g.j) B^T g / |g x j| (B^T j = 0).
-detail::NormalEquations<4> hinge_equations(const HingeSamples& d, const Axes& x) {
-    const Eigen::Matrix<double, 3, 2> B1 = householder_basis(x.j1), B2 = householder_basis(x.j2);
-    detail::NormalEquations<4> ne;
-    for (std::size_t i = 0; i < d.g1.size(); ++i) {
-        const double p1 = d.g1[i].dot(x.j1), p2 = d.g2[i].dot(x.j2);
-        const double l1 = std::sqrt(std::max(0.0, d.n1[i] - p1 * p1) + 1e-12);
-        const double l2 = std::sqrt(std::max(0.0, d.n2[i] - p2 * p2) + 1e-12);
-        const double r = l1 - l2;
-        Eigen::Matrix<double, 4, 1> row;
-        row << (-p1 / l1) * (B1.transpose() * d.g1[i]), (p2 / l2) * (B2.transpose() * d.g2[i]);
-        ne.cost += 0.5 * r * r;
-        ne.JtJ.noalias() += row * row.transpose();
-        ne.Jtr += r * row;
+struct HingeSamples {
+    SensorColumns g1, g2;
+    HingeSamples(std::span<const Vector3d> a, std::span<const Vector3d> b) : g1(a), g2(b) {}
+};
+
+// One sensor's part of each sample's residual and Jacobian row, kept between the two passes of
+// hinge_equations: |g x j| and the row's two tangent-plane components.
+struct SensorTerms {
+    std::vector<double> len, t0, t1, dot;  ///< dot: g.j, kept between the loops of sensor_terms
+    explicit SensorTerms(std::size_t n) : len(n), t0(n), t1(n), dot(n) {}
+};
+struct HingeTerms {
+    SensorTerms s1, s2;
+    explicit HingeTerms(std::size_t n) : s1(n), s2(n) {}
+};
+
+// The arithmetic of sensor_terms on plain arrays that do not overlap (__restrict: without it GCC
+// would need more run-time overlap checks than it makes, and vectorises neither loop). Two loops,
+// g.j and |g x j|^2 first: with the max and the sqrt in one loop GCC branches (it folds
+// sqrt(0 + 1e-12)) and does not vectorise it.
+void sensor_term_loops(std::size_t n, const double* __restrict x, const double* __restrict y,
+                       const double* __restrict z, const double* __restrict sq, const double (&j)[3],
+                       const double (&b)[6], double sign, double* __restrict dot, double* __restrict len,
+                       double* __restrict t0, double* __restrict t1) {
+    for (std::size_t i = 0; i < n; ++i) {
+        const double p = (x[i] * j[0] + y[i] * j[1]) + z[i] * j[2];
+        dot[i] = p;
+        len[i] = std::max(0.0, sq[i] - p * p);
     }
+    for (std::size_t i = 0; i < n; ++i) {
+        const double l = std::sqrt(len[i] + 1e-12), f = (sign * dot[i]) / l;
+        len[i] = l;
+        t0[i] = ((f * b[0]) * x[i] + (f * b[1]) * y[i]) + (f * b[2]) * z[i];
+        t1[i] = ((f * b[3]) * x[i] + (f * b[4]) * y[i]) + (f * b[5]) * z[i];
+    }
+}
+
+// |g x j|^2 = |g|^2 - (g.j)^2 for a unit j, and its gradient ((g x j) x g) / |g x j| = (|g|^2 j -
+// (g.j) g) / |g x j| has the tangent-plane components -(g.j) B^T g / |g x j| (B^T j = 0); `sign`
+// is the residual's sign of this sensor's term. Every sample on its own, vectorised; written out
+// as Eigen evaluated f * (B^T g) before, (f B^T) g summed left to right, so the bits are the same.
+void sensor_terms(const SensorColumns& g, const Vector3d& j, double sign, SensorTerms& out) {
+    const Eigen::Matrix<double, 3, 2> B = householder_basis(j);
+    const double jv[3] = {j.x(), j.y(), j.z()};
+    const double bv[6] = {B(0, 0), B(1, 0), B(2, 0), B(0, 1), B(1, 1), B(2, 1)};
+    sensor_term_loops(g.size(), g.x.data(), g.y.data(), g.z.data(), g.n.data(), jv, bv, sign, out.dot.data(),
+                      out.len.data(), out.t0.data(), out.t1.data());
+}
+
+// Gyroscope constraint, thesis Eq. 4.1: residual |g1 x j1| - |g2 x j2| per sample; cost 0.5 sum
+// r^2 and the normal equations of the Jacobian rows (d r / d tangent of j1, of j2), summed in the
+// order of the samples. JtJ is symmetric: its upper triangle is summed and mirrored.
+detail::NormalEquations<4> hinge_equations(const HingeSamples& d, const Axes& x, HingeTerms& t) {
+    sensor_terms(d.g1, x.j1, -1.0, t.s1);
+    sensor_terms(d.g2, x.j2, 1.0, t.s2);
+    const double *l1 = t.s1.len.data(), *l2 = t.s2.len.data();
+    const double *a0 = t.s1.t0.data(), *a1 = t.s1.t1.data(), *b0 = t.s2.t0.data(), *b1 = t.s2.t1.data();
+    double cost = 0, h00 = 0, h01 = 0, h02 = 0, h03 = 0, h11 = 0, h12 = 0, h13 = 0, h22 = 0, h23 = 0, h33 = 0;
+    double g0 = 0, g1 = 0, g2 = 0, g3 = 0;
+    for (std::size_t i = 0; i < d.g1.size(); ++i) {
+        const double r = l1[i] - l2[i], u0 = a0[i], u1 = a1[i], u2 = b0[i], u3 = b1[i];
+        cost += 0.5 * r * r;
+        h00 += u0 * u0;
+        h01 += u0 * u1;
+        h02 += u0 * u2;
+        h03 += u0 * u3;
+        h11 += u1 * u1;
+        h12 += u1 * u2;
+        h13 += u1 * u3;
+        h22 += u2 * u2;
+        h23 += u2 * u3;
+        h33 += u3 * u3;
+        g0 += r * u0;
+        g1 += r * u1;
+        g2 += r * u2;
+        g3 += r * u3;
+    }
+    detail::NormalEquations<4> ne;
+    ne.cost = cost;
+    ne.JtJ << h00, h01, h02, h03, h01, h11, h12, h13, h02, h12, h22, h23, h03, h13, h23, h33;
+    ne.Jtr << g0, g1, g2, g3;
     return ne;
 }
 
@@ -85,8 +152,8 @@ Axes hinge_step(const Axes& x, const Eigen::Matrix<double, 4, 1>& d) {
 }
 
 // The local minimum of the gyroscope cost nearest the start; returns its cost, x the minimiser.
-double refine_axes(const HingeSamples& d, Axes& x) {
-    return detail::levenberg_marquardt<4>(x, [&](const Axes& a) { return hinge_equations(d, a); }, hinge_step);
+double refine_axes(const HingeSamples& d, HingeTerms& t, Axes& x) {
+    return detail::levenberg_marquardt<4>(x, [&](const Axes& a) { return hinge_equations(d, a, t); }, hinge_step);
 }
 
 // Evenly spread unit vectors on the upper hemisphere (Fibonacci lattice); the lower half is
@@ -114,13 +181,14 @@ AxisFit fit_joint_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g
     // closed-form start (the squared constraint is linear in j j^T) searched from on a subsample
     // moved the axes in 13 of 266 cases of bench_calibration's grid (issue 16.3).
     const HingeSamples samples(g1, g2);
+    HingeTerms terms(g1.size());
     const auto dirs = hemisphere_directions(std::max(1, start_directions));
     double best_cost = std::numeric_limits<double>::infinity();
     Axes best{Vector3d::UnitZ(), Vector3d::UnitZ()};
     for (const auto& d1 : dirs) {
         for (const auto& d2 : dirs) {
             Axes x{d1, d2};
-            const double cost = refine_axes(samples, x);
+            const double cost = refine_axes(samples, terms, x);
             if (cost < best_cost) {
                 best_cost = cost;
                 best = x;
@@ -134,7 +202,7 @@ AxisFit fit_joint_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g
     // Uncertainty from the Jacobian in the tangent planes of both axes.
     const double sigma2 = 2.0 * best_cost / std::max(1, n - 4);
     const Eigen::MatrixXd cov =
-        detail::covariance_from_normal(hinge_equations(samples, best).JtJ, sigma2, Eigen::MatrixXd(4, 0));
+        detail::covariance_from_normal(hinge_equations(samples, best, terms).JtJ, sigma2, Eigen::MatrixXd(4, 0));
     fit.j1_sd_deg = detail::max_sd(cov.block(0, 0, 2, 2)) * kDegPerRad;
     fit.j2_sd_deg = detail::max_sd(cov.block(2, 2, 2, 2)) * kDegPerRad;
     return fit;
