@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <future>
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -159,7 +158,7 @@ double relative_motion_rms(std::span<const Vector3d> g1, std::span<const Vector3
     return std::sqrt(se / static_cast<double>(std::max<std::size_t>(1, g1.size())));
 }
 
-AxisFit fit_axes_with(AxisMethod used, const AlignedSegment& seg, const Motion& mo, const FitData& d,
+AxisFit fit_axes_with(AxisMethod used, const AlignedSegment& seg, const Motion& mo, const FitSpan& d,
                       std::size_t from, std::size_t to, const ZeroPose& zero, const CalibrationOptions& opt) {
     switch (used) {
         case AxisMethod::Level: return fit_level_axes(d.g1, d.g2, zero.up1, zero.up2);
@@ -229,11 +228,10 @@ std::pair<Vector3d, Vector3d> fit_joint_positions(const AlignedSegment& seg, con
 // right and the residuals independent).
 SplitFits split_half_fits(const AlignedSegment& seg, const Motion& mo, AxisMethod used, const ZeroPose& zero,
                           const CalibrationOptions& opt) {
-    const FitData& d = mo.fit;
+    const FitSpan d = mo.fit;
     const std::size_t half = d.size() / 2, cut = d.sample[half];
-    const FitData a = d.part(0, half), b = d.part(half, d.size());
+    const FitSpan a = d.part(0, half), b = d.part(half, d.size());
     SplitFits f;
-    f.used = used;
     f.axes_a = fit_axes_with(used, seg, mo, a, 0, cut, zero, opt);
     f.axes_b = fit_axes_with(used, seg, mo, b, cut, seg.size(), zero, opt);
     f.positions_a = fit_positions(a, opt.position_huber_m_s2);
@@ -298,15 +296,12 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt, 
     q.zero_end_s = seg.time_s(zero.z1 - 1);
     q.zero_still_fraction = zero.still_fraction;
 
-    // The split-half fits need nothing of the whole fit but its method (Auto: Hinge unless the
-    // hinge axes tilt): they run on a second thread meanwhile, and again if the guess was wrong.
-    const AxisMethod guess = opt.axis_method == AxisMethod::Auto ? AxisMethod::Hinge : opt.axis_method;
-    auto halves = std::async(std::launch::async, [&] { return split_half_fits(seg, mo, guess, zero, opt); });
     const AxisFit axes = estimate_axes(seg, mo, zero, opt, q);
     Vector3d j1 = axes.j1, j2 = axes.j2;
     const auto [o1, o2] = fit_joint_positions(seg, mo, j1, j2, opt, q);
-    SplitFits split = halves.get();
-    if (split.used != q.axis_method) split = split_half_fits(seg, mo, q.axis_method, zero, opt);
+    // On this thread: a second one cost more CPU time (its own malloc arena, all fresh pages) than
+    // the 1-2 ms of wall time it saved (farm-bench, issue 16.3).
+    const SplitFits split = split_half_fits(seg, mo, q.axis_method, zero, opt);
     split_half(split, j1, j2, q);
     // Standing: the joint centre lies below the thigh sensor and above the shank sensor.
     q.thigh_sensor_above_knee = offset_cosine(o1, zero.up1, j1, opt.min_geometry_offset_m);

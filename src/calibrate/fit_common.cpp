@@ -73,17 +73,10 @@ double axis_angle_deg(const Vector3d& a, const Vector3d& b) {
     return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * kDegPerRad;
 }
 
-FitData FitData::part(std::size_t from, std::size_t to) const {
-    FitData d;
-    auto cut = [&](const auto& v, auto& w) { w.assign(v.begin() + from, v.begin() + to); };
-    cut(g1, d.g1);
-    cut(g2, d.g2);
-    cut(a1, d.a1);
-    cut(a2, d.a2);
-    cut(G1, d.G1);
-    cut(G2, d.G2);
-    cut(sample, d.sample);
-    return d;
+FitSpan FitSpan::part(std::size_t from, std::size_t to) const {
+    const std::size_t n = to - from;
+    return {g1.subspan(from, n), g2.subspan(from, n), a1.subspan(from, n), a2.subspan(from, n),
+            G1.subspan(from, n), G2.subspan(from, n), sample.subspan(from, n)};
 }
 
 }  // namespace kneeimu::detail

@@ -106,19 +106,28 @@ Eigen::Vector3d perpendicular(const Eigen::Vector3d& v, const Eigen::Vector3d& j
 /// Angle between two lines (sign-free) [deg].
 double axis_angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
 
+/// A run of the fit samples, all of them or a half (split-half check), without copying them.
+struct FitSpan {
+    std::span<const Eigen::Vector3d> g1, g2, a1, a2;
+    std::span<const Eigen::Matrix3d> G1, G2;
+    std::span<const std::size_t> sample;  ///< index of each in the recording
+    std::size_t size() const { return g1.size(); }
+    FitSpan part(std::size_t from, std::size_t to) const;
+};
+
 /// The moving samples that enter the fits, with what each fit needs.
 struct FitData {
     std::vector<Eigen::Vector3d> g1, g2, a1, a2;
     std::vector<Eigen::Matrix3d> G1, G2;
     std::vector<std::size_t> sample;  ///< index of each in the recording
     std::size_t size() const { return g1.size(); }
-    FitData part(std::size_t from, std::size_t to) const;
+    operator FitSpan() const { return {g1, g2, a1, a2, G1, G2, sample}; }
 };
 
 /// The accelerometer constraint's normal equations at o = (o1, o2) [m], with a Huber loss of width
 /// huber_m_s2 on each residual (0: plain least squares; then cost = 0.5 sum of squares).
-NormalEquations<6> position_equations(const FitData& d, double huber_m_s2, const Eigen::Matrix<double, 6, 1>& o);
+NormalEquations<6> position_equations(const FitSpan& d, double huber_m_s2, const Eigen::Matrix<double, 6, 1>& o);
 /// Positions from the accelerometer constraint (thesis Eq. 4.4), independent of the axis signs.
-std::pair<Eigen::Vector3d, Eigen::Vector3d> fit_positions(const FitData& d, double huber_m_s2);
+std::pair<Eigen::Vector3d, Eigen::Vector3d> fit_positions(const FitSpan& d, double huber_m_s2);
 
 }  // namespace kneeimu::detail

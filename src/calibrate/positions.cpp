@@ -14,7 +14,7 @@ using Eigen::Vector3d;
 // of width h on each sample's residual (h = 0: plain least squares): impacts and skin motion give
 // a few large residuals that plain least squares follows. Cost 0.5 sum rho(e^2) as Ceres' loss
 // functions define it, normal equations weighted by rho'(e^2) (the minimiser is the same).
-detail::NormalEquations<6> position_equations(const FitData& d, double h, const Eigen::Matrix<double, 6, 1>& o) {
+detail::NormalEquations<6> position_equations(const FitSpan& d, double h, const Eigen::Matrix<double, 6, 1>& o) {
     const Vector3d o1 = o.head<3>(), o2 = o.tail<3>();
     detail::NormalEquations<6> ne;
     for (std::size_t i = 0; i < d.size(); ++i) {
@@ -33,7 +33,7 @@ detail::NormalEquations<6> position_equations(const FitData& d, double h, const 
     return ne;
 }
 
-std::pair<Vector3d, Vector3d> fit_positions(const FitData& d, double huber_m_s2) {
+std::pair<Vector3d, Vector3d> fit_positions(const FitSpan& d, double huber_m_s2) {
     const double h = std::max(0.0, huber_m_s2);
     Eigen::Matrix<double, 6, 1> o = Eigen::Matrix<double, 6, 1>::Zero();
     levenberg_marquardt<6>(

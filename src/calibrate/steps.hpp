@@ -41,7 +41,7 @@ double relative_motion_rms(std::span<const Eigen::Vector3d> g1, std::span<const 
 AxisFit estimate_axes(const AlignedSegment& seg, const Motion& mo, const ZeroPose& zero, const CalibrationOptions& opt,
                       CalibrationQuality& q);
 /// One method on the fit samples d, whose recording samples span [from, to) (split-half check).
-AxisFit fit_axes_with(AxisMethod used, const AlignedSegment& seg, const Motion& mo, const FitData& d,
+AxisFit fit_axes_with(AxisMethod used, const AlignedSegment& seg, const Motion& mo, const FitSpan& d,
                       std::size_t from, std::size_t to, const ZeroPose& zero, const CalibrationOptions& opt);
 
 /// Positions (accelerometer constraint); from them the relative axis sign (flips j2 where needed,
@@ -58,7 +58,6 @@ double decide_relative_sign(const AlignedSegment& seg, const Motion& mo, const E
 
 /// Split-half check: the same fits (method `used`) on each half of the motion alone...
 struct SplitFits {
-    AxisMethod used = AxisMethod::Hinge;
     AxisFit axes_a, axes_b;
     std::pair<Eigen::Vector3d, Eigen::Vector3d> positions_a, positions_b;
 };
