@@ -3,6 +3,10 @@
 #include <optional>
 #include <string>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 #include <fmt/format.h>
 
 #include "cli.hpp"
@@ -29,6 +33,17 @@ std::optional<std::pair<double, double>> parse_zero(const std::string& s) {
     }
 }
 
+// Freed memory kept for reuse, not returned to the system: glibc gives blocks over 128 KiB (the
+// reader's buffers, the recording's growing arrays) pages of their own and unmaps them when freed,
+// and every page touched anew is a page fault (~4 us here). A 60 s calibration peaks near 10 MB:
+// 1036 -> ~840 page faults, ~10 % of its CPU time (issue 16.3).
+void keep_freed_memory() {
+#ifdef __GLIBC__
+    mallopt(M_MMAP_THRESHOLD, 64 << 20);
+    mallopt(M_TRIM_THRESHOLD, 128 << 20);
+#endif
+}
+
 struct Options {
     CalibrateParams p;
     std::string zero, method = "auto", side;
@@ -52,6 +67,7 @@ void register_calibrate(CLI::App& app) {
     cmd->add_flag("--force", o->p.options.force, "Write a calibration that fails the quality checks, marked poor");
     cmd->add_option("-o,--output", o->p.calibration_path, "calibration.json to write")->required();
     cmd->callback([o] {
+        keep_freed_memory();
         o->p.options.zero_s = parse_zero(o->zero);
         o->p.options.axis_method = axis_method_of(o->method);
         o->p.side = knee_side_from_string(o->side);

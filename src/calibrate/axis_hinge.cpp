@@ -62,84 +62,112 @@ struct HingeSamples {
     HingeSamples(std::span<const Vector3d> a, std::span<const Vector3d> b) : g1(a), g2(b) {}
 };
 
-// One sensor's part of each sample's residual and Jacobian row, kept between the two passes of
-// hinge_equations: |g x j| and the row's two tangent-plane components.
+// One sensor's part of each sample's residual and Jacobian row, between the steps of an
+// evaluation: g.j, |g x j| and the row's two tangent-plane components.
 struct SensorTerms {
-    std::vector<double> len, t0, t1, dot;  ///< dot: g.j, kept between the loops of sensor_terms
-    explicit SensorTerms(std::size_t n) : len(n), t0(n), t1(n), dot(n) {}
-};
-struct HingeTerms {
-    SensorTerms s1, s2;
-    explicit HingeTerms(std::size_t n) : s1(n), s2(n) {}
+    std::vector<double> dot, len, t0, t1;
+    explicit SensorTerms(std::size_t n) : dot(n), len(n), t0(n), t1(n) {}
 };
 
-// The arithmetic of sensor_terms on plain arrays that do not overlap (__restrict: without it GCC
-// would need more run-time overlap checks than it makes, and vectorises neither loop). Two loops,
-// g.j and |g x j|^2 first: with the max and the sqrt in one loop GCC branches (it folds
-// sqrt(0 + 1e-12)) and does not vectorise it.
-void sensor_term_loops(std::size_t n, const double* __restrict x, const double* __restrict y,
-                       const double* __restrict z, const double* __restrict sq, const double (&j)[3],
-                       const double (&b)[6], double sign, double* __restrict dot, double* __restrict len,
-                       double* __restrict t0, double* __restrict t1) {
+// The loops below work on plain arrays that do not overlap (__restrict: without it GCC would need
+// more run-time overlap checks than it makes, and vectorises none of them). Every sample on its own.
+
+// |g x j| = sqrt(|g|^2 - (g.j)^2) for a unit j, kept from 0 for a sample along j. Two loops: with
+// the max and the sqrt in one, GCC branches (it folds sqrt(0 + 1e-12)) and does not vectorise it.
+void length_loops(std::size_t n, const double* __restrict x, const double* __restrict y, const double* __restrict z,
+                  const double* __restrict sq, const double (&j)[3], double* __restrict dot, double* __restrict len) {
     for (std::size_t i = 0; i < n; ++i) {
         const double p = (x[i] * j[0] + y[i] * j[1]) + z[i] * j[2];
         dot[i] = p;
         len[i] = std::max(0.0, sq[i] - p * p);
     }
+    for (std::size_t i = 0; i < n; ++i) len[i] = std::sqrt(len[i] + 1e-12);
+}
+
+// The gradient of |g x j|, ((g x j) x g) / |g x j| = (|g|^2 j - (g.j) g) / |g x j|, has the
+// tangent-plane components -(g.j) B^T g / |g x j| (B^T j = 0); `sign` is the sign of this sensor's
+// term in the residual. Written out as Eigen evaluated f * (B^T g) before, (f B^T) g summed left to
+// right, so the bits are the same.
+void row_loop(std::size_t n, const double* __restrict x, const double* __restrict y, const double* __restrict z,
+              const double* __restrict dot, const double* __restrict len, const double (&b)[6], double sign,
+              double* __restrict t0, double* __restrict t1) {
     for (std::size_t i = 0; i < n; ++i) {
-        const double l = std::sqrt(len[i] + 1e-12), f = (sign * dot[i]) / l;
-        len[i] = l;
+        const double f = (sign * dot[i]) / len[i];
         t0[i] = ((f * b[0]) * x[i] + (f * b[1]) * y[i]) + (f * b[2]) * z[i];
         t1[i] = ((f * b[3]) * x[i] + (f * b[4]) * y[i]) + (f * b[5]) * z[i];
     }
 }
 
-// |g x j|^2 = |g|^2 - (g.j)^2 for a unit j, and its gradient ((g x j) x g) / |g x j| = (|g|^2 j -
-// (g.j) g) / |g x j| has the tangent-plane components -(g.j) B^T g / |g x j| (B^T j = 0); `sign`
-// is the residual's sign of this sensor's term. Every sample on its own, vectorised; written out
-// as Eigen evaluated f * (B^T g) before, (f B^T) g summed left to right, so the bits are the same.
-void sensor_terms(const SensorColumns& g, const Vector3d& j, double sign, SensorTerms& out) {
-    const Eigen::Matrix<double, 3, 2> B = householder_basis(j);
+void sensor_lengths(const SensorColumns& g, const Vector3d& j, SensorTerms& out) {
     const double jv[3] = {j.x(), j.y(), j.z()};
-    const double bv[6] = {B(0, 0), B(1, 0), B(2, 0), B(0, 1), B(1, 1), B(2, 1)};
-    sensor_term_loops(g.size(), g.x.data(), g.y.data(), g.z.data(), g.n.data(), jv, bv, sign, out.dot.data(),
-                      out.len.data(), out.t0.data(), out.t1.data());
+    length_loops(g.size(), g.x.data(), g.y.data(), g.z.data(), g.n.data(), jv, out.dot.data(), out.len.data());
 }
 
-// Gyroscope constraint, thesis Eq. 4.1: residual |g1 x j1| - |g2 x j2| per sample; cost 0.5 sum
-// r^2 and the normal equations of the Jacobian rows (d r / d tangent of j1, of j2), summed in the
-// order of the samples. JtJ is symmetric: its upper triangle is summed and mirrored.
-detail::NormalEquations<4> hinge_equations(const HingeSamples& d, const Axes& x, HingeTerms& t) {
-    sensor_terms(d.g1, x.j1, -1.0, t.s1);
-    sensor_terms(d.g2, x.j2, 1.0, t.s2);
-    const double *l1 = t.s1.len.data(), *l2 = t.s2.len.data();
-    const double *a0 = t.s1.t0.data(), *a1 = t.s1.t1.data(), *b0 = t.s2.t0.data(), *b1 = t.s2.t1.data();
-    double cost = 0, h00 = 0, h01 = 0, h02 = 0, h03 = 0, h11 = 0, h12 = 0, h13 = 0, h22 = 0, h23 = 0, h33 = 0;
-    double g0 = 0, g1 = 0, g2 = 0, g3 = 0;
-    for (std::size_t i = 0; i < d.g1.size(); ++i) {
-        const double r = l1[i] - l2[i], u0 = a0[i], u1 = a1[i], u2 = b0[i], u3 = b1[i];
-        cost += 0.5 * r * r;
-        h00 += u0 * u0;
-        h01 += u0 * u1;
-        h02 += u0 * u2;
-        h03 += u0 * u3;
-        h11 += u1 * u1;
-        h12 += u1 * u2;
-        h13 += u1 * u3;
-        h22 += u2 * u2;
-        h23 += u2 * u3;
-        h33 += u3 * u3;
-        g0 += r * u0;
-        g1 += r * u1;
-        g2 += r * u2;
-        g3 += r * u3;
-    }
-    detail::NormalEquations<4> ne;
-    ne.cost = cost;
-    ne.JtJ << h00, h01, h02, h03, h01, h11, h12, h13, h02, h12, h22, h23, h03, h13, h23, h33;
-    ne.Jtr << g0, g1, g2, g3;
-    return ne;
+void sensor_rows(const SensorColumns& g, const Vector3d& j, double sign, SensorTerms& out) {
+    const Eigen::Matrix<double, 3, 2> B = householder_basis(j);
+    const double bv[6] = {B(0, 0), B(1, 0), B(2, 0), B(0, 1), B(1, 1), B(2, 1)};
+    row_loop(g.size(), g.x.data(), g.y.data(), g.z.data(), out.dot.data(), out.len.data(), bv, sign, out.t0.data(),
+             out.t1.data());
 }
+
+// Gyroscope constraint, thesis Eq. 4.1: residual r = |g1 x j1| - |g2 x j2| per sample, cost
+// 0.5 sum r^2, for levenberg_marquardt: cost() first, the normal equations of the Jacobian rows
+// (d r / d tangent of j1, of j2) only when asked, from the lengths cost() left.
+class HingeProblem {
+public:
+    explicit HingeProblem(const HingeSamples& d) : d_(d), s1_(d.g1.size()), s2_(d.g2.size()) {}
+
+    double cost(const Axes& x) {
+        at_ = x;
+        sensor_lengths(d_.g1, x.j1, s1_);
+        sensor_lengths(d_.g2, x.j2, s2_);
+        const double *l1 = s1_.len.data(), *l2 = s2_.len.data();
+        double c = 0;
+        for (std::size_t i = 0; i < d_.g1.size(); ++i) {
+            const double r = l1[i] - l2[i];
+            c += 0.5 * r * r;
+        }
+        return cost_ = c;
+    }
+
+    // Summed in the order of the samples; JtJ is symmetric: its upper triangle is summed and mirrored.
+    detail::NormalEquations<4> equations() {
+        sensor_rows(d_.g1, at_.j1, -1.0, s1_);
+        sensor_rows(d_.g2, at_.j2, 1.0, s2_);
+        const double *l1 = s1_.len.data(), *l2 = s2_.len.data();
+        const double *a0 = s1_.t0.data(), *a1 = s1_.t1.data(), *b0 = s2_.t0.data(), *b1 = s2_.t1.data();
+        double h00 = 0, h01 = 0, h02 = 0, h03 = 0, h11 = 0, h12 = 0, h13 = 0, h22 = 0, h23 = 0, h33 = 0;
+        double g0 = 0, g1 = 0, g2 = 0, g3 = 0;
+        for (std::size_t i = 0; i < d_.g1.size(); ++i) {
+            const double r = l1[i] - l2[i], u0 = a0[i], u1 = a1[i], u2 = b0[i], u3 = b1[i];
+            h00 += u0 * u0;
+            h01 += u0 * u1;
+            h02 += u0 * u2;
+            h03 += u0 * u3;
+            h11 += u1 * u1;
+            h12 += u1 * u2;
+            h13 += u1 * u3;
+            h22 += u2 * u2;
+            h23 += u2 * u3;
+            h33 += u3 * u3;
+            g0 += r * u0;
+            g1 += r * u1;
+            g2 += r * u2;
+            g3 += r * u3;
+        }
+        detail::NormalEquations<4> ne;
+        ne.cost = cost_;
+        ne.JtJ << h00, h01, h02, h03, h01, h11, h12, h13, h02, h12, h22, h23, h03, h13, h23, h33;
+        ne.Jtr << g0, g1, g2, g3;
+        return ne;
+    }
+
+private:
+    const HingeSamples& d_;
+    SensorTerms s1_, s2_;
+    Axes at_;
+    double cost_ = 0;
+};
 
 Vector3d sphere_step(const Vector3d& x, const Eigen::Vector2d& d) {
     const double t = d.norm();
@@ -152,8 +180,8 @@ Axes hinge_step(const Axes& x, const Eigen::Matrix<double, 4, 1>& d) {
 }
 
 // The local minimum of the gyroscope cost nearest the start; returns its cost, x the minimiser.
-double refine_axes(const HingeSamples& d, HingeTerms& t, Axes& x) {
-    return detail::levenberg_marquardt<4>(x, [&](const Axes& a) { return hinge_equations(d, a, t); }, hinge_step);
+double refine_axes(HingeProblem& problem, Axes& x) {
+    return detail::levenberg_marquardt<4>(x, problem, hinge_step);
 }
 
 // Evenly spread unit vectors on the upper hemisphere (Fibonacci lattice); the lower half is
@@ -181,14 +209,14 @@ AxisFit fit_joint_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g
     // closed-form start (the squared constraint is linear in j j^T) searched from on a subsample
     // moved the axes in 13 of 266 cases of bench_calibration's grid (issue 16.3).
     const HingeSamples samples(g1, g2);
-    HingeTerms terms(g1.size());
+    HingeProblem problem(samples);
     const auto dirs = hemisphere_directions(std::max(1, start_directions));
     double best_cost = std::numeric_limits<double>::infinity();
     Axes best{Vector3d::UnitZ(), Vector3d::UnitZ()};
     for (const auto& d1 : dirs) {
         for (const auto& d2 : dirs) {
             Axes x{d1, d2};
-            const double cost = refine_axes(samples, terms, x);
+            const double cost = refine_axes(problem, x);
             if (cost < best_cost) {
                 best_cost = cost;
                 best = x;
@@ -201,8 +229,8 @@ AxisFit fit_joint_axes(std::span<const Vector3d> g1, std::span<const Vector3d> g
     fit.rms_rad_s = std::sqrt(2.0 * best_cost / n);
     // Uncertainty from the Jacobian in the tangent planes of both axes.
     const double sigma2 = 2.0 * best_cost / std::max(1, n - 4);
-    const Eigen::MatrixXd cov =
-        detail::covariance_from_normal(hinge_equations(samples, best, terms).JtJ, sigma2, Eigen::MatrixXd(4, 0));
+    problem.cost(best);
+    const Eigen::MatrixXd cov = detail::covariance_from_normal(problem.equations().JtJ, sigma2, Eigen::MatrixXd(4, 0));
     fit.j1_sd_deg = detail::max_sd(cov.block(0, 0, 2, 2)) * kDegPerRad;
     fit.j2_sd_deg = detail::max_sd(cov.block(2, 2, 2, 2)) * kDegPerRad;
     return fit;

@@ -62,13 +62,16 @@ struct NormalEquations {
 /// automatic differentiation cost far more than these fits). It takes the steps Ceres' trust
 /// region minimiser takes with the options the fits used before (Jacobi scaling, LM diagonal,
 /// radius updates; tolerances 1e-12), so a multi-start search ends in the same local minima.
-/// `eval(x)` gives the normal equations at x, `step(x, delta)` x moved by delta (a retraction on
-/// a manifold). Returns the final cost; x is the minimiser.
-template <int N, typename X, typename Eval, typename Step>
-double levenberg_marquardt(X& x, const Eval& eval, const Step& step, int max_iterations = 100) {
+/// `problem.cost(x)` gives the cost at x, `problem.equations()` the normal equations at the x of
+/// the last cost() call: they are asked for only where a step is taken and the search goes on (a
+/// quarter of the hinge fit's trial steps are rejected). `step(x, delta)` is x moved by delta (a
+/// retraction on a manifold). Returns the final cost; x is the minimiser.
+template <int N, typename X, typename Problem, typename Step>
+double levenberg_marquardt(X& x, Problem& problem, const Step& step, int max_iterations = 100) {
     using Vec = Eigen::Matrix<double, N, 1>;
     constexpr double kTolerance = 1e-12;
-    NormalEquations<N> cur = eval(x);
+    problem.cost(x);
+    NormalEquations<N> cur = problem.equations();
     // Jacobi scaling from the first Jacobian's column norms (Ceres: jacobi_scaling).
     const Vec scale = (Vec::Ones() + cur.JtJ.diagonal().cwiseSqrt()).cwiseInverse();
     double radius = 1e4, decrease_factor = 2.0;
@@ -83,15 +86,15 @@ double levenberg_marquardt(X& x, const Eval& eval, const Step& step, int max_ite
         if (!delta.allFinite()) break;
         const double model_decrease = -(ds.dot(g) + 0.5 * ds.dot(H * ds));
         const X trial = step(x, delta);
-        const NormalEquations<N> next = eval(trial);
-        const double decrease = cur.cost - next.cost;
+        const double next_cost = problem.cost(trial);
+        const double decrease = cur.cost - next_cost;
         if (model_decrease > 0 && decrease / model_decrease > 1e-3) {
             const double rho = decrease / model_decrease;
             x = trial;
-            cur = next;
             radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)));
             decrease_factor = 2.0;
-            if (decrease <= kTolerance * (cur.cost + decrease) || delta.norm() <= kTolerance) break;
+            if (decrease <= kTolerance * (next_cost + decrease) || delta.norm() <= kTolerance) return next_cost;
+            cur = problem.equations();
         } else {
             radius /= decrease_factor;
             decrease_factor *= 2.0;
@@ -100,6 +103,18 @@ double levenberg_marquardt(X& x, const Eval& eval, const Step& step, int max_ite
     }
     return cur.cost;
 }
+
+/// A problem for levenberg_marquardt from a function giving the normal equations at x whole.
+template <int N, typename X, typename Eval>
+struct WholeEquations {
+    const Eval& eval;
+    NormalEquations<N> at;
+    double cost(const X& x) {
+        at = eval(x);
+        return at.cost;
+    }
+    const NormalEquations<N>& equations() const { return at; }
+};
 
 /// Part of v perpendicular to the unit axis j.
 Eigen::Vector3d perpendicular(const Eigen::Vector3d& v, const Eigen::Vector3d& j);

@@ -35,12 +35,11 @@ detail::NormalEquations<6> position_equations(const FitSpan& d, double h, const 
 
 std::pair<Vector3d, Vector3d> fit_positions(const FitSpan& d, double huber_m_s2) {
     const double h = std::max(0.0, huber_m_s2);
-    Eigen::Matrix<double, 6, 1> o = Eigen::Matrix<double, 6, 1>::Zero();
-    levenberg_marquardt<6>(
-        o, [&](const Eigen::Matrix<double, 6, 1>& x) { return position_equations(d, h, x); },
-        [](const Eigen::Matrix<double, 6, 1>& x, const Eigen::Matrix<double, 6, 1>& delta) {
-            return Eigen::Matrix<double, 6, 1>(x + delta);
-        });
+    using X = Eigen::Matrix<double, 6, 1>;
+    X o = X::Zero();
+    const auto eval = [&](const X& x) { return position_equations(d, h, x); };
+    WholeEquations<6, X, decltype(eval)> problem{eval, {}};
+    levenberg_marquardt<6>(o, problem, [](const X& x, const X& delta) { return X(x + delta); });
     return {o.head<3>(), o.tail<3>()};
 }
 
