@@ -334,6 +334,26 @@ void BM_Process(benchmark::State& state) {
 }
 BENCHMARK(BM_Process)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->Iterations(1);
 
+// `kneeimu calibrate` on a 60 s calibration recording at 100 Hz (issue 16.3: <= 25 ms whole
+// process) against the program's own start (`kneeimu --version`), both whole processes.
+void BM_CalibrateProcess(benchmark::State& state) {
+    const std::string cli = KNEEIMU_CLI, prefix = temp_dir() + "/cal60";
+    const SimResult r = sim(SimMotion::Calibration, 60.0);
+    write_xsens_text(prefix + "_thigh.txt", r.thigh);
+    write_xsens_text(prefix + "_shank.txt", r.shank);
+    const std::vector<std::string> cmd{cli, "calibrate", "--thigh", prefix + "_thigh.txt", "--shank",
+                                       prefix + "_shank.txt", "-o", prefix + ".json"};
+    double s = 0.0;
+    for (auto _ : state) s = process_s(cmd, 9);
+    const double start_s = process_s({cli, "--version"}, 9);
+    state.counters["ms"] = s * 1e3;
+    state.counters["start_ms"] = start_s * 1e3;
+    state.counters["x_start"] = s / start_s;
+    state.SetLabel("kneeimu calibrate, 60 s at 100 Hz (whole process, cpu s, median of 9; goal <= 25 ms); "
+                   "floor: kneeimu --version");
+}
+BENCHMARK(BM_CalibrateProcess)->Unit(benchmark::kMillisecond)->Iterations(1);
+
 }  // namespace
 
 int main(int argc, char** argv) {
