@@ -1,4 +1,4 @@
-// Shared pieces of the calibration fits: Jacobian covariance, tangent bases, solver settings.
+// Shared pieces of the calibration fits: Jacobian covariance, tangent bases, the fit samples.
 #include "calibrate/fit_common.hpp"
 
 #include <algorithm>
@@ -67,43 +67,16 @@ double max_sd(const Eigen::MatrixXd& cov_block) {
     return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
 }
 
-double solve_on_spheres(ceres::CostFunction* cost, Vector3d& j1, Vector3d& j2) {
-    ceres::Problem problem;
-    problem.AddResidualBlock(cost, nullptr, j1.data(), j2.data());
-    problem.SetManifold(j1.data(), new ceres::SphereManifold<3>());
-    problem.SetManifold(j2.data(), new ceres::SphereManifold<3>());
-    ceres::Solver::Options o;
-    o.linear_solver_type = ceres::DENSE_QR;
-    o.max_num_iterations = 100;
-    o.function_tolerance = 1e-12;
-    o.gradient_tolerance = 1e-12;
-    o.parameter_tolerance = 1e-12;
-    o.logging_type = ceres::SILENT;
-    o.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(o, &problem, &summary);
-    j1.normalize();
-    j2.normalize();
-    return summary.final_cost;
-}
-
 Vector3d perpendicular(const Vector3d& v, const Vector3d& j) { return v - v.dot(j) * j; }
 
 double axis_angle_deg(const Vector3d& a, const Vector3d& b) {
     return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * kDegPerRad;
 }
 
-FitData FitData::part(std::size_t from, std::size_t to) const {
-    FitData d;
-    auto cut = [&](const auto& v, auto& w) { w.assign(v.begin() + from, v.begin() + to); };
-    cut(g1, d.g1);
-    cut(g2, d.g2);
-    cut(a1, d.a1);
-    cut(a2, d.a2);
-    cut(G1, d.G1);
-    cut(G2, d.G2);
-    cut(sample, d.sample);
-    return d;
+FitSpan FitSpan::part(std::size_t from, std::size_t to) const {
+    const std::size_t n = to - from;
+    return {g1.subspan(from, n), g2.subspan(from, n), a1.subspan(from, n), a2.subspan(from, n),
+            G1.subspan(from, n), G2.subspan(from, n), sample.subspan(from, n)};
 }
 
 }  // namespace kneeimu::detail

@@ -10,7 +10,6 @@
 #include <cmath>
 #include <limits>
 
-#include <ceres/ceres.h>
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
@@ -18,12 +17,6 @@
 #include "kneeimu/units.hpp"
 
 namespace kneeimu::detail {
-
-// sqrt(x.x) that stays differentiable at 0: the gyroscope cost has zero-rate samples.
-template <typename T>
-T smooth_norm(const Eigen::Matrix<T, 3, 1>& v) {
-    return ceres::sqrt(v.squaredNorm() + T(1e-12));
-}
 
 /// Rotation-induced acceleration at a point o of a rigid body: g x (g x o) + dg x o (Eq. 4.4).
 Eigen::Matrix3d gamma_matrix(const Eigen::Vector3d& g, const Eigen::Vector3d& dg);
@@ -36,9 +29,6 @@ Eigen::MatrixXd covariance(const Eigen::MatrixXd& J, double sigma2, const Eigen:
 Eigen::MatrixXd covariance_from_normal(const Eigen::MatrixXd& JtJ, double sigma2, const Eigen::MatrixXd& null_space);
 /// Largest 1-sigma along any direction of a covariance block.
 double max_sd(const Eigen::MatrixXd& cov_block);
-/// Minimises `cost` (parameters j1, j2, 3 each) with both axes on the unit sphere, from j1, j2 as
-/// given (Ceres; the Olsson fit); returns the final cost, j1 and j2 normalised. Takes ownership of cost.
-double solve_on_spheres(ceres::CostFunction* cost, Eigen::Vector3d& j1, Eigen::Vector3d& j2);
 /// First principal direction of the rates g within the subspace spanned by the orthonormal columns
 /// of B (sensor frame), with its standard error from the eigenvalue gap (Anderson 1963):
 /// var = l1 l2 / (n (l1 - l2)^2) [deg].
@@ -72,13 +62,16 @@ struct NormalEquations {
 /// automatic differentiation cost far more than these fits). It takes the steps Ceres' trust
 /// region minimiser takes with the options the fits used before (Jacobi scaling, LM diagonal,
 /// radius updates; tolerances 1e-12), so a multi-start search ends in the same local minima.
-/// `eval(x)` gives the normal equations at x, `step(x, delta)` x moved by delta (a retraction on
-/// a manifold). Returns the final cost; x is the minimiser.
-template <int N, typename X, typename Eval, typename Step>
-double levenberg_marquardt(X& x, const Eval& eval, const Step& step, int max_iterations = 100) {
+/// `problem.cost(x)` gives the cost at x, `problem.equations()` the normal equations at the x of
+/// the last cost() call: they are asked for only where a step is taken and the search goes on (a
+/// quarter of the hinge fit's trial steps are rejected). `step(x, delta)` is x moved by delta (a
+/// retraction on a manifold). Returns the final cost; x is the minimiser.
+template <int N, typename X, typename Problem, typename Step>
+double levenberg_marquardt(X& x, Problem& problem, const Step& step, int max_iterations = 100) {
     using Vec = Eigen::Matrix<double, N, 1>;
     constexpr double kTolerance = 1e-12;
-    NormalEquations<N> cur = eval(x);
+    problem.cost(x);
+    NormalEquations<N> cur = problem.equations();
     // Jacobi scaling from the first Jacobian's column norms (Ceres: jacobi_scaling).
     const Vec scale = (Vec::Ones() + cur.JtJ.diagonal().cwiseSqrt()).cwiseInverse();
     double radius = 1e4, decrease_factor = 2.0;
@@ -93,15 +86,15 @@ double levenberg_marquardt(X& x, const Eval& eval, const Step& step, int max_ite
         if (!delta.allFinite()) break;
         const double model_decrease = -(ds.dot(g) + 0.5 * ds.dot(H * ds));
         const X trial = step(x, delta);
-        const NormalEquations<N> next = eval(trial);
-        const double decrease = cur.cost - next.cost;
+        const double next_cost = problem.cost(trial);
+        const double decrease = cur.cost - next_cost;
         if (model_decrease > 0 && decrease / model_decrease > 1e-3) {
             const double rho = decrease / model_decrease;
             x = trial;
-            cur = next;
             radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)));
             decrease_factor = 2.0;
-            if (decrease <= kTolerance * (cur.cost + decrease) || delta.norm() <= kTolerance) break;
+            if (decrease <= kTolerance * (next_cost + decrease) || delta.norm() <= kTolerance) return next_cost;
+            cur = problem.equations();
         } else {
             radius /= decrease_factor;
             decrease_factor *= 2.0;
@@ -111,10 +104,31 @@ double levenberg_marquardt(X& x, const Eval& eval, const Step& step, int max_ite
     return cur.cost;
 }
 
+/// A problem for levenberg_marquardt from a function giving the normal equations at x whole.
+template <int N, typename X, typename Eval>
+struct WholeEquations {
+    const Eval& eval;
+    NormalEquations<N> at;
+    double cost(const X& x) {
+        at = eval(x);
+        return at.cost;
+    }
+    const NormalEquations<N>& equations() const { return at; }
+};
+
 /// Part of v perpendicular to the unit axis j.
 Eigen::Vector3d perpendicular(const Eigen::Vector3d& v, const Eigen::Vector3d& j);
 /// Angle between two lines (sign-free) [deg].
 double axis_angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+
+/// A run of the fit samples, all of them or a half (split-half check), without copying them.
+struct FitSpan {
+    std::span<const Eigen::Vector3d> g1, g2, a1, a2;
+    std::span<const Eigen::Matrix3d> G1, G2;
+    std::span<const std::size_t> sample;  ///< index of each in the recording
+    std::size_t size() const { return g1.size(); }
+    FitSpan part(std::size_t from, std::size_t to) const;
+};
 
 /// The moving samples that enter the fits, with what each fit needs.
 struct FitData {
@@ -122,13 +136,13 @@ struct FitData {
     std::vector<Eigen::Matrix3d> G1, G2;
     std::vector<std::size_t> sample;  ///< index of each in the recording
     std::size_t size() const { return g1.size(); }
-    FitData part(std::size_t from, std::size_t to) const;
+    operator FitSpan() const { return {g1, g2, a1, a2, G1, G2, sample}; }
 };
 
 /// The accelerometer constraint's normal equations at o = (o1, o2) [m], with a Huber loss of width
 /// huber_m_s2 on each residual (0: plain least squares; then cost = 0.5 sum of squares).
-NormalEquations<6> position_equations(const FitData& d, double huber_m_s2, const Eigen::Matrix<double, 6, 1>& o);
+NormalEquations<6> position_equations(const FitSpan& d, double huber_m_s2, const Eigen::Matrix<double, 6, 1>& o);
 /// Positions from the accelerometer constraint (thesis Eq. 4.4), independent of the axis signs.
-std::pair<Eigen::Vector3d, Eigen::Vector3d> fit_positions(const FitData& d, double huber_m_s2);
+std::pair<Eigen::Vector3d, Eigen::Vector3d> fit_positions(const FitSpan& d, double huber_m_s2);
 
 }  // namespace kneeimu::detail
