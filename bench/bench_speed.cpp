@@ -377,8 +377,8 @@ void BM_CalibrateProcess(benchmark::State& state) {
     const std::vector<std::string> cmd{cli, "calibrate", "--thigh", prefix + "_thigh.txt", "--shank",
                                        prefix + "_shank.txt", "-o", prefix + ".json"};
     double s = 0.0;
-    for (auto _ : state) s = process_s(cmd, 9);
-    const double start_s = process_s({cli, "--version"}, 9);
+    for (auto _ : state) s = process_times(cmd, 9).cpu_s;
+    const double start_s = process_times({cli, "--version"}, 9).cpu_s;
     state.counters["ms"] = s * 1e3;
     state.counters["start_ms"] = start_s * 1e3;
     state.counters["x_start"] = s / start_s;
