@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "calibrate/steps.hpp"
+#include "kneeimu/calibration_limits.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/units.hpp"
 
@@ -42,55 +43,55 @@ std::string fmt_deg_or_unbounded(double x) {
     return std::isfinite(x) ? fmt::format("{:.1f} deg", x) : std::string("unbounded");
 }
 
-// Refusal reasons, in words a clinician can act on.
-// Refusal reasons, in words a clinician can act on.
+// Refusal reasons, in words a clinician can act on. The limits on a figure of the fit are
+// kneeimu/calibration_limits.hpp's (the report shows the same); the order here is the messages'.
 std::vector<std::string> problems_of(const CalibrationQuality& q, double motion_s, const CalibrationOptions& opt) {
+    namespace L = calibration_limits;
     std::vector<std::string> p;
     if (motion_s < opt.min_motion_s) {
         p.push_back(fmt::format("only {:.1f} s of leg motion (at least {:.1f} s needed): repeat the calibration, "
                                 "moving the whole leg for longer",
                                 motion_s, opt.min_motion_s));
     }
-    if (q.thigh_motion_rms_rad_s < opt.min_segment_motion_rad_s) {
+    if (!L::thigh_motion.kept(q, opt)) {
         p.push_back("the thigh barely moved: repeat the calibration moving the whole leg, not only the lower leg");
     }
-    if (q.shank_motion_rms_rad_s < opt.min_segment_motion_rad_s) {
+    if (!L::shank_motion.kept(q, opt)) {
         p.push_back("the shank barely moved: repeat the calibration moving the lower leg too");
     }
-    if (q.relative_motion_rms_rad_s < opt.min_relative_motion_rad_s) {
+    if (!L::relative_motion.kept(q, opt)) {
         p.push_back("the knee hardly bent (the leg moved as one piece): repeat the calibration, bending and "
                     "straightening the knee while moving the leg");
     }
-    const double axis_sd = std::max(q.j_thigh_sd_deg, q.j_shank_sd_deg);
-    if (!(axis_sd <= opt.max_axis_sd_deg)) {
+    if (!L::axis_sd.kept(q, opt)) {
         p.push_back(fmt::format("the knee axis is poorly determined (uncertainty {}): repeat the calibration with "
                                 "more varied leg motion",
-                                fmt_deg_or_unbounded(axis_sd)));
+                                fmt_deg_or_unbounded(L::axis_sd.value(q))));
     }
-    const double pos_sd = std::max(q.o_thigh_sd_m, q.o_shank_sd_m);
-    if (!(pos_sd <= opt.max_position_sd_m)) {
+    if (!L::position_sd.kept(q, opt)) {
+        const double pos_sd = L::position_sd.value(q);
         p.push_back(fmt::format("the joint centre is poorly determined (uncertainty {}): repeat the calibration "
                                 "with faster, more varied leg motion",
                                 std::isfinite(pos_sd) ? fmt::format("{:.1f} cm", kCmPerM * pos_sd)
                                                       : std::string("unbounded")));
     }
-    if (!(q.residual_ratio <= opt.max_residual_ratio)) {
+    if (!L::residual_ratio.kept(q, opt)) {
         p.push_back(fmt::format("the knee hinge model does not fit this motion (gyroscope residual {:.2f} rad/s of "
                                 "{:.2f} rad/s motion, {:.0f} % > {:.0f} %): the sensors may have slipped, the motion "
                                 "may be too fast for the sensors, or they are not on one leg's thigh and shank",
-                                q.axis_rms_rad_s, q.motion_rms_rad_s, kPercent * q.residual_ratio,
-                                kPercent * opt.max_residual_ratio));
+                                q.axis_rms_rad_s, q.motion_rms_rad_s, kPercent * L::residual_ratio.value(q),
+                                kPercent * L::residual_ratio.limit(opt)));
     }
-    if (!(q.split_axis_deg <= opt.max_split_axis_deg)) {
+    if (!L::split_axis.kept(q, opt)) {
         p.push_back(fmt::format("the knee axis differs by {} between the two halves of the motion (at most {:.0f} "
                                 "deg): the motion did not determine it; repeat the calibration with more varied leg "
                                 "motion",
-                                fmt_deg_or_unbounded(q.split_axis_deg), opt.max_split_axis_deg));
+                                fmt_deg_or_unbounded(L::split_axis.value(q)), L::split_axis.limit(opt)));
     }
-    if (!(q.split_position_m <= opt.max_split_position_m)) {
+    if (!L::split_position.kept(q, opt)) {
         p.push_back(fmt::format("the joint centre differs by {:.1f} cm between the two halves of the motion (at most "
                                 "{:.0f} cm): repeat the calibration with faster, more varied leg motion",
-                                kCmPerM * q.split_position_m, kCmPerM * opt.max_split_position_m));
+                                kCmPerM * L::split_position.value(q), kCmPerM * L::split_position.limit(opt)));
     }
     if (!(q.zero_still_fraction >= opt.min_zero_still_fraction)) {
         p.push_back(fmt::format("the zero period {:.2f}-{:.2f} s is not still ({:.0f} % of it still): name a period "
@@ -138,7 +139,6 @@ std::vector<std::string> problems_of(const CalibrationQuality& q, double motion_
     }
     return p;
 }
-
 
 }  // namespace
 

@@ -10,6 +10,7 @@
 
 #include "html_model.hpp"
 #include "kneeimu/calibration.hpp"
+#include "kneeimu/calibration_limits.hpp"
 #include "kneeimu/units.hpp"
 
 namespace kneeimu::detail {
@@ -25,17 +26,13 @@ std::string sources_text(const std::vector<std::string>& sources) {
 
 std::vector<CalibrationMargin> calibration_margins(const CalibrationQuality& q) {
     // The limits calibrate refuses beyond (its defaults: calibration.json does not record options).
-    const CalibrationOptions lim;
-    std::vector<CalibrationMargin> m{
-        {"gyroscope residual / motion (hinge fit)", q.residual_ratio, lim.max_residual_ratio, true, "{:.2f}"},
-        {"knee axis uncertainty (1 SD) [deg]", std::max(q.j_thigh_sd_deg, q.j_shank_sd_deg), lim.max_axis_sd_deg, true, "{:.2f}"},
-        {"joint position uncertainty (1 SD) [m]", std::max(q.o_thigh_sd_m, q.o_shank_sd_m), lim.max_position_sd_m, true, "{:.3f}"},
-        {"axis difference between the halves of the motion [deg]", q.split_axis_deg, lim.max_split_axis_deg, true, "{:.1f}"},
-        {"position difference between the halves [m]", q.split_position_m, lim.max_split_position_m, true, "{:.3f}"},
-        {"thigh motion (RMS) [rad/s]", q.thigh_motion_rms_rad_s, lim.min_segment_motion_rad_s, false, "{:.2f}"},
-        {"shank motion (RMS) [rad/s]", q.shank_motion_rms_rad_s, lim.min_segment_motion_rad_s, false, "{:.2f}"},
-        {"knee's own rotation (RMS) [rad/s]", q.relative_motion_rms_rad_s, lim.min_relative_motion_rad_s, false, "{:.2f}"},
-    };
+    const CalibrationOptions defaults;
+    std::vector<CalibrationMargin> m;
+    for (const CalibrationLimit* l : calibration_limits::all) {
+        std::string name(l->name);
+        if (!l->unit.empty()) name += fmt::format(" [{}]", l->unit);
+        m.push_back({std::move(name), l->value(q), l->limit(defaults), l->upper, l->decimals});
+    }
     for (auto& x : m) {
         // Share of the allowance used: value/limit for an upper limit, limit/value for a lower one.
         x.used = x.upper ? x.value / x.limit : x.limit / x.value;
@@ -87,8 +84,8 @@ void calibration_section(std::string& o, const Calibration& c, const std::string
     for (const auto& m : margins)
         html_to(o, "<tr class=\"{}\"><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{} {}</td><td class=\"num\">{} %</td><td>{}</td></tr>\n",
                 m.state == MarginState::Clear ? "clear" : m.state == MarginState::Near ? "near" : "beyond", m.name,
-                std::isfinite(m.value) ? fmt::format(fmt::runtime(m.format), m.value) : std::string("\xE2\x80\x93"),
-                m.upper ? "at most" : "at least", fmt::format(fmt::runtime(m.format), m.limit), fixed_or_dash(kPercent * m.used, 0),
+                fixed_or_dash(m.value, m.decimals), m.upper ? "at most" : "at least", fixed_or_dash(m.limit, m.decimals),
+                fixed_or_dash(kPercent * m.used, 0),
                 m.state == MarginState::Clear ? "" : m.state == MarginState::Near ? "near the limit" : "beyond the limit");
     html_to(o, "</table>\n");
     html_to(o, R"HTML(<h3>Axes and positions (sensor frames)</h3>
@@ -114,7 +111,7 @@ void calibration_section(std::string& o, const Calibration& c, const std::string
 )HTML",
             vec(c.j_thigh, 3), fixed_or_dash(q.j_thigh_sd_deg, 2), vec(c.j_shank, 3), fixed_or_dash(q.j_shank_sd_deg, 2), vec(c.o_thigh_m, 3),
             fixed_or_dash(q.o_thigh_sd_m, 3), vec(c.o_shank_m, 3), fixed_or_dash(q.o_shank_sd_m, 3), to_string(q.axis_method), fixed_or_dash(q.axis_rms_rad_s, 3),
-            fixed_or_dash(q.motion_rms_rad_s, 2), fixed_or_dash(kPercent * q.residual_ratio, 0), fixed_or_dash(kPercent * CalibrationOptions{}.max_residual_ratio, 0),
+            fixed_or_dash(q.motion_rms_rad_s, 2), fixed_or_dash(kPercent * q.residual_ratio, 0), fixed_or_dash(kPercent * calibration_limits::residual_ratio.limit({}), 0),
             fixed_or_dash(q.position_rms_m_s2, 3), fixed_or_dash(q.thigh_motion_rms_rad_s, 2),
             fixed_or_dash(q.shank_motion_rms_rad_s, 2), fixed_or_dash(q.relative_motion_rms_rad_s, 2), fixed_or_dash(q.sign_agreement, 2),
             fixed_or_dash(q.hinge_tilt_deg, 1), fixed_or_dash(q.zero_start_s, 2), fixed_or_dash(q.zero_end_s, 2), fixed_or_dash(c.zero_offset_rad * kDegPerRad, 2),

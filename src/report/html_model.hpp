@@ -139,14 +139,14 @@ enum class MarginState { Clear, Near, Beyond };
 /// limit/value for a lower one). The real walk in ../shared uses 77 % of the residual's [-].
 inline constexpr double kNearLimitShare = 2.0 / 3.0;
 struct CalibrationMargin {
-    const char* name;
+    std::string name;    ///< the limit's name, with its unit: "knee axis uncertainty (1 SD) [deg]"
     double value, limit;
     bool upper;          ///< true: at most `limit`; false: at least
-    const char* format;  ///< of value and limit
+    int decimals;        ///< of value and limit
     double used = 0.0;   ///< share of the allowance [-]
     MarginState state = MarginState::Clear;
 };
-/// The figures of `q` against calibrate's default limits (CalibrationOptions{}).
+/// The figures of `q` against calibrate's default limits (calibration_limits::all at CalibrationOptions{}).
 std::vector<CalibrationMargin> calibration_margins(const CalibrationQuality& q);
 void calibration_section(std::string& o, const Calibration& c, const std::string& path);
 
