@@ -452,4 +452,40 @@ TEST_F(Batch, ReportPerTrial) {
     EXPECT_NE(again.out.find("(kept from the earlier run: --resume)"), std::string::npos) << again.out;
 }
 
+// A trial folder holds one run's result: batch without --report removes the report an earlier
+// --report run wrote there (it showed the earlier outputs), as a failed trial does; a file of that
+// name kneeimu did not write stays, in either case.
+TEST_F(Batch, ReportOfAnEarlierRunGoesWithItsOutputs) {
+    ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting random --mounting-seed 24 --noise-seed 5 -o " + p("data/w"))
+                  .status,
+              0);
+    std::ofstream(p("study.csv")) << "patient,visit,thigh,shank\nP1,V1,data/w_thigh.txt,data/w_shank.txt\n"
+                                     "P1,V2,data/w_thigh.txt,data/w_shank.txt\n";
+    const auto first = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1 --report");
+    ASSERT_EQ(first.status, 0) << first.out;
+    const char* report_files[] = {"report.html", "report_angle.svg", "report_cycle.svg"};
+    const fs::path v1 = dir / "out" / "P1_V1", v2 = dir / "out" / "P1_V2";
+    for (const char* f : report_files) ASSERT_TRUE(fs::exists(v1 / f)) << f;
+    // P1_V2's report files are now the user's own (same names, not kneeimu's content).
+    std::ofstream(v2 / "report.html") << "<html><body>my own notes</body></html>\n";
+    std::ofstream(v2 / "report_angle.svg") << "<svg xmlns=\"http://www.w3.org/2000/svg\"/>\n";
+    fs::remove(v2 / "report_cycle.svg");
+    const auto plain = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1");
+    ASSERT_EQ(plain.status, 0) << plain.out;
+    for (const char* f : report_files) EXPECT_FALSE(fs::exists(v1 / f)) << "stale: " << f;
+    EXPECT_TRUE(fs::exists(v1 / "angles.csv"));
+    EXPECT_EQ(slurp(v2 / "report.html"), "<html><body>my own notes</body></html>\n");
+    EXPECT_EQ(slurp(v2 / "report_angle.svg"), "<svg xmlns=\"http://www.w3.org/2000/svg\"/>\n");
+    // A failing trial: kneeimu's report goes with its other outputs, the user's file stays.
+    ASSERT_EQ(run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1 --report --only-row 1").status, 0);
+    ASSERT_TRUE(fs::exists(v1 / "report.html"));
+    fs::remove(p("data/w_thigh.txt"));
+    const auto failed = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1");
+    EXPECT_EQ(failed.status, 1) << failed.out;
+    for (const char* f : report_files) EXPECT_FALSE(fs::exists(v1 / f)) << "left: " << f;
+    EXPECT_FALSE(fs::exists(v1 / "angles.csv"));
+    EXPECT_EQ(slurp(v2 / "report.html"), "<html><body>my own notes</body></html>\n");
+    EXPECT_EQ(slurp(v2 / "report_angle.svg"), "<svg xmlns=\"http://www.w3.org/2000/svg\"/>\n");
+}
+
 }  // namespace

@@ -49,6 +49,11 @@ struct ReportFiles {
 /// `report.html` -> `report_angle.svg` / `report_cycle.svg` beside it.
 std::string report_figure_path(const std::string& html_path, const std::string& suffix);
 
+/// Whether `path` is a regular file (not a link) that write_report wrote: a page with kneeimu's
+/// generator line, or a figure that opens as kneeimu's do. For a writer that removes its own
+/// earlier report (batch) and must leave a user's file of the same name alone.
+bool is_kneeimu_report_file(const std::string& path);
+
 /// The checks write_report makes of its outputs before reading anything: each path's folder
 /// exists, no directory or other non-file is there, none is one of `inputs`. For a command that
 /// writes its own outputs first (angle --report, gait --report): a report that could not be

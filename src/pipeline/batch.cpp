@@ -43,6 +43,21 @@ const std::vector<std::string>& trial_outputs() {
 /// batch --report's files (with trial_outputs: replaced, and removed when the trial fails).
 bool is_report_output(const std::string& name) { return name.rfind("report", 0) == 0; }
 
+/// Removes an earlier run's outputs from a trial's folder (all of them but trial_summary.csv, or
+/// only the report's): regular files only, and a report file only where kneeimu wrote it, since
+/// "report.html" is a name a user may have chosen too.
+void remove_earlier_outputs(const fs::path& dir, bool report_only) {
+    for (const auto& n : trial_outputs()) {
+        if (n == kTrialSummary || (report_only && !is_report_output(n))) continue;
+        const std::string f = (dir / n).string();
+        struct stat st {};
+        const bool ours = is_report_output(n) ? is_kneeimu_report_file(f)
+                                              : ::lstat(f.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+        std::error_code ec;
+        if (ours) fs::remove(f, ec);
+    }
+}
+
 /// A calibration recording shared by several trials is calibrated once (per run_batch).
 class CalibrationCache {
 public:
@@ -314,6 +329,9 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         const std::string summary = detail::trial_summary_text(row, fingerprint(t, s));
         staged.stage(out(kTrialSummary), [&](std::ostream& o) { o << summary; });
         ctx.stop_point();
+        // No report asked for: an earlier run's would show other outputs than these (before the
+        // commit, so that the folder never holds the new outputs beside the old report).
+        if (!s.report) remove_earlier_outputs(final_dir, true);
         staged.commit();
         res.ok = true;
         res.finished = true;
@@ -340,10 +358,7 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         if (ec) throw Error(final_dir.string(), "cannot create the trial's folder: " + ec.message());
         const std::string text = detail::trial_summary_text(row, "");
         detail::write_atomically((final_dir / kTrialSummary).string(), [&](std::ostream& o) { o << text; });
-        for (const auto& n : trial_outputs()) {
-            const fs::path f = final_dir / n;
-            if (n != kTrialSummary && ::lstat(f.c_str(), &st) == 0 && S_ISREG(st.st_mode)) fs::remove(f, ec);
-        }
+        remove_earlier_outputs(final_dir, false);
     } catch (const std::exception& e) {
         res.message += fmt::format(" (and its trial_summary.csv could not be written: {})", detail::one_line(e.what()));
     }

@@ -1,7 +1,10 @@
 // Report stage: the HTML page of one trial and the figures beside it (include/kneeimu/html_report.hpp).
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iterator>
 #include <memory>
 #include <optional>
@@ -185,6 +188,22 @@ void check_output_path(const std::string& path) {
 std::string report_figure_path(const std::string& html_path, const std::string& suffix) {
     const fs::path p(html_path);
     return (p.parent_path() / (p.stem().string() + "_" + suffix + ".svg")).string();
+}
+
+bool is_kneeimu_report_file(const std::string& path) {
+    // The page's generator line comes before its 8th line; a figure's font follows its size.
+    constexpr std::string_view kPage = R"(<meta name="generator" content="kneeimu )";
+    constexpr std::string_view kFigure = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"";
+    constexpr std::string_view kFigureFont = R"( font-family="Helvetica, Arial, sans-serif">)";
+    struct stat st {};
+    if (::lstat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+    std::ifstream f(path, std::ios::binary);
+    std::string head(4096, '\0');
+    f.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(f.gcount()));
+    if (head.find(kPage) != std::string::npos) return true;
+    const std::string_view first = std::string_view(head).substr(0, head.find('\n', kFigure.size()));
+    return first.starts_with(kFigure) && first.ends_with(kFigureFont);
 }
 
 std::string default_report_title(const std::string& angles_csv) {
