@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "support/command.hpp"
@@ -118,6 +119,16 @@ protected:
         TempDirTest::SetUp();
         fs::create_directories(dir / "data");
         fs::create_directories(dir / "cal");
+    }
+    // data/w_{thigh,shank}.txt, a simulated 12 s walk, and study.csv: visits V1 and V2 of P1, both that walk.
+    void two_visits_of_one_walk(int mounting_seed) {
+        ASSERT_EQ(run(fmt::format("simulate --motion walking --duration 12 --mounting random --mounting-seed {} "
+                                  "--noise-seed {} -o {}",
+                                  mounting_seed, mounting_seed - 19, p("data/w")))
+                      .status,
+                  0);
+        std::ofstream(p("study.csv")) << "patient,visit,thigh,shank\nP1,V1,data/w_thigh.txt,data/w_shank.txt\n"
+                                         "P1,V2,data/w_thigh.txt,data/w_shank.txt\n";
     }
 };
 
@@ -424,11 +435,7 @@ TEST_F(Batch, SigtermThenResume) { interrupt_and_resume(dir, SIGTERM); }
 // Issue 15.6: --report writes each trial's report beside its outputs, titled from the manifest,
 // naming the trial's own files (not batch's temporaries); --resume wants it when asked for.
 TEST_F(Batch, ReportPerTrial) {
-    ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting random --mounting-seed 23 --noise-seed 4 -o " + p("data/w"))
-                  .status,
-              0);
-    std::ofstream(p("study.csv")) << "patient,visit,thigh,shank\nP1,V1,data/w_thigh.txt,data/w_shank.txt\n"
-                                     "P1,V2,data/w_thigh.txt,data/w_shank.txt\n";
+    ASSERT_NO_FATAL_FAILURE(two_visits_of_one_walk(23));
     const auto plain = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1");
     ASSERT_EQ(plain.status, 0) << plain.out;
     EXPECT_FALSE(fs::exists(dir / "out" / "P1_V1" / "report.html"));
@@ -456,11 +463,7 @@ TEST_F(Batch, ReportPerTrial) {
 // --report run wrote there (it showed the earlier outputs), as a failed trial does; a file of that
 // name kneeimu did not write stays, in either case.
 TEST_F(Batch, ReportOfAnEarlierRunGoesWithItsOutputs) {
-    ASSERT_EQ(run("simulate --motion walking --duration 12 --mounting random --mounting-seed 24 --noise-seed 5 -o " + p("data/w"))
-                  .status,
-              0);
-    std::ofstream(p("study.csv")) << "patient,visit,thigh,shank\nP1,V1,data/w_thigh.txt,data/w_shank.txt\n"
-                                     "P1,V2,data/w_thigh.txt,data/w_shank.txt\n";
+    ASSERT_NO_FATAL_FAILURE(two_visits_of_one_walk(24));
     const auto first = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1 --report");
     ASSERT_EQ(first.status, 0) << first.out;
     const char* report_files[] = {"report.html", "report_angle.svg", "report_cycle.svg"};
