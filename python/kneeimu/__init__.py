@@ -8,6 +8,7 @@ Reference: docs/python.md.
 
 import json as _json
 import os as _os
+import warnings as _warnings
 
 import numpy as _np
 
@@ -118,16 +119,19 @@ def _segments(thigh, shank, max_gap_s, split, rate_hz):
 
 # ---- calibrate -----------------------------------------------------------------------------
 
-def calibrate(thigh, shank=None, *, zero_s=None, method="auto", force=False, max_gap_s=0.25, split=False,
+def calibrate(thigh, shank=None, *, zero_s=None, method="auto", force=False, side=None, max_gap_s=0.25, split=False,
               rate_hz=0.0, sources=None, **options):
     """Hinge axes, joint centre, signs, zero and quality, as `kneeimu calibrate`.
 
     thigh, shank: Recording or path each, or one Segment (thigh alone). Recordings are aligned
     (max_gap_s, split) and the longest segment is used, as by the command line. zero_s: (start,
     end) of a still straight-leg period [s]; method: "auto" | "hinge" | "level"; force: keep a
-    calibration that fails a check, marked "poor", instead of raising kneeimu.Error. Every other
-    CalibrationOptions field is a keyword (e.g. max_axis_sd_deg=3.0).
+    calibration that fails a check, marked "poor", instead of raising kneeimu.Error; side: the leg,
+    "left" | "right" | None (unknown), recorded in the Calibration (calibration.json) for angles()
+    and gait(), as `kneeimu calibrate --side`. Every other CalibrationOptions field is a keyword
+    (e.g. max_axis_sd_deg=3.0).
     """
+    side = _k._knee_side(side)  # checked before the fit
     segs, names = _segments(thigh, shank, max_gap_s, split, rate_hz)
     seg = segs[0]
     for s in segs:  # the first longest, as the command line picks it
@@ -139,7 +143,9 @@ def calibrate(thigh, shank=None, *, zero_s=None, method="auto", force=False, max
     opts.force = bool(force)
     if sources is None:
         sources = names if names is not None else [seg.thigh_sensor.file, seg.shank_sensor.file]
-    return _k._calibrate(seg, opts, [_path(s) for s in sources])
+    cal = _k._calibrate(seg, opts, [_path(s) for s in sources])
+    cal.side = side
+    return cal
 
 
 # ---- angle ---------------------------------------------------------------------------------
@@ -180,22 +186,30 @@ class KneeAngleEstimator(_k._KneeAngleEstimator):
                                      flags, float(t0_s))
 
 
-def angles(calibration, thigh, shank=None, *, force=False, max_gap_s=0.25, split=False, rate_hz=0.0, params=None,
-           **kwargs):
+def angles(calibration, thigh, shank=None, *, force=False, side=None, max_gap_s=0.25, split=False, rate_hz=0.0,
+           params=None, **kwargs):
     """The knee angle of a trial, as `kneeimu angle` writes angles.csv: Angles.
 
     calibration: Calibration or calibration.json path; thigh, shank: Recording or path each, or a
     Segment or list of Segments (thigh alone). Each segment starts afresh. A calibration made
-    with other sensors (device ids) raises kneeimu.Error unless force=True. KneeAngleParams fields
-    are keywords (fusion_time_constant_s=0.5, ...).
+    with other sensors (device ids) raises kneeimu.Error unless force=True. side: the leg, "left" |
+    "right", overriding the calibration's (a warning when they differ), as `kneeimu angle --side`;
+    the result's side is it, else the calibration's, and gait() of the result records it.
+    KneeAngleParams fields are keywords (fusion_time_constant_s=0.5, ...).
     """
+    side = _k._knee_side(side)
     where = "calibration"
     if not isinstance(calibration, Calibration):
         where = _path(calibration)
         calibration = Calibration.load(where)
+    if side is not None and calibration.side is not None and side != calibration.side:
+        _warnings.warn(f"side {side} overrides the side of {where} ({calibration.side}): is it the other leg's "
+                       "calibration?", stacklevel=2)
     segs, _ = _segments(thigh, shank, max_gap_s, split, rate_hz)
     _k._check_calibration_matches(calibration, segs[0], where, bool(force))
-    return _k._angles(segs, calibration, _params(params, kwargs, "angles"))
+    a = _k._angles(segs, calibration, _params(params, kwargs, "angles"))
+    a.side = side if side is not None else calibration.side
+    return a
 
 
 # ---- gait ----------------------------------------------------------------------------------
@@ -241,19 +255,24 @@ def _gait_columns(x, flags):
     return (*x, flags)
 
 
-def gait(time_s, knee_flexion_deg=None, shank_rate_deg_s=None, flags=None, *, source="", right=None, right_source="",
-         **params):
+def gait(time_s, knee_flexion_deg=None, shank_rate_deg_s=None, flags=None, *, source="", side=None, right=None,
+         right_source="", **params):
     """Gait events, strides, clinical tests: gait.json's content as a GaitResult (a dict).
 
     time_s [s], knee_flexion_deg [deg], shank_rate_deg_s [deg/s]: angles.csv's columns (arrays of
     one leg), or an Angles as the only argument. Tracks are split where time jumps by more than 1.5
     sample periods, as angles.csv is read. right: the other leg (Angles or a tuple of the three
-    arrays): both sides and symmetry. GaitParams and SitToStandParams fields are keywords
-    (min_swing_peak_deg_s=40.0, polarity="auto", heel_strike_rule="zero_crossing", ...).
+    arrays): both sides and symmetry. side: the leg of a one-leg analysis, "left" | "right"
+    (gait.json's "side", the strides' side column; as `kneeimu gait --side`); default: an Angles'
+    side, else unknown; not with right (the legs are then left and right). GaitParams and
+    SitToStandParams fields are keywords (min_swing_peak_deg_s=40.0, polarity="auto",
+    heel_strike_rule="zero_crossing", ...).
     Equal to `kneeimu gait` on the same numbers (its input is angles.csv, rounded to 4 decimals).
     """
     if isinstance(time_s, Angles):
         cols = _gait_columns(time_s, None)
+        if side is None and right is None:
+            side = time_s.side
     else:
         if knee_flexion_deg is None or shank_rate_deg_s is None:
             raise TypeError("gait() needs time_s, knee_flexion_deg and shank_rate_deg_s, or an Angles")
@@ -264,7 +283,7 @@ def gait(time_s, knee_flexion_deg=None, shank_rate_deg_s=None, flags=None, *, so
     if right is not None:
         rc = _gait_columns(right, None) if isinstance(right, Angles) else tuple(right) + (None,) * (4 - len(right))
         r = (*rc[:4], str(right_source))
-    text, strides = _k._gait(*cols, str(source), r, p, sts)
+    text, strides = _k._gait(*cols, str(source), r, side, p, sts)
     return GaitResult(text, strides)
 
 

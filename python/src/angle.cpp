@@ -1,6 +1,7 @@
 // Angle stage: the per-sample estimator, the batch call, and the result as NumPy views.
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,7 @@ namespace {
 struct Angles {
     std::vector<KneeAngleSample> samples;
     std::vector<double> time_s;
+    std::optional<KneeSide> side;  ///< the leg (angles()' side, else the calibration's): gait()'s default
 };
 
 // A KneeAngleSample field of every sample: a strided view (no copy).
@@ -106,6 +108,9 @@ void init_angle(py::module_& m) {
     py::class_<Angles, std::shared_ptr<Angles>>(m, "Angles",
         "The angle stage's output: one value per aligned sample (angles.csv's rows)")
         .def_property_readonly("time_s", [](py::object self) { return view1(self.cast<const Angles&>().time_s, self); })
+        .def_property("side", [](const Angles& a) { return knee_side_name(a.side); },
+                      [](Angles& a, const std::optional<std::string>& s) { a.side = knee_side_from(s); },
+                      "The leg: \"left\", \"right\" or None (unknown); gait() of these angles records it")
         .def_property_readonly("fused_rad", [](py::object self) { return sample_view(self, &KneeAngleSample::fused_rad); })
         .def_property_readonly("gyr_rad", [](py::object self) { return sample_view(self, &KneeAngleSample::gyr_rad); })
         .def_property_readonly("acc_rad", [](py::object self) { return sample_view(self, &KneeAngleSample::acc_rad); })

@@ -103,6 +103,9 @@ void init_calibrate(py::module_& m) {
         .def_readonly("thigh_sensor", &Calibration::thigh_sensor)
         .def_readonly("shank_sensor", &Calibration::shank_sensor)
         .def_readonly("quality", &Calibration::quality)
+        .def_property("side", [](const Calibration& c) { return knee_side_name(c.side); },
+                      [](Calibration& c, const std::optional<std::string>& s) { c.side = knee_side_from(s); },
+                      "The leg: \"left\", \"right\" or None (unknown), as calibration.json records it")
         .def("save", [](const Calibration& c, py::handle path) { save_calibration(fspath(path), c); }, py::arg("path"),
              "Writes calibration.json (atomic), as `kneeimu calibrate -o`")
         .def_static("load", [](py::handle path) { return load_calibration(fspath(path)); }, py::arg("path"),
@@ -123,6 +126,8 @@ void init_calibrate(py::module_& m) {
               py::gil_scoped_release nogil;
               return calibrate(seg, options, std::move(sources));
           });
+    // The side's name checked (kneeimu.Error for any other text), for a call that checks before it computes.
+    m.def("_knee_side", [](const std::optional<std::string>& s) { return knee_side_name(knee_side_from(s)); });
     m.def("_calibration_mismatch", [](const Calibration& c, const AlignedSegment& seg) {
         return calibration_mismatch(c, seg.thigh_sensor, seg.shank_sensor);
     });

@@ -131,6 +131,14 @@ SimMounting mounting_from(const std::string& s) {
 }
 std::string mounting_name(SimMounting m) { return to_string(m); }
 SimSide side_from(const std::string& s) { return from_name(s, {SimSide::Left, SimSide::Right}, "side"); }
+std::optional<KneeSide> knee_side_from(const std::optional<std::string>& s) {
+    if (!s) return std::nullopt;
+    return from_name(*s, {KneeSide::left, KneeSide::right}, "side");
+}
+std::optional<std::string> knee_side_name(const std::optional<KneeSide>& s) {
+    if (!s) return std::nullopt;
+    return std::string(to_string(*s));
+}
 
 ImuFormat format_from(const std::string& s) {
     std::string list;

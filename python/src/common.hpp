@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -71,6 +72,9 @@ std::string motion_name(SimMotion m);
 SimMounting mounting_from(const std::string& s);
 std::string mounting_name(SimMounting m);
 SimSide side_from(const std::string& s);
+/// The leg of a name ("left", "right") or None: a Calibration's, Angles' or gait's side.
+std::optional<KneeSide> knee_side_from(const std::optional<std::string>& s);
+std::optional<std::string> knee_side_name(const std::optional<KneeSide>& s);
 ImuFormat format_from(const std::string& s);
 /// CalibrationQuality::verdict and ::axis_method as words (strings in the library today).
 std::string verdict_name(const CalibrationQuality& q);

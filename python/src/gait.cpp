@@ -101,13 +101,17 @@ void init_gait(py::module_& m) {
         .def_readwrite("min_transition_s", &SitToStandParams::min_transition_s)
         .def_readwrite("min_seated_s", &SitToStandParams::min_seated_s);
 
-    // (gait.json text, strides CSV text) of one leg, or of both with `right` = (time_s,
-    // knee_flexion_deg, shank_rate_deg_s, flags, source).
+    // (gait.json text, strides CSV text) of one leg (of side `side`, or unknown), or of both with
+    // `right` = (time_s, knee_flexion_deg, shank_rate_deg_s, flags, source).
     m.def("_gait", [](py::handle t, py::handle fl, py::handle rt, py::handle flags, const std::string& source,
-                      py::object right, const GaitParams& p, const SitToStandParams& sts) {
+                      py::object right, const std::optional<std::string>& side, const GaitParams& p,
+                      const SitToStandParams& sts) {
         if (!(p.min_stride_s < p.max_stride_s))
             throw Error("min_stride_s", fmt::format("{} s is not below max_stride_s {} s", p.min_stride_s, p.max_stride_s));
+        if (side && !right.is_none())  // as `kneeimu gait --side` with --angles-right
+            throw Error("side", "not with right: the two legs are the first (left) and right (right)");
         GaitSide left = analyse(t, fl, rt, flags, source, p, sts);
+        left.side = knee_side_from(side);
         std::optional<GaitSide> r;
         if (!right.is_none()) {
             const auto x = right.cast<py::tuple>();
