@@ -13,33 +13,14 @@
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/simulate.hpp"
 #include "kneeimu/units.hpp"
+#include "support/angle_metrics.hpp"
 
 namespace {
 
 using namespace kneeimu;
 
-struct Metrics {
-    double rmse = NAN, rmse_offset_removed = NAN, r = NAN;
-};
-
-Metrics compare(const std::vector<double>& est_deg, const std::vector<double>& ref_deg) {
-    const double n = static_cast<double>(est_deg.size());
-    double me = 0, mr = 0, se = 0;
-    for (std::size_t i = 0; i < est_deg.size(); ++i) {
-        me += est_deg[i] / n;
-        mr += ref_deg[i] / n;
-        se += (est_deg[i] - ref_deg[i]) * (est_deg[i] - ref_deg[i]);
-    }
-    double so = 0, cov = 0, ve = 0, vr = 0;
-    for (std::size_t i = 0; i < est_deg.size(); ++i) {
-        const double de = est_deg[i] - me, dr = ref_deg[i] - mr;
-        so += (de - dr) * (de - dr);
-        cov += de * dr;
-        ve += de * de;
-        vr += dr * dr;
-    }
-    return {std::sqrt(se / n), std::sqrt(so / n), cov / std::sqrt(ve * vr)};
-}
+using Metrics = kneeimu::test::AngleMetrics;
+using kneeimu::test::compare;
 
 struct Scenario {
     std::string name;

@@ -13,8 +13,6 @@
 
 namespace kneeimu::test {
 
-constexpr double kDeg = kneeimu::kDegPerRad;
-
 inline AlignedSegment aligned(const SimResult& sim) {
     auto segs = align(sim.thigh, sim.shank);
     EXPECT_EQ(segs.size(), 1u);
@@ -23,7 +21,7 @@ inline AlignedSegment aligned(const SimResult& sim) {
 
 /// Angle between two axes, sign included [deg].
 inline double axis_error_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-    return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDeg;
+    return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDegPerRad;
 }
 
 /// Largest sign-free angle between a calibration's axes and the simulator's true ones [deg].

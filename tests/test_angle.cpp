@@ -34,7 +34,7 @@ TrialRun run_trial(const SimConfig& c, const Calibration& cal, const KneeAnglePa
 // Error of sample k against the truth at the same instant [deg].
 double error_deg(const TrialRun& r, std::size_t k) {
     const auto idx = static_cast<std::size_t>(std::llround(r.seg.time_s(k) * r.seg.rate_hz));
-    return (r.angles[k].fused_rad - r.trial.truth.knee_flexion_rad.at(idx)) * kDeg;
+    return (r.angles[k].fused_rad - r.trial.truth.knee_flexion_rad.at(idx)) * kDegPerRad;
 }
 
 double rmse_deg(const TrialRun& r, double from_s, double to_s = 1e9) {
@@ -64,7 +64,7 @@ TEST_P(WalkingMounting, FusedRmseBelowOneDegree) {
     EXPECT_LT(rmse, 1.0) << p.name;
     // Not a flat line: the walk really bends the knee, and kneeimu sees it.
     double peak = 0;
-    for (const auto& a : r.angles) peak = std::max(peak, a.fused_rad * kDeg);
+    for (const auto& a : r.angles) peak = std::max(peak, a.fused_rad * kDegPerRad);
     EXPECT_GT(peak, 50.0);
 }
 
@@ -80,9 +80,9 @@ TEST(Angle, TrialMayStartAtThirtyDegreesOfFlexion) {
     SimConfig c = sim_config(SimMotion::Walking, 15.0, SimMounting::Random, 3, 5);
     c.start_flexion_deg = 30.0;
     const TrialRun r = run_trial(c, cal);
-    ASSERT_NEAR(r.trial.truth.knee_flexion_rad.front() * kDeg, 30.0, 1e-6);
+    ASSERT_NEAR(r.trial.truth.knee_flexion_rad.front() * kDegPerRad, 30.0, 1e-6);
     // From the first samples on, not only after the filter has converged.
-    EXPECT_NEAR(r.angles[0].fused_rad * kDeg, 30.0, 2.0);
+    EXPECT_NEAR(r.angles[0].fused_rad * kDegPerRad, 30.0, 2.0);
     EXPECT_LT(rmse_deg(r, 0.0, 2.0), 1.0);
     EXPECT_LT(rmse_deg(r, 0.0), 1.0);
 }
@@ -98,7 +98,7 @@ TEST(Angle, SixMinuteHoldAtFiftyFiveDegreesDoesNotDrift) {
     }
     EXPECT_LT(worst, 1.0);
     // The gyroscope alone drifts: the fusion is doing work here.
-    const double gyr_end = r.angles.back().gyr_rad * kDeg;
+    const double gyr_end = r.angles.back().gyr_rad * kDegPerRad;
     EXPECT_GT(std::abs(gyr_end - 55.0), 1.0) << "the simulated gyroscope bias should make the gyro angle drift";
 }
 

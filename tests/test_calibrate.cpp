@@ -108,7 +108,7 @@ TEST(Calibrate, ZeroGivenByHandMatchesAutomaticZero) {
     CalibrationOptions o;
     o.zero_s = std::make_pair(0.2, 1.8);
     const Calibration hand = calibrate(seg, o);
-    EXPECT_NEAR(hand.zero_offset_rad * kDeg, autoz.zero_offset_rad * kDeg, 0.2);
+    EXPECT_NEAR(hand.zero_offset_rad * kDegPerRad, autoz.zero_offset_rad * kDegPerRad, 0.2);
     EXPECT_NEAR(hand.quality.zero_start_s, 0.2, 0.011);
     o.zero_s = std::make_pair(3.0, 1.0);
     EXPECT_THROW(calibrate(seg, o), Error);

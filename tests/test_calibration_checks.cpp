@@ -237,8 +237,8 @@ TEST(CalibrationChecks, SeatedZeroIsRefusedAndSittingReadsPositiveWithAStandingC
         const AlignedSegment seg = aligned(sts);
         const auto angles = estimate_angles(seg, cal);
         // Seated at the start (first second): the truth is well flexed, and so is the estimate.
-        ASSERT_GT(sts.truth.knee_flexion_rad[50] * kDeg, 60.0);
-        EXPECT_GT(angles[50].fused_rad * kDeg, 60.0) << seed;
+        ASSERT_GT(sts.truth.knee_flexion_rad[50] * kDegPerRad, 60.0);
+        EXPECT_GT(angles[50].fused_rad * kDegPerRad, 60.0) << seed;
     }
 }
 

@@ -23,7 +23,7 @@ TEST(InclinationFilter, FollowsARotatingSensor) {
         // World up seen from a frame turned by w t about x.
         const Eigen::Vector3d up_true = Eigen::AngleAxisd(-w * t, Eigen::Vector3d::UnitX()) * Eigen::Vector3d::UnitZ();
         const Eigen::Vector3d& up = f.update(Eigen::Vector3d(w, 0, 0), kNominalGravity_m_s2 * up_true);
-        if (k > 10) worst_deg = std::max(worst_deg, std::acos(std::clamp(up.dot(up_true), -1.0, 1.0)) * kDeg);
+        if (k > 10) worst_deg = std::max(worst_deg, std::acos(std::clamp(up.dot(up_true), -1.0, 1.0)) * kDegPerRad);
     }
     EXPECT_LT(worst_deg, 0.5);
 }
@@ -56,7 +56,7 @@ TEST(InclinationCorrection, SitToStand) {
         std::vector<double> e;
         for (std::size_t k = 0; k < a.size(); ++k) {
             const auto idx = static_cast<std::size_t>(std::llround(seg.time_s(k) * seg.rate_hz));
-            e.push_back((a[k].fused_rad - ts.truth.knee_flexion_rad.at(idx)) * kDeg);
+            e.push_back((a[k].fused_rad - ts.truth.knee_flexion_rad.at(idx)) * kDegPerRad);
             mean_e += e.back() / static_cast<double>(a.size());
             ASSERT_TRUE(std::isfinite(a[k].incl_rad) || k < 2) << k;
         }

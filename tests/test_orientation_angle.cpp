@@ -22,7 +22,7 @@ double offset_removed_rmse_deg(const std::vector<OrientationAngleSample>& a, con
         if (seg.time_s(k) < from_s) continue;
         const auto idx = static_cast<std::size_t>(std::llround(seg.time_s(k) * seg.rate_hz));
         const double v = orientation_only ? a[k].orientation_rad : a[k].fused_rad;
-        e.push_back(wrap_pi(v - sim.truth.knee_flexion_rad.at(idx)) * kDeg);
+        e.push_back(wrap_pi(v - sim.truth.knee_flexion_rad.at(idx)) * kDegPerRad);
     }
     return offset_removed_rms(e);
 }
@@ -40,7 +40,7 @@ TEST(Orientation6d, FollowsARotatingSensor) {
         const Eigen::Vector3d up_true = Eigen::AngleAxisd(-w * k * dt, Eigen::Vector3d::UnitX()) * Eigen::Vector3d::UnitZ();
         q = orientation_6d_step(q, Eigen::Vector3d(w, 0, 0), kNominalGravity_m_s2 * up_true, dt, dt / 3.0, 4.0, n);
         const Eigen::Vector3d up = q.conjugate() * Eigen::Vector3d::UnitZ();
-        worst_deg = std::max(worst_deg, std::acos(std::clamp(up.dot(up_true), -1.0, 1.0)) * kDeg);
+        worst_deg = std::max(worst_deg, std::acos(std::clamp(up.dot(up_true), -1.0, 1.0)) * kDegPerRad);
     }
     EXPECT_LT(worst_deg, 0.5);
 }

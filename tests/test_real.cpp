@@ -14,17 +14,15 @@
 #include "kneeimu/read.hpp"
 #include "kneeimu/units.hpp"
 #include "shared_data.hpp"
+#include "support/angle_metrics.hpp"
 
 using namespace kneeimu;
 
 namespace {
 
-constexpr double kDeg = kneeimu::kDegPerRad;
 const std::string kDir = "data/neura-walk-left/";
 
-struct Figures {
-    double rmse, rmse_offset_removed, r;
-};
+using Figures = test::AngleMetrics;
 
 Figures walking_bout_figures(const std::string& shank_file, Calibration* cal_out = nullptr) {
     const auto thigh = read_xsens_text(test::shared_path(kDir + "S02-Trial-Walk-1-000_00B40C45.txt"));
@@ -41,25 +39,10 @@ Figures walking_bout_figures(const std::string& shank_file, Calibration* cal_out
     // Walking bout: frames 1120..2074 (1-based rows of the IMU data = rows of the Vicon file).
     std::vector<double> e, v;
     for (std::size_t frame = 1120; frame <= 2074; ++frame) {
-        e.push_back(angles.at(frame - 1).fused_rad * kDeg);
+        e.push_back(angles.at(frame - 1).fused_rad * kDegPerRad);
         v.push_back(vicon.at(frame - 1));
     }
-    const double n = static_cast<double>(e.size());
-    double me = 0, mv = 0, se = 0;
-    for (std::size_t i = 0; i < e.size(); ++i) {
-        me += e[i] / n;
-        mv += v[i] / n;
-        se += (e[i] - v[i]) * (e[i] - v[i]);
-    }
-    double so = 0, cov = 0, ve = 0, vv = 0;
-    for (std::size_t i = 0; i < e.size(); ++i) {
-        const double de = e[i] - me, dv = v[i] - mv;
-        so += (de - dv) * (de - dv);
-        cov += de * dv;
-        ve += de * de;
-        vv += dv * dv;
-    }
-    return {std::sqrt(se / n), std::sqrt(so / n), cov / std::sqrt(ve * vv)};
+    return test::compare(e, v);
 }
 
 TEST(RealWalk, CalibratedFromTheTrialMeetsTheAccuracyTarget) {

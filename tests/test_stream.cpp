@@ -524,7 +524,7 @@ TEST_F(Stream, CalibrateSecondsThenWalkWithinOneDegree) {
         const Row a = parse_row(live[cs.size() + k]);
         if (ws.time_s(k) < 3.0) continue;  // after the junction of the two recordings
         const auto idx = static_cast<std::size_t>(std::llround(ws.time_s(k) * 100));
-        const double e = a.deg - walk.truth.knee_flexion_rad[idx] * kDeg;
+        const double e = a.deg - walk.truth.knee_flexion_rad[idx] * kDegPerRad;
         se += e * e;
         ++n;
     }

@@ -33,7 +33,7 @@ double rmse_deg(const Case& c, const std::vector<KneeAngleSample>& a, double fro
         const double t = c.seg.time_s(k);
         if (t < from_s) continue;
         const double e = (a[k].fused_rad - c.trial.truth.knee_flexion_rad.at(static_cast<std::size_t>(
-                                               std::llround(t * c.seg.rate_hz)))) * kDeg;
+                                               std::llround(t * c.seg.rate_hz)))) * kDegPerRad;
         se += e * e;
         ++n;
     }
@@ -86,7 +86,7 @@ TEST(ZeroPhase, BlockwiseEqualsWholeRecording) {
     ASSERT_EQ(a.size(), b.size());
     double worst = 0;
     for (std::size_t k = 0; k < a.size(); ++k) worst = std::max(worst, std::abs(a[k].fused_rad - b[k].fused_rad));
-    EXPECT_LT(worst * kDeg, 1e-6);
+    EXPECT_LT(worst * kDegPerRad, 1e-6);
     ZeroPhaseKneeAngleEstimator est(c.cal, c.seg.rate_hz, blocks);
     EXPECT_LE(est.max_delay_samples(), static_cast<std::size_t>((2.0 + 20 * 0.5) * c.seg.rate_hz) + 2);
 }
