@@ -18,6 +18,25 @@ foreach(t IN LISTS KNEEIMU_FUZZ_TARGETS)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
 
+# The code of kneeimu's modules (cmake/modules.cmake) is linked into the targets that reach it. A
+# module is dlopen'd on first use, after libFuzzer has registered the program's coverage counters:
+# its own edges would not count (measured: fuzz_calibrate_angle's coverage stayed within the
+# program's 2045 counters, none in src/calibrate's fit code) and the fuzzer would run blind there.
+# The fit's sources define calibrate() and the fit_* functions themselves, so the linker takes no
+# loader (fit_loader.cpp) from the calibrate stage's library; the .h5 reader's entry point is called
+# by linked_apdm_h5.cpp in place of the read stage's loader.
+foreach(t fuzz_calibrate_angle fuzz_stream)
+  target_sources(${t} PRIVATE ${KNEEIMU_FIT_SOURCES})
+  target_link_libraries(${t} PRIVATE Ceres::ceres nlohmann_json::nlohmann_json fmt::fmt)
+endforeach()
+target_sources(fuzz_apdm_h5 PRIVATE ${KNEEIMU_APDM_H5_SOURCES} linked_apdm_h5.cpp)
+target_include_directories(fuzz_apdm_h5 PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_link_libraries(fuzz_apdm_h5 PRIVATE ${HDF5_C_LIBRARIES} fmt::fmt)
+foreach(t fuzz_calibrate_angle fuzz_stream fuzz_apdm_h5)
+  target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_compile_definitions(${t} PRIVATE KNEEIMU_MODULE_VERSION="${KNEEIMU_MODULE_VERSION}")
+endforeach()
+
 # The seed of fuzz_apdm_h5 (a valid Opal .h5), written by fuzz/run.sh at run time.
 add_executable(make_h5_seed make_h5_seed.cpp)
 target_include_directories(make_h5_seed PRIVATE ${HDF5_C_INCLUDE_DIRS})
