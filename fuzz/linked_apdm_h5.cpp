@@ -1,4 +1,4 @@
-// fuzz_apdm_h5 holds the .h5 reader's code itself (fuzz/CMakeLists.txt): this replaces the read
+// fuzz_apdm_h5 and fuzz_read_imu hold the .h5 reader's code itself (fuzz/CMakeLists.txt): this replaces the read
 // stage's loader (apdm_h5_loader.cpp), so the reader runs from the program, not from the module
 // libkneeimu_apdm_h5.so that dlopen would load after libFuzzer has taken stock of its coverage.
 #include "read/apdm_h5_module.hpp"
