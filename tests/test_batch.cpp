@@ -470,15 +470,20 @@ TEST_F(Batch, ReportOfAnEarlierRunGoesWithItsOutputs) {
     const fs::path v1 = dir / "out" / "P1_V1", v2 = dir / "out" / "P1_V2";
     for (const char* f : report_files) ASSERT_TRUE(fs::exists(v1 / f)) << f;
     // P1_V2's report files are now the user's own (same names, not kneeimu's content).
-    std::ofstream(v2 / "report.html") << "<html><body>my own notes</body></html>\n";
-    std::ofstream(v2 / "report_angle.svg") << "<svg xmlns=\"http://www.w3.org/2000/svg\"/>\n";
+    const std::string own_html = "<html><body>my own notes</body></html>\n";
+    const std::string own_svg = "<svg xmlns=\"http://www.w3.org/2000/svg\"/>\n";
+    std::ofstream(v2 / "report.html") << own_html;
+    std::ofstream(v2 / "report_angle.svg") << own_svg;
     fs::remove(v2 / "report_cycle.svg");
+    auto users_files_stay = [&] {
+        EXPECT_EQ(slurp(v2 / "report.html"), own_html);
+        EXPECT_EQ(slurp(v2 / "report_angle.svg"), own_svg);
+    };
     const auto plain = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1");
     ASSERT_EQ(plain.status, 0) << plain.out;
     for (const char* f : report_files) EXPECT_FALSE(fs::exists(v1 / f)) << "stale: " << f;
     EXPECT_TRUE(fs::exists(v1 / "angles.csv"));
-    EXPECT_EQ(slurp(v2 / "report.html"), "<html><body>my own notes</body></html>\n");
-    EXPECT_EQ(slurp(v2 / "report_angle.svg"), "<svg xmlns=\"http://www.w3.org/2000/svg\"/>\n");
+    users_files_stay();
     // A failing trial: kneeimu's report goes with its other outputs, the user's file stays.
     ASSERT_EQ(run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1 --report --only-row 1").status, 0);
     ASSERT_TRUE(fs::exists(v1 / "report.html"));
@@ -487,8 +492,7 @@ TEST_F(Batch, ReportOfAnEarlierRunGoesWithItsOutputs) {
     EXPECT_EQ(failed.status, 1) << failed.out;
     for (const char* f : report_files) EXPECT_FALSE(fs::exists(v1 / f)) << "left: " << f;
     EXPECT_FALSE(fs::exists(v1 / "angles.csv"));
-    EXPECT_EQ(slurp(v2 / "report.html"), "<html><body>my own notes</body></html>\n");
-    EXPECT_EQ(slurp(v2 / "report_angle.svg"), "<svg xmlns=\"http://www.w3.org/2000/svg\"/>\n");
+    users_files_stay();
 }
 
 }  // namespace
