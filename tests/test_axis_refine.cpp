@@ -47,7 +47,7 @@ TEST(AxisRefine, RelativeOrientationUnderARealisticWalk) {
             for (std::size_t k = 0; k < a.size(); ++k) {
                 if (seg.time_s(k) < 3.0) continue;
                 const auto idx = static_cast<std::size_t>(std::llround(seg.time_s(k) * seg.rate_hz));
-                e.push_back(wrap_pi(a[k].fused_rad - ts.truth.knee_flexion_rad.at(idx)) * kDeg);
+                e.push_back(wrap_pi(a[k].fused_rad - ts.truth.knee_flexion_rad.at(idx)) * kDegPerRad);
             }
             return e;
         };
