@@ -484,6 +484,12 @@ TEST_F(Batch, ReportOfAnEarlierRunGoesWithItsOutputs) {
     for (const char* f : report_files) EXPECT_FALSE(fs::exists(v1 / f)) << "stale: " << f;
     EXPECT_TRUE(fs::exists(v1 / "angles.csv"));
     users_files_stay();
+    // --report does not replace them either: that trial fails with one line naming the file.
+    const auto over = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1 --report --only-row 2");
+    EXPECT_EQ(over.status, 1) << over.out;
+    EXPECT_NE(over.out.find((v2 / "report.html").string() + ": exists and was not written by kneeimu"), std::string::npos)
+        << over.out;
+    users_files_stay();
     // A failing trial: kneeimu's report goes with its other outputs, the user's file stays.
     ASSERT_EQ(run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1 --report --only-row 1").status, 0);
     ASSERT_TRUE(fs::exists(v1 / "report.html"));

@@ -58,6 +58,18 @@ void remove_earlier_outputs(const fs::path& dir, bool report_only) {
     }
 }
 
+/// batch --report replaces only a report kneeimu wrote: a file of a report's name that kneeimu did not
+/// write (or a link, or a folder) fails the trial rather than being replaced.
+void refuse_foreign_report_files(const fs::path& dir) {
+    for (const auto& n : trial_outputs()) {
+        if (!is_report_output(n)) continue;
+        const std::string f = (dir / n).string();
+        struct stat st {};
+        if (::lstat(f.c_str(), &st) != 0 || is_kneeimu_report_file(f)) continue;
+        throw Error(f, "exists and was not written by kneeimu: not replaced by --report (move it away)");
+    }
+}
+
 /// A calibration recording shared by several trials is calibrated once (per run_batch).
 class CalibrationCache {
 public:
@@ -323,7 +335,10 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         const auto strides = gait_strides_output(out("gait_strides.csv"), side, nullptr);
         staged.stage(strides.path, strides.write);
         detail::fill_gait(row, side);
-        if (s.report) stage_report(t, staged, angles_tmp, gait_json.path, cal_out, out("report.html"));
+        if (s.report) {
+            refuse_foreign_report_files(final_dir);
+            stage_report(t, staged, angles_tmp, gait_json.path, cal_out, out("report.html"));
+        }
 
         row["status"] = "ok";
         const std::string summary = detail::trial_summary_text(row, fingerprint(t, s));
