@@ -12,6 +12,7 @@
 #include <cerrno>
 #include <csignal>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -39,8 +40,17 @@ struct Slot {
 // constinit: zero bytes the loader maps, not 1 MB a constructor writes at every start (issue 16.4).
 constinit Slot g_slots[kSlots];
 std::atomic<int> g_live{0};
+// Temporaries being created and not yet registered. The creating thread blocks the signals, but
+// another thread (a reader, a batch job) may take one meanwhile: its handler waits for them.
+std::atomic<int> g_creating{0};
+
+void wait_for_creations() noexcept {
+    const timespec ms{0, 1000000};
+    for (int i = 0; i < 500 && g_creating.load() > 0; ++i) ::nanosleep(&ms, nullptr);  // async-signal-safe
+}
 
 extern "C" void on_fatal_signal(int sig) {
+    wait_for_creations();
     remove_live_temporaries();
     // Default disposition again and re-raised: the process ends as killed by `sig` (exit 130 in a
     // shell for SIGINT), as it would have without kneeimu's temporaries.
@@ -229,14 +239,17 @@ int StagedOutputs::open_temporary(const std::string& path, mode_t& mode) {
     check(path, old);
     const std::string dir = dir_of(path);
     std::string name = dir + "/.kneeimu-XXXXXX";
-    // No signal between creating the temporary and registering it: it would be left behind.
+    // No signal between creating the temporary and registering it: it would be left behind (this
+    // thread's are blocked; a handler on another thread waits for g_creating).
     sigset_t block, old_mask;
     sigemptyset(&block);
     for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&block, sig);
     ::pthread_sigmask(SIG_BLOCK, &block, &old_mask);
+    g_creating.fetch_add(1);
     const int fd = ::mkstemp(name.data());
     const int err = errno;
     const auto slot = fd >= 0 ? register_temporary(name) : decltype(register_temporary(name)){};
+    g_creating.fetch_sub(1);
     ::pthread_sigmask(SIG_SETMASK, &old_mask, nullptr);
     if (fd < 0) throw Error(path, create_failure(dir, err));
     Entry e{path, name, slot};
