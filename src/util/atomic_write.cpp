@@ -239,6 +239,10 @@ int StagedOutputs::open_temporary(const std::string& path, mode_t& mode) {
     check(path, old);
     const std::string dir = dir_of(path);
     std::string name = dir + "/.kneeimu-XXXXXX";
+    // The handlers before the first temporary exists: a signal that another thread takes while this
+    // one installs them would end the process by default (no handler yet to wait for g_creating)
+    // and leave the temporary behind.
+    install_handlers_once();
     // No signal between creating the temporary and registering it: it would be left behind (this
     // thread's are blocked; a handler on another thread waits for g_creating).
     sigset_t block, old_mask;
