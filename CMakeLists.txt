@@ -22,7 +22,8 @@ find_package(nlohmann_json REQUIRED)
 find_package(FastFloat REQUIRED)
 
 # One library per stage; each links only the stages before it, so the one-way data flow
-# (read -> align -> calibrate -> angle -> gait -> write) is enforced by the build.
+# (read -> align -> calibrate -> angle -> gait -> write) is enforced by the build. fmt is used
+# header-only, so no command loads libfmt.so (one object less to map and search at start; docs/startup.md).
 function(kneeimu_stage name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(kneeimu_${name} STATIC ${ARG_SOURCES})
@@ -31,7 +32,7 @@ function(kneeimu_stage name)
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(kneeimu_${name} PUBLIC Eigen3::Eigen ${ARG_DEPS}
-    PRIVATE fmt::fmt ${ARG_PRIVATE_DEPS})
+    PRIVATE fmt::fmt-header-only ${ARG_PRIVATE_DEPS})
   target_compile_options(kneeimu_${name} PRIVATE -Wall -Wextra)
 endfunction()
 
@@ -90,7 +91,7 @@ target_link_libraries(kneeimu INTERFACE kneeimu_pipeline kneeimu_report kneeimu_
 file(GLOB KNEEIMU_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(kneeimu_cli ${KNEEIMU_APP_SOURCES})
 set_target_properties(kneeimu_cli PROPERTIES OUTPUT_NAME kneeimu)
-target_link_libraries(kneeimu_cli PRIVATE kneeimu::kneeimu CLI11::CLI11 fmt::fmt)
+target_link_libraries(kneeimu_cli PRIVATE kneeimu::kneeimu CLI11::CLI11 fmt::fmt-header-only)
 target_compile_options(kneeimu_cli PRIVATE -Wall -Wextra)
 
 if(KNEEIMU_BUILD_TESTS)
