@@ -68,14 +68,6 @@ double acc_factor(const std::string& unit, const std::string& where) {
     throw Error(where, fmt::format("unknown accelerometer unit '{}': use m/s^2 or g", unit));
 }
 
-/// Room for `rows` rows: growing by doubling copied every row about twice (a third of a read).
-void reserve_rows(ImuRecording& rec, std::size_t rows, bool with_counter) {
-    if (with_counter) rec.counter.reserve(rows);
-    rec.acc_m_s2.reserve(rows);
-    rec.gyr_rad_s.reserve(rows);
-    rec.line.reserve(rows);
-}
-
 bool is_packet_counter(double v) { return v >= 0 && v <= 4294967295.0 && v == std::floor(v); }
 
 }  // namespace

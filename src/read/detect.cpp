@@ -140,10 +140,15 @@ bool looks_like_xbus(const std::string& s) {
     return (sum & 0xFF) == 0;
 }
 
-DeviceRead from_xsens_text(const std::string& path, const ReadOptions& o) {
+// The one read option that concerns an Xsens text export (the rate).
+XsensReadOptions xsens_options(const ReadOptions& o) {
     XsensReadOptions xo;
     xo.rate_hz = o.rate_hz;
-    XsensTextReader reader(path, xo);
+    return xo;
+}
+
+DeviceRead from_xsens_text(const std::string& path, const ReadOptions& o) {
+    XsensTextReader reader(path, xsens_options(o));
     DeviceRead d;
     d.rate_origin = reader.rate_origin();
     d.channels = xsens_column_groups(reader.columns());
@@ -248,9 +253,7 @@ void count_samples(const ImuRecording& r, DeviceSummary& ds) {
 
 // An Xsens text export's summary row by row: memory stays bounded whatever the file's length.
 DeviceSummary summarize_xsens_text(const std::string& path, const ReadOptions& o) {
-    XsensReadOptions xo;
-    xo.rate_hz = o.rate_hz;
-    XsensTextReader reader(path, xo);
+    XsensTextReader reader(path, xsens_options(o));
     DeviceSummary ds;
     ds.device_id = reader.device_id();
     ds.rate_hz = reader.rate_hz();
@@ -326,9 +329,7 @@ ImuRecording read_imu_as(const std::string& path, ImuFormat format, const ReadOp
 std::unique_ptr<ImuRowSource> open_imu_rows(const std::string& path, const ReadOptions& options) {
     const ImuFormat f = detail::effective_format(path, options);
     if (f != ImuFormat::xsens_text) return std::make_unique<RecordingRows>(read_imu(path, options));
-    XsensReadOptions xo;
-    xo.rate_hz = options.rate_hz;
-    auto reader = std::make_unique<XsensTextReader>(path, xo);
+    auto reader = std::make_unique<XsensTextReader>(path, detail::xsens_options(options));
     // The unit and device checks of read_imu, on a recording without rows.
     detail::MultiRead m;
     m.devices.emplace_back();

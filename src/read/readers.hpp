@@ -33,6 +33,15 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
 /// for the align stage), after the readers' unit conversion; every reader's result goes through it.
 void drop_impossible_values(MultiRead& m);
 
+/// Room for `rows` rows in rec (its counters too where `with_counter`): growing by doubling copied
+/// every row about twice and page-faulted on each copy (a third of a read, perf).
+inline void reserve_rows(ImuRecording& rec, std::size_t rows, bool with_counter) {
+    if (with_counter) rec.counter.reserve(rows);
+    rec.acc_m_s2.reserve(rows);
+    rec.gyr_rad_s.reserve(rows);
+    rec.line.reserve(rows);
+}
+
 /// The channels of an Xsens text header: consecutive columns of one stem joined ("Acc_X,Acc_Y,Acc_Z [m/s^2]").
 std::vector<std::string> xsens_column_groups(const std::vector<std::string>& columns);
 

@@ -23,6 +23,7 @@
 
 #include "kneeimu/error.hpp"
 #include "read/plain_row.hpp"
+#include "read/readers.hpp"
 #include "read/text_util.hpp"
 #include "util/atomic_write.hpp"
 
@@ -424,13 +425,8 @@ ImuRecording read_xsens_text(XsensTextReader& reader) {
         rec.line.push_back(row.line);
     };
     if (!reader.next(row)) return rec;
-    // Reserved once the first block is read: growing by doubling copied every row about twice
-    // and page-faulted on each copy, two fifths of reading a file into memory (perf).
-    const std::size_t expected = reader.rows_hint() + 1;
-    rec.counter.reserve(expected);
-    rec.acc_m_s2.reserve(expected);
-    rec.gyr_rad_s.reserve(expected);
-    rec.line.reserve(expected);
+    // Reserved once the first block is read (the estimate needs its lines).
+    detail::reserve_rows(rec, reader.rows_hint() + 1, true);
     add();
     while (reader.next(row)) add();
     return rec;
