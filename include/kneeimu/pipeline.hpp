@@ -66,6 +66,8 @@ SensorPair resolve_inputs(const TrialInput& in, const std::vector<std::string>& 
 
 /// Reads both sensors whole and aligns them (for calibrate(), which needs the whole motion).
 std::vector<AlignedSegment> read_aligned(const TrialInput& in, const std::vector<std::string>& outputs = {});
+/// The same for a pair resolve_inputs(in, ...) gave (the caller needs the files' names too).
+std::vector<AlignedSegment> read_aligned(const TrialInput& in, const SensorPair& files);
 
 /// Both sensors as row sources (Xsens text exports stream in bounded memory), for AlignStream.
 struct PairSources {

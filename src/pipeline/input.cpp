@@ -195,7 +195,10 @@ std::pair<T, T> thigh_and_shank(bool two_threads, const std::function<T()>& thig
 }  // namespace
 
 std::vector<AlignedSegment> read_aligned(const TrialInput& in, const std::vector<std::string>& outputs) {
-    const SensorPair p = resolve_inputs(in, outputs);
+    return read_aligned(in, resolve_inputs(in, outputs));
+}
+
+std::vector<AlignedSegment> read_aligned(const TrialInput& in, const SensorPair& p) {
     const auto [thigh, shank] = thigh_and_shank<ImuRecording>(on_two_threads(p),
         [&] { return read_imu(p.thigh.path, read_options(in, p.thigh.device)); },
         [&] { return read_imu(p.shank.path, read_options(in, p.shank.device)); });

@@ -94,7 +94,7 @@ Calibration run_calibrate(const CalibrateParams& p) {
     // the file messages name.
     const SensorPair files = resolve_inputs(p.input, {out});
     tell(p.progress, "reading and aligning the recording");
-    const auto segs = read_aligned(p.input, {out});
+    const auto segs = read_aligned(p.input, files);
     tell(p.progress, "fitting the joint axes and positions");
     Calibration cal = calibrate(longest(segs), p.options, {files.thigh.path, files.shank.path});
     cal.side = p.side;
