@@ -5,8 +5,8 @@
 // period, the axis sign, the knee's range, thigh and shank roles) judge the zero pose, not a figure
 // of the fit, and stay in checks.cpp.
 //
-// Header only (constexpr): the report and the calibration fit module both use it, and neither
-// needs to link the other's code for it.
+// Header only (constexpr): the calibrate stage and the report both use it, and the report need not
+// link the calibration fits for it.
 #pragma once
 
 #include <algorithm>
