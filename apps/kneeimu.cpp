@@ -97,10 +97,12 @@ std::string usage_message(CLI::App& app, const CLI::ParseError& e) {
 
 /// Standard output must have taken everything: a full disk or a closed file is an error (a
 /// closed pipe ends the process by SIGPIPE before this, quietly, as `head` expects).
-bool stdout_ok() {
+/// `printed_errno`: errno after what printed last (CLI11 flushes --version's line itself, so a failed
+/// write's errno is known only there, not at the flush below).
+bool stdout_ok(int printed_errno) {
     errno = 0;
     std::cout.flush();
-    int err = errno;
+    int err = errno ? errno : printed_errno;
     const bool flushed = std::fflush(stdout) == 0;
     if (errno) err = errno;
     const bool ok = flushed && !std::ferror(stdout) && std::cout.good();
@@ -148,17 +150,23 @@ int main(int argc, char** argv) {
             return kExitUsage;
         }
     }
-    int status = 0;
+    int status = 0, printed_errno = 0;
+    const auto print_and_exit = [&](const CLI::ParseError& e) {
+        errno = 0;
+        const int s = app.exit(e);
+        printed_errno = errno;
+        return s;
+    };
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
-        status = app.exit(e);
+        status = print_and_exit(e);
     } catch (const CLI::CallForAllHelp& e) {
-        status = app.exit(e);
+        status = print_and_exit(e);
     } catch (const CLI::CallForVersion& e) {
-        status = app.exit(e);
+        status = print_and_exit(e);
     } catch (const CLI::Success& e) {
-        status = app.exit(e);
+        status = print_and_exit(e);
     } catch (const CLI::RuntimeError& e) {
         status = e.get_exit_code();  // a command's own exit status (batch: some trials failed)
     } catch (const CLI::ParseError& e) {
@@ -185,6 +193,6 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "kneeimu: internal error: {}\n", e.what());
         return kExitInternal;
     }
-    if (!stdout_ok() && status == 0) status = kExitError;
+    if (!stdout_ok(printed_errno) && status == 0) status = kExitError;
     return status;
 }

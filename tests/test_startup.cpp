@@ -2,6 +2,8 @@
 // --version, the shortest command, written or failing as every command does.
 #include <gtest/gtest.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <regex>
 #include <string>
@@ -35,4 +37,6 @@ TEST(Startup, VersionToAFullDisk) {
     EXPECT_EQ(r.status, 1);
     EXPECT_EQ(r.err.rfind("kneeimu: error: standard output: write failed: ", 0), 0u) << r.err;
     EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+    // The reason is the system's (ENOSPC), not a generic "write error".
+    EXPECT_NE(r.err.find(std::strerror(ENOSPC)), std::string::npos) << r.err;
 }
