@@ -409,6 +409,19 @@ TEST_F(XsensFile, RateFromSampleTimeFine) {
     EXPECT_TRUE(contains(e.reason(), "50 Hz") && contains(e.reason(), "100 Hz")) << e.what();
 }
 
+// Every other SampleTimeFine blank, as plain rows otherwise (the one-pass row scan reads them): a
+// blank is no time stamp, so the rate comes from the stamped rows alone (100 ticks per packet).
+TEST_F(XsensFile, BlankSampleTimeFineIsNoTimeStamp) {
+    std::string text = "PacketCounter\tSampleTimeFine\tAcc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\tGyr_Z\n";
+    for (int i = 1; i <= 41; ++i)
+        text += fmt::format("{:05d}\t{}\t9.81\t0.5\t-0.25\t0.125\t-1.5\t2\n", i, i % 2 ? std::to_string(i * 100) : "");
+    const auto r = read_xsens_text(write("blank_stf.txt", text));
+    EXPECT_NEAR(r.rate_hz, 100.0, 1e-9);
+    ASSERT_EQ(r.size(), 41u);
+    expect_vec(r.acc_m_s2[1], 9.81, 0.5, -0.25);
+    expect_vec(r.gyr_rad_s[40], 0.125, -1.5, 2.0);
+}
+
 TEST_F(XsensFile, RateOutOfRange) {
     const std::string zero = write("zero.txt", std::string("// Update Rate: 0.0Hz\n") + kColumns +
                                                    "00001\t\t1\t2\t3\t4\t5\t6\n");

@@ -201,10 +201,16 @@ bool XsensTextReader::Impl::parse_plain_row(std::string_view line, std::size_t l
     const char* const end = p + line.size();
     double v[6];
     std::uint32_t raw = 0, ticks = 0;
+    bool have_ticks = true;
     for (std::size_t i = 0; i < needed_fields; ++i) {
         const std::uint8_t slot = slot_of[i];
         const char* q;
-        if (slot == kCounter || slot == kStf) {
+        if (slot == kStf && (p == end || *p == delim)) {
+            // An empty SampleTimeFine (MT Manager leaves it blank in some exports): no time stamp,
+            // as parse_row reads it; every row of such a file took the full parse, at half the speed.
+            q = p;
+            have_ticks = false;
+        } else if (slot == kCounter || slot == kStf) {
             std::uint32_t& n = slot == kCounter ? raw : ticks;
             const auto r = std::from_chars(p, end, n);
             q = r.ptr;
@@ -230,7 +236,7 @@ bool XsensTextReader::Impl::parse_plain_row(std::string_view line, std::size_t l
         st.counter = static_cast<std::int64_t>(st.rows);
     }
     stf.reset();
-    if (stf_col.index >= 0) stf = ticks;
+    if (stf_col.index >= 0 && have_ticks) stf = ticks;
     for (int k = 0; k < 3; ++k) {
         row.acc_m_s2[k] = impossible_acc(v[k]) ? kNaN : v[k];
         row.gyr_rad_s[k] = impossible_gyr(v[3 + k]) ? kNaN : v[3 + k];
