@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -55,6 +56,15 @@ public:
     virtual ~ImuRowSource() = default;
     /// The next row; false at the end of the file. Throws kneeimu::Error "FILE:LINE: reason".
     virtual bool next(ImuRow& row) = 0;
+    /// The next rows as the source holds them at hand (at least one; empty at the end of the
+    /// file), valid until the next call of next() or next_rows(): what next() would give one by
+    /// one, the error included (thrown once the rows before it were handed out). A source that
+    /// reads in blocks (read_ahead) hands out a block without a copy or a call per row; this
+    /// default is one row, read with next() into `scratch`.
+    virtual std::span<const ImuRow> next_rows(ImuRow& scratch) {
+        if (!next(scratch)) return {};
+        return {&scratch, 1};
+    }
     virtual const std::string& source() const = 0;
     virtual const std::string& device_id() const = 0;
     /// Sample rate [Hz]; known before the first row.

@@ -39,7 +39,12 @@ struct AlignStream::Impl final : BridgeSink {
     bool started = false, done = false;
     std::int64_t shift = 0;  // shank counter + shift = thigh counter
     std::int64_t lo = 0;     // first common counter (thigh scale): slot 0, time 0
-    ImuRow row[2];           // the next row of each sensor, not yet fed
+    const ImuRow* row[2] = {nullptr, nullptr};  // the next row of each sensor, not yet fed
+    // Each source's rows at hand (next_rows): row[k] is the one before at[k]; valid until the next
+    // next_rows() of that source, which is called only once they are all read.
+    const ImuRow* at[2] = {nullptr, nullptr};
+    const ImuRow* end[2] = {nullptr, nullptr};
+    ImuRow scratch[2];  // a source without blocks reads its row here
     bool have[2] = {false, false};
     std::int64_t first_counter[2] = {0, 0}, last_counter[2] = {0, 0};  // own scale
     std::size_t first_line[2] = {0, 0}, last_line[2] = {0, 0};
@@ -62,8 +67,14 @@ struct AlignStream::Impl final : BridgeSink {
 
     // The next row of sensor k into row[k]; counters must increase.
     bool read(int k) {
-        ImuRow& r = row[k];  // read in place (no copy); not looked at again once it returns false
-        if (!src[k]->next(r)) return have[k] = false;
+        if (at[k] == end[k]) {  // no copy of the rows: read where the source holds them
+            const std::span<const ImuRow> rows = src[k]->next_rows(scratch[k]);
+            if (rows.empty()) return have[k] = false;  // row[k] is not looked at again
+            at[k] = rows.data();
+            end[k] = rows.data() + rows.size();
+        }
+        const ImuRow& r = *at[k]++;
+        row[k] = &r;
         if (rows_read[k] > 0 && r.counter <= last_counter[k])
             throw Error(at_line(sensor[k].file, r.line),
                         fmt::format("packet counter {} does not increase (previous row {})", r.counter,
@@ -96,23 +107,32 @@ struct AlignStream::Impl final : BridgeSink {
             if (!read(k)) throw Error(sensor[k].file, fmt::format("{} recording has no samples", role[k]));
         // Counters restart from the file's first uint16 value when read, so two sensors that
         // started on different sides of a 65535 -> 0 wrap differ by a multiple of 65536: undo that.
-        const double d = static_cast<double>(row[0].counter - row[1].counter);
+        const double d = static_cast<double>(row[0]->counter - row[1]->counter);
         shift = static_cast<std::int64_t>(std::llround(d / kCounterWrap)) * kCounterWrap;
-        lo = std::max(row[0].counter, row[1].counter + shift);
+        lo = std::max(row[0]->counter, row[1]->counter + shift);
         for (int k = 0; k < 2; ++k)  // the rows before the common start are never used
-            while (to_thigh(k, row[k].counter) < lo)
+            while (to_thigh(k, row[k]->counter) < lo)
                 if (!read(k)) no_common_packets();
     }
 
     // Feeds the rows of the next common counter; false when either sensor has ended.
     bool feed() {
         if (!have[0] || !have[1]) return false;
-        const std::int64_t c = std::min(row[0].counter, to_thigh(1, row[1].counter));
+        const ImuRow& t = *row[0];
+        const ImuRow& u = *row[1];
+        if (t.counter == to_thigh(1, u.counter)) {  // the common case: both sensors have the slot
+            bridge.push_pair(t.counter - lo, t.acc_m_s2, t.gyr_rad_s, t.line, u.acc_m_s2, u.gyr_rad_s, u.line);
+            read(0);
+            read(1);
+            return true;
+        }
+        const std::int64_t c = std::min(t.counter, to_thigh(1, u.counter));
         SensorReading r[2];
         const SensorReading* p[2] = {nullptr, nullptr};
         for (int k = 0; k < 2; ++k) {
-            if (to_thigh(k, row[k].counter) != c) continue;
-            r[k] = {row[k].acc_m_s2, row[k].gyr_rad_s, row[k].line};
+            const ImuRow& rk = *row[k];
+            if (to_thigh(k, rk.counter) != c) continue;
+            r[k] = {rk.acc_m_s2, rk.gyr_rad_s, rk.line};
             p[k] = &r[k];
         }
         bridge.push(c - lo, p[0], p[1]);

@@ -2,6 +2,7 @@
 #include <condition_variable>
 #include <exception>
 #include <mutex>
+#include <span>
 #include <thread>
 #include <vector>
 
@@ -31,19 +32,16 @@ public:
     ReadAhead& operator=(const ReadAhead&) = delete;
 
     bool next(ImuRow& row) override {
-        while (i_ >= cur_->count) {
-            if (cur_->error) std::rethrow_exception(cur_->error);
-            if (cur_->end) return false;
-            std::unique_lock lock(m_);
-            free_.push_back(cur_);
-            cv_.notify_all();
-            cv_.wait(lock, [this] { return !full_.empty(); });
-            cur_ = full_.front();
-            full_.erase(full_.begin());
-            i_ = 0;
-        }
+        if (i_ >= cur_->count && !take_block()) return false;
         row = cur_->rows[i_++];
         return true;
+    }
+    // The rest of the current block, in place: the block goes back to the thread at the next call.
+    std::span<const ImuRow> next_rows(ImuRow&) override {
+        if (i_ >= cur_->count && !take_block()) return {};
+        const std::span<const ImuRow> rows(cur_->rows.data() + i_, cur_->count - i_);
+        i_ = cur_->count;
+        return rows;
     }
     const std::string& source() const override { return source_; }
     const std::string& device_id() const override { return device_id_; }
@@ -57,6 +55,23 @@ private:
         bool end = false;          // no rows after these
     };
     static constexpr std::size_t kBlocks = 4;
+
+    // The current block is used up: the next one with rows, false at the end; throws the error
+    // met after the rows handed out.
+    bool take_block() {
+        while (i_ >= cur_->count) {
+            if (cur_->error) std::rethrow_exception(cur_->error);
+            if (cur_->end) return false;
+            std::unique_lock lock(m_);
+            free_.push_back(cur_);
+            cv_.notify_all();
+            cv_.wait(lock, [this] { return !full_.empty(); });
+            cur_ = full_.front();
+            full_.erase(full_.begin());
+            i_ = 0;
+        }
+        return true;
+    }
 
     void produce() {
         while (true) {
