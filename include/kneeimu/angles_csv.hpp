@@ -41,6 +41,23 @@ void append_angles_csv_rows(std::string& out, const AlignedSegment& segment, con
 /// with append_angles_csv_rows), the buffer is written, and so on until `produce` returns false.
 void write_angles_csv_streamed(const std::string& path, const std::function<bool(std::string& rows)>& produce);
 
+/// Where write_angles_csv_overlapped's `produce` adds the rows.
+class AnglesCsvRows {
+public:
+    virtual ~AnglesCsvRows() = default;
+    /// The rows of all `angles` (times segment.time_s(k)), as append_angles_csv_rows writes them;
+    /// copied, so that the caller may reuse both at once. Throws what the writing thread met.
+    virtual void add(const AlignedSegment& segment, const std::vector<KneeAngleSample>& angles) = 0;
+};
+
+/// angles.csv as write_angles_csv_streamed writes it, the same bytes and errors, with the rows
+/// formatted and written on a thread of its own while `produce` computes the next ones (a
+/// second core): `produce` is called until it returns false, adding rows with add(). At most 4
+/// added chunks wait (bounded memory; add() waits for the thread). An error of `produce` stops
+/// the thread and removes the temporary; a write failure (a full disk) is reported at the end
+/// as write_angles_csv_streamed reports it.
+void write_angles_csv_overlapped(const std::string& path, const std::function<bool(AnglesCsvRows& rows)>& produce);
+
 /// angles.csv as read back: one entry per data row, in the file's own units (seconds, degrees),
 /// exactly the numbers written, so that the report shows what the file holds. Columns not read
 /// (absent, or not asked for) are empty vectors, except flags (0 without the column).

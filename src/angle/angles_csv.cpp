@@ -2,10 +2,15 @@
 #include "kneeimu/angles_csv.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
 #include <iterator>
 #include <limits>
+#include <mutex>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -62,8 +67,11 @@ private:
 
 }  // namespace
 
-void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
-                            const std::vector<KneeAngleSample>& angles, std::size_t begin, std::size_t end) {
+namespace {
+
+// append_angles_csv_rows for rows at times t0_s + k / rate_hz (AlignedSegment::time_s).
+void append_rows(std::string& buf, double t0_s, double rate_hz, const std::vector<KneeAngleSample>& angles,
+                 std::size_t begin, std::size_t end) {
     end = std::min(end, angles.size());
     // What fmt's "{:.4f},{:.4f},{:.4f},{:.4f},{:.3f},{}" wrote, through the fixed-point formatter
     // (byte-identical, pinned by test_angles_format); acc_only_deg is empty when undefined.
@@ -72,7 +80,7 @@ void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
     for (std::size_t k = begin; k < end; ++k) {
         const auto& a = angles[k];
         out.make_room();
-        out.number<4>(segment.time_s(k));
+        out.number<4>(t0_s + static_cast<double>(k) / rate_hz);
         out.put(',');
         out.number<4>(a.fused_rad * kDegPerRad);
         out.put(',');
@@ -85,6 +93,13 @@ void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
         out.put_uint(a.flags);
         out.put('\n');
     }
+}
+
+}  // namespace
+
+void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
+                            const std::vector<KneeAngleSample>& angles, std::size_t begin, std::size_t end) {
+    append_rows(buf, segment.t0_s, segment.rate_hz, angles, begin, end);
 }
 
 void write_angles_csv(std::ostream& out, const std::vector<AngleTrack>& tracks) {
@@ -114,6 +129,121 @@ void write_angles_csv_streamed(const std::string& path, const std::function<bool
             more = produce(buf);
             out << buf;
         }
+    });
+}
+
+namespace {
+
+// The writing thread of write_angles_csv_overlapped and its bounded queue of chunks (as
+// read_ahead's): 4 chunks go round, filled by add(), formatted and written by the thread.
+class OverlappedRows final : public AnglesCsvRows {
+public:
+    explicit OverlappedRows(std::ostream& out) : out_(out) {
+        for (auto& c : chunks_) free_.push_back(&c);
+        thread_ = std::thread([this] { run(); });
+    }
+    // Without finish() (an error of produce): the thread stops without writing more.
+    ~OverlappedRows() override {
+        if (!thread_.joinable()) return;
+        {
+            std::lock_guard lock(m_);
+            stop_ = true;
+        }
+        cv_.notify_all();
+        thread_.join();
+    }
+    OverlappedRows(const OverlappedRows&) = delete;
+    OverlappedRows& operator=(const OverlappedRows&) = delete;
+
+    void add(const AlignedSegment& segment, const std::vector<KneeAngleSample>& angles) override {
+        if (angles.empty()) return;
+        Chunk* c = nullptr;
+        {
+            std::unique_lock lock(m_);
+            cv_.wait(lock, [this] { return !free_.empty() || error_; });
+            if (error_) std::rethrow_exception(error_);
+            c = free_.back();
+            free_.pop_back();
+        }
+        c->t0_s = segment.t0_s;
+        c->rate_hz = segment.rate_hz;
+        c->angles.assign(angles.begin(), angles.end());
+        {
+            std::lock_guard lock(m_);
+            full_.push_back(c);
+        }
+        cv_.notify_all();
+    }
+
+    // Every row added is written (or the thread's error thrown); errno as the writes left it, for
+    // the caller's "write failed" message (errno is the thread's own).
+    void finish() {
+        {
+            std::lock_guard lock(m_);
+            end_ = true;
+        }
+        cv_.notify_all();
+        thread_.join();
+        if (error_) std::rethrow_exception(error_);
+        if (errno_ != 0) errno = errno_;
+    }
+
+private:
+    struct Chunk {
+        double t0_s = 0.0, rate_hz = 0.0;
+        std::vector<KneeAngleSample> angles;
+    };
+
+    void run() {
+        errno = 0;
+        try {
+            std::string buf;
+            while (true) {
+                Chunk* c = nullptr;
+                {
+                    std::unique_lock lock(m_);
+                    cv_.wait(lock, [this] { return stop_ || end_ || !full_.empty(); });
+                    if (stop_ || full_.empty()) break;  // stopped, or every chunk written
+                    c = full_.front();
+                    full_.erase(full_.begin());
+                }
+                buf.clear();
+                append_rows(buf, c->t0_s, c->rate_hz, c->angles, 0, c->angles.size());
+                {
+                    std::lock_guard lock(m_);
+                    free_.push_back(c);
+                }
+                cv_.notify_all();
+                out_ << buf;  // a failed write leaves the stream bad: the caller reports it
+            }
+        } catch (...) {
+            std::lock_guard lock(m_);
+            error_ = std::current_exception();
+        }
+        errno_ = errno;
+        cv_.notify_all();
+    }
+
+    std::ostream& out_;  // written by the thread only, until finish()
+    Chunk chunks_[4];
+    std::mutex m_;
+    std::condition_variable cv_;
+    std::vector<Chunk*> free_, full_;  // full_ in row order
+    bool stop_ = false, end_ = false;
+    std::exception_ptr error_;
+    int errno_ = 0;
+    std::thread thread_;  // last: started when everything it uses exists
+};
+
+}  // namespace
+
+void write_angles_csv_overlapped(const std::string& path, const std::function<bool(AnglesCsvRows& rows)>& produce) {
+    detail::write_atomically(path, [&](std::ostream& out) {
+        out << kAnglesCsvHeader;
+        OverlappedRows rows(out);
+        while (produce(rows)) {
+        }
+        rows.finish();
     });
 }
 

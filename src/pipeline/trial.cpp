@@ -157,9 +157,9 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
     res.side = p.side ? p.side : cal.side;
     side_notices(p, cal, mot, res.notices);
     std::vector<std::vector<KneeAngleSample>> kept;
-    std::string* rows = nullptr;
+    AnglesCsvRows* rows = nullptr;
     const AngleSink sink = [&](const AlignedChunk& ch, const std::vector<KneeAngleSample>& angles) {
-        if (rows) append_angles_csv_rows(*rows, ch.segment, angles);
+        if (rows) rows->add(ch.segment, angles);  // formatted and written on the writer's thread
         if (p.progress) p.progress(recording_done_text(run.stats()));
         if (!keep) return;
         if (!ch.continues || res.segments.empty()) {
@@ -174,8 +174,8 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
         while (run.next(sink)) {
         }
     } else {
-        write_angles_csv_streamed(out, [&](std::string& buf) {
-            rows = &buf;
+        write_angles_csv_overlapped(out, [&](AnglesCsvRows& r) {
+            rows = &r;
             return run.next(sink);
         });
     }
