@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <iterator>
 #include <limits>
 #include <random>
@@ -17,9 +18,11 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/angles_csv.hpp"
 #include "kneeimu/calibration.hpp"
+#include "kneeimu/error.hpp"
 #include "kneeimu/simulate.hpp"
 #include "kneeimu/units.hpp"
 #include "support/sim_cases.hpp"
+#include "support/temp_dir.hpp"
 #include "util/fixed_format.hpp"
 
 using namespace kneeimu;
@@ -115,6 +118,63 @@ TEST(AnglesCsvFormat, SimulatedTrialRowsAsFmt) {
     }
     EXPECT_EQ(got, want);
     EXPECT_NE(got.find(fmt::format("\n{:.4f},-0.0000,", seg.time_s(1))), std::string::npos) << "negative zero kept";
+}
+
+// The angle command's writer (rows formatted and written on a thread of its own): the bytes of
+// write_angles_csv over more chunks than its queue holds; an error of the producer leaves no file
+// and no temporary, the thread stopped (no hang).
+TEST(AnglesCsvFormat, OverlappedWriterWritesTheSameBytes) {
+    const SimResult r = simulate(test::sim_config(SimMotion::Walking, 30.0, SimMounting::Random, 3, 1));
+    const std::vector<AlignedSegment> segs = align(r.thigh, r.shank);
+    const SimResult c = simulate(test::sim_config(SimMotion::Calibration, 20.0, SimMounting::Random, 3, 1));
+    const Calibration cal = calibrate(align(c.thigh, c.shank).front());
+    const AlignedSegment& whole = segs.front();
+    const std::vector<KneeAngleSample> angles = estimate_angles(whole, cal);
+    const test::TempDir d("overlapped");
+    // Chunks of 97 samples (many more than the 4 the queue holds), each its own t0_s: the bytes of
+    // the header and append_angles_csv_rows of each chunk, in order.
+    constexpr std::size_t kChunk = 97;
+    std::size_t next = 0;
+    AlignedSegment part;
+    part.rate_hz = whole.rate_hz;
+    std::vector<KneeAngleSample> some;
+    std::string want = kAnglesCsvHeader;
+    write_angles_csv_overlapped(d.p("got.csv"), [&](AnglesCsvRows& rows) {
+        if (next >= angles.size()) return false;
+        const std::size_t end = std::min(next + kChunk, angles.size());
+        part.t0_s = whole.time_s(next);
+        some.assign(angles.begin() + static_cast<std::ptrdiff_t>(next), angles.begin() + static_cast<std::ptrdiff_t>(end));
+        part.flags.assign(some.size(), 0);
+        append_angles_csv_rows(want, part, some);
+        rows.add(part, some);
+        some.assign(some.size(), KneeAngleSample{});  // reused at once: add() copied them
+        part.t0_s = -1.0;
+        next = end;
+        return true;
+    });
+    ASSERT_GT(angles.size(), 20 * kChunk);
+    EXPECT_EQ(test::slurp(d.p("got.csv")), want);
+    // One chunk: write_angles_csv's bytes.
+    write_angles_csv(d.p("want1.csv"), {{&whole, angles}});
+    bool once = false;
+    write_angles_csv_overlapped(d.p("got1.csv"), [&](AnglesCsvRows& rows) {
+        if (once) return false;
+        rows.add(whole, angles);
+        return once = true;
+    });
+    EXPECT_EQ(test::slurp(d.p("got1.csv")), test::slurp(d.p("want1.csv")));
+
+    std::size_t calls = 0;
+    EXPECT_THROW(write_angles_csv_overlapped(d.p("failed.csv"),
+                                             [&](AnglesCsvRows& rows) {
+                                                 if (++calls == 9) throw Error("x.txt:9", "bad row");
+                                                 rows.add(whole, angles);  // the queue full: the thread writing
+                                                 return true;
+                                             }),
+                 Error);
+    EXPECT_FALSE(std::filesystem::exists(d.p("failed.csv")));
+    for (const auto& e : std::filesystem::directory_iterator(d.dir))
+        EXPECT_EQ(e.path().filename().string().rfind(".kneeimu-", 0), std::string::npos) << e.path();
 }
 
 }  // namespace

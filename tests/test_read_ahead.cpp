@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -75,6 +76,53 @@ TEST(ReadAhead, ErrorAfterTheRowsBeforeIt) {
         EXPECT_EQ(std::string(e.what()), "rows.txt:" + std::to_string(fail_at + 1) + ": bad row");
     }
     EXPECT_EQ(k, fail_at);
+}
+
+// next_rows (AlignStream's way of reading): whole blocks in place, the same rows as next() gives
+// one by one, mixed with next() in any order, and the error after every row before it.
+TEST(ReadAhead, NextRowsGivesTheSameRowsAndError) {
+    const std::size_t fail_at = kReadAheadRows * 3 + 7;
+    auto rows = read_ahead(std::make_unique<CountingRows>(fail_at * 2, fail_at));
+    ImuRow scratch, one;
+    std::size_t k = 0, calls = 0;
+    try {
+        while (true) {
+            if (++calls % 3 == 0) {  // every third step a single row by next()
+                if (!rows->next(one)) break;
+                ASSERT_EQ(one.counter, static_cast<std::int64_t>(k));
+                ++k;
+                continue;
+            }
+            const std::span<const ImuRow> got = rows->next_rows(scratch);
+            if (got.empty()) break;
+            ASSERT_LE(got.size(), kReadAheadRows);
+            for (const ImuRow& r : got) {
+                ASSERT_EQ(r.counter, static_cast<std::int64_t>(k));
+                ASSERT_EQ(r.acc_m_s2.x(), static_cast<double>(k));
+                ASSERT_EQ(r.gyr_rad_s.y(), static_cast<double>(k));
+                ASSERT_EQ(r.line, k + 1);
+                ++k;
+            }
+        }
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(std::string(e.what()), "rows.txt:" + std::to_string(fail_at + 1) + ": bad row");
+    }
+    EXPECT_EQ(k, fail_at);
+    EXPECT_LT(calls, fail_at / 8) << "blocks, not rows, per call";
+}
+
+// A source without blocks: next_rows is next() into the scratch row, one row a call.
+TEST(ReadAhead, NextRowsOfAPlainSourceIsOneRow) {
+    CountingRows rows(3);
+    ImuRow scratch;
+    for (std::size_t k = 0; k < 3; ++k) {
+        const std::span<const ImuRow> got = rows.next_rows(scratch);
+        ASSERT_EQ(got.size(), 1u);
+        EXPECT_EQ(got.data(), &scratch);
+        EXPECT_EQ(got[0].counter, static_cast<std::int64_t>(k));
+    }
+    EXPECT_TRUE(rows.next_rows(scratch).empty());
 }
 
 TEST(ReadAhead, LeftUnreadItStopsItsThread) {
