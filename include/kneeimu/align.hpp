@@ -141,12 +141,6 @@ public:
     /// thigh/shank: nullptr for a lost packet. time_s: the slot's time if known (else NaN).
     void push(std::int64_t slot, const SensorReading* thigh, const SensorReading* shank,
               double time_s = std::numeric_limits<double>::quiet_NaN());
-    /// push(slot, &thigh, &shank) for a slot where both sensors have a reading, given as its parts
-    /// (no SensorReading built per slot); the common case, both fully finite and nothing waiting,
-    /// is handed out at once.
-    void push_pair(std::int64_t slot, const Eigen::Vector3d& thigh_acc_m_s2, const Eigen::Vector3d& thigh_gyr_rad_s,
-                   std::size_t thigh_line, const Eigen::Vector3d& shank_acc_m_s2,
-                   const Eigen::Vector3d& shank_gyr_rad_s, std::size_t shank_line);
     /// What waits is dropped and the next valid slot starts a new segment (a clock jump).
     void break_segment();
     /// End of input: slots after the last valid one are dropped (trimmed, as at the start).

@@ -36,11 +36,6 @@ inline constexpr const char* kAnglesCsvHeader =
 void append_angles_csv_rows(std::string& out, const AlignedSegment& segment, const std::vector<KneeAngleSample>& angles,
                             std::size_t begin = 0, std::size_t end = static_cast<std::size_t>(-1));
 
-/// angles.csv written as it is produced, atomically (temporary file, then rename; removed on any
-/// error): after the header, `produce` is called with an empty buffer to append rows to (e.g.
-/// with append_angles_csv_rows), the buffer is written, and so on until `produce` returns false.
-void write_angles_csv_streamed(const std::string& path, const std::function<bool(std::string& rows)>& produce);
-
 /// Where write_angles_csv_overlapped's `produce` adds the rows.
 class AnglesCsvRows {
 public:
@@ -50,12 +45,12 @@ public:
     virtual void add(const AlignedSegment& segment, const std::vector<KneeAngleSample>& angles) = 0;
 };
 
-/// angles.csv as write_angles_csv_streamed writes it, the same bytes and errors, with the rows
-/// formatted and written on a thread of its own while `produce` computes the next ones (a
-/// second core): `produce` is called until it returns false, adding rows with add(). At most 4
-/// added chunks wait (bounded memory; add() waits for the thread). An error of `produce` stops
-/// the thread and removes the temporary; a write failure (a full disk) is reported at the end
-/// as write_angles_csv_streamed reports it.
+/// angles.csv written as it is produced, atomically (temporary file, then rename; removed on any
+/// error), the bytes write_angles_csv writes, with the rows formatted and written on a thread of
+/// its own while `produce` computes the next ones (a second core): after the header, `produce` is
+/// called until it returns false, adding rows with add(). At most 4 added chunks wait (bounded
+/// memory; add() waits for the thread). An error of `produce` stops the thread and removes the
+/// temporary; a write failure (a full disk) is reported at the end, as every atomic write reports it.
 void write_angles_csv_overlapped(const std::string& path, const std::function<bool(AnglesCsvRows& rows)>& produce);
 
 /// angles.csv as read back: one entry per data row, in the file's own units (seconds, degrees),

@@ -118,15 +118,7 @@ struct AlignStream::Impl final : BridgeSink {
     // Feeds the rows of the next common counter; false when either sensor has ended.
     bool feed() {
         if (!have[0] || !have[1]) return false;
-        const ImuRow& t = *row[0];
-        const ImuRow& u = *row[1];
-        if (t.counter == to_thigh(1, u.counter)) {  // the common case: both sensors have the slot
-            bridge.push_pair(t.counter - lo, t.acc_m_s2, t.gyr_rad_s, t.line, u.acc_m_s2, u.gyr_rad_s, u.line);
-            read(0);
-            read(1);
-            return true;
-        }
-        const std::int64_t c = std::min(t.counter, to_thigh(1, u.counter));
+        const std::int64_t c = std::min(row[0]->counter, to_thigh(1, row[1]->counter));
         SensorReading r[2];
         const SensorReading* p[2] = {nullptr, nullptr};
         for (int k = 0; k < 2; ++k) {

@@ -137,36 +137,6 @@ void GapBridge::push(std::int64_t slot, const SensorReading* thigh, const Sensor
     }
 }
 
-void GapBridge::push_pair(std::int64_t slot, const Eigen::Vector3d& acc1, const Eigen::Vector3d& gyr1,
-                          std::size_t line1, const Eigen::Vector3d& acc2, const Eigen::Vector3d& gyr2,
-                          std::size_t line2) {
-    const bool finite = acc1.allFinite() && gyr1.allFinite() && acc2.allFinite() && gyr2.allFinite();
-    if (!(finite && slot == next_slot_ && started_ && !cutting_ && waiting_.empty())) {
-        const SensorReading r1{acc1, gyr1, line1}, r2{acc2, gyr2, line2};
-        push(slot, &r1, &r2);
-        return;
-    }
-    // What push() does for this slot: no run to close past its check, nothing to repair; the
-    // sample becomes last_ and is handed out (time_s NaN, push()'s default).
-    next_slot_ = slot + 1;
-    close_run(0);
-    close_run(1);
-    last_line_[0] = line_at_last_[0] = line1;
-    last_line_[1] = line_at_last_[1] = line2;
-    have_long_[0] = have_long_[1] = false;
-    Waiting& w = last_;
-    w.slot = slot;
-    w.time_s = kNaN;
-    for (int d = 0; d < 3; ++d) {
-        w.v[0][d] = acc1[d];
-        w.v[0][3 + d] = gyr1[d];
-        w.v[1][d] = acc2[d];
-        w.v[1][3 + d] = gyr2[d];
-    }
-    w.flags = 0;
-    emit(w, false, false);
-}
-
 // Each component of each sensor (and the time), linearly between its nearest finite values:
 // last_ and `next` are finite, so every waiting value has two ends.
 void GapBridge::interpolate_waiting(const Waiting& next) {

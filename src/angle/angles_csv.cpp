@@ -67,11 +67,8 @@ private:
 
 }  // namespace
 
-namespace {
-
-// append_angles_csv_rows for rows at times t0_s + k / rate_hz (AlignedSegment::time_s).
-void append_rows(std::string& buf, double t0_s, double rate_hz, const std::vector<KneeAngleSample>& angles,
-                 std::size_t begin, std::size_t end) {
+void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
+                            const std::vector<KneeAngleSample>& angles, std::size_t begin, std::size_t end) {
     end = std::min(end, angles.size());
     // What fmt's "{:.4f},{:.4f},{:.4f},{:.4f},{:.3f},{}" wrote, through the fixed-point formatter
     // (byte-identical, pinned by test_angles_format); acc_only_deg is empty when undefined.
@@ -80,7 +77,7 @@ void append_rows(std::string& buf, double t0_s, double rate_hz, const std::vecto
     for (std::size_t k = begin; k < end; ++k) {
         const auto& a = angles[k];
         out.make_room();
-        out.number<4>(t0_s + static_cast<double>(k) / rate_hz);
+        out.number<4>(segment.time_s(k));
         out.put(',');
         out.number<4>(a.fused_rad * kDegPerRad);
         out.put(',');
@@ -93,13 +90,6 @@ void append_rows(std::string& buf, double t0_s, double rate_hz, const std::vecto
         out.put_uint(a.flags);
         out.put('\n');
     }
-}
-
-}  // namespace
-
-void append_angles_csv_rows(std::string& buf, const AlignedSegment& segment,
-                            const std::vector<KneeAngleSample>& angles, std::size_t begin, std::size_t end) {
-    append_rows(buf, segment.t0_s, segment.rate_hz, angles, begin, end);
 }
 
 void write_angles_csv(std::ostream& out, const std::vector<AngleTrack>& tracks) {
@@ -117,19 +107,6 @@ void write_angles_csv(std::ostream& out, const std::vector<AngleTrack>& tracks) 
 
 void write_angles_csv(const std::string& path, const std::vector<AngleTrack>& tracks) {
     detail::write_atomically(path, [&](std::ostream& out) { write_angles_csv(out, tracks); });
-}
-
-void write_angles_csv_streamed(const std::string& path, const std::function<bool(std::string& rows)>& produce) {
-    detail::write_atomically(path, [&](std::ostream& out) {
-        out << kAnglesCsvHeader;
-        std::string buf;
-        bool more = true;
-        while (more) {
-            buf.clear();
-            more = produce(buf);
-            out << buf;
-        }
-    });
 }
 
 namespace {
@@ -165,8 +142,8 @@ public:
             c = free_.back();
             free_.pop_back();
         }
-        c->t0_s = segment.t0_s;
-        c->rate_hz = segment.rate_hz;
+        c->timing.t0_s = segment.t0_s;
+        c->timing.rate_hz = segment.rate_hz;
         c->angles.assign(angles.begin(), angles.end());
         {
             std::lock_guard lock(m_);
@@ -190,7 +167,7 @@ public:
 
 private:
     struct Chunk {
-        double t0_s = 0.0, rate_hz = 0.0;
+        AlignedSegment timing;  // t0_s and rate_hz only: all the rows' times need
         std::vector<KneeAngleSample> angles;
     };
 
@@ -208,7 +185,7 @@ private:
                     full_.erase(full_.begin());
                 }
                 buf.clear();
-                append_rows(buf, c->t0_s, c->rate_hz, c->angles, 0, c->angles.size());
+                append_angles_csv_rows(buf, c->timing, c->angles);
                 {
                     std::lock_guard lock(m_);
                     free_.push_back(c);
