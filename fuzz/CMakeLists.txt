@@ -13,7 +13,7 @@ set(fuzz_stream_LIBS kneeimu::stream)
 set(fuzz_report_LIBS kneeimu::report)
 foreach(t IN LISTS KNEEIMU_FUZZ_TARGETS)
   add_executable(${t} ${t}.cpp)
-  target_link_libraries(${t} PRIVATE ${${t}_LIBS})
+  target_link_libraries(${t} PRIVATE ${${t}_LIBS} fmt::fmt-header-only)  # as the stages use fmt
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
@@ -22,18 +22,19 @@ endforeach()
 # module is dlopen'd on first use, after libFuzzer has registered the program's coverage counters:
 # its own edges would not count (measured: fuzz_calibrate_angle's coverage stayed within the
 # program's 2045 counters, none in src/calibrate's fit code) and the fuzzer would run blind there.
-# The fit's sources define calibrate() and the fit_* functions themselves, so the linker takes no
-# loader (fit_loader.cpp) from the calibrate stage's library; the .h5 reader's entry point is called
-# by linked_apdm_h5.cpp in place of the read stage's loader.
+# Olsson's fit (KNEEIMU_OLSSON_SOURCES, the one fit in a module) is called through linked_olsson.cpp and
+# the .h5 reader through linked_apdm_h5.cpp, each in place of its stage's loader (olsson_loader.cpp,
+# apdm_h5_loader.cpp), which the linker then takes from no library. The other fits are in the calibrate
+# stage's library, linked as usual.
 foreach(t fuzz_calibrate_angle fuzz_stream)
-  target_sources(${t} PRIVATE ${KNEEIMU_FIT_SOURCES})
-  target_link_libraries(${t} PRIVATE Ceres::ceres nlohmann_json::nlohmann_json fmt::fmt)
+  target_sources(${t} PRIVATE ${KNEEIMU_OLSSON_SOURCES} linked_olsson.cpp)
+  target_link_libraries(${t} PRIVATE Ceres::ceres nlohmann_json::nlohmann_json)
 endforeach()
 # fuzz_read_imu detects formats from content, so it can reach the .h5 reader too.
 foreach(t fuzz_apdm_h5 fuzz_read_imu)
   target_sources(${t} PRIVATE ${KNEEIMU_APDM_H5_SOURCES} linked_apdm_h5.cpp)
   target_include_directories(${t} PRIVATE ${HDF5_C_INCLUDE_DIRS})
-  target_link_libraries(${t} PRIVATE ${HDF5_C_LIBRARIES} fmt::fmt)
+  target_link_libraries(${t} PRIVATE ${HDF5_C_LIBRARIES})
 endforeach()
 foreach(t fuzz_calibrate_angle fuzz_stream fuzz_apdm_h5 fuzz_read_imu)
   target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/src)

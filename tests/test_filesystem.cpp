@@ -304,6 +304,21 @@ TEST_F(Fs, AngleKilledWithSigintLeavesNoTemporary) {
     EXPECT_FALSE(fs::exists(p("out/kill_a.csv")));
 }
 
+TEST_F(Fs, FileSizeLimitIsAWriteErrorNotADeathWithATemporaryLeft) {
+    // `ulimit -f` (a quota-like limit): the write past it used to kill the process (SIGXFSZ), its
+    // temporary left behind. Now: one error line naming the output and the reason, exit 1, no file.
+    make_angles();  // angles.csv of 12 s is ~60 KB: over a 20-block (10 240-byte) limit
+    fs::create_directory(p("out"));
+    const auto r = kneeimu::test::run_shell("ulimit -f 20 && exec " + std::string(KNEEIMU_CLI) + " angle --calibration " +
+                                            p("cal.json") + " --thigh " + p("w_thigh.txt") + " --shank " +
+                                            p("w_shank.txt") + " -o " + p("out/a.csv") + " </dev/null");
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_EQ(lines(r.err), 1u) << r.err;
+    EXPECT_NE(r.err.find(p("out/a.csv") + ": write failed: File too large"), std::string::npos) << r.err;
+    EXPECT_TRUE(temporaries(p("out")).empty()) << temporaries(p("out")).front();
+    EXPECT_FALSE(fs::exists(p("out/a.csv")));
+}
+
 // ---- Commands: outputs against outputs, all-or-nothing, standard output ------------------------
 
 TEST_F(Fs, OutputsOfOneCommandMayNotOverwriteEachOther) {

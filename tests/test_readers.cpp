@@ -525,6 +525,23 @@ TEST_F(Tmp, InfoShowsWhatAnExportWithoutGyroscopeHolds) {
     EXPECT_EQ(d.note.find("sample rate ("), std::string::npos) << d.note;  // the rate is there
 }
 
+TEST_F(Tmp, InfoReadsOnlyPacketCountersTheReaderWouldRead) {
+    // Found by fuzz_read_imu (UBSan: a NaN converted to an integer). A counter field the reader
+    // would refuse ("nan", "1e300", "-3", "7.5") is no counter here either: skipped, so the first
+    // and last counters are those of the readable rows, and the other rows still count as samples.
+    std::string t = export_rows(kHeaderRate, 8, false, 100);
+    for (const char* bad : {"nan", "1e300", "-3", "7.5"}) t.insert(t.find("\n103\t") + 1, std::string(bad) + "\t0.1\t0.2\t9.8\t1\t0\t0\t0\n");
+    t += "inf\t0.1\t0.2\t9.8\t1\t0\t0\t0\n";
+    const FileSummary s = probe_imu(file("badcounters_00B421AF.txt", t));
+    ASSERT_EQ(s.devices.size(), 1u);
+    const DeviceSummary& d = s.devices[0];
+    EXPECT_FALSE(d.readable);
+    EXPECT_EQ(d.samples, 13u);
+    EXPECT_EQ(d.first_counter, 100);
+    EXPECT_EQ(d.last_counter, 107);
+    EXPECT_EQ(d.lost_packets, 0u);  // 8 counters span 8 packets; 13 rows is more, so no loss is claimed
+}
+
 TEST_F(Tmp, InfoNamesAMissingRateAndTellsWhereTheGivenOneCameFrom) {
     const std::string p = file("norate_00B421AF.txt", export_rows("", 10, true));
     const FileSummary s = probe_imu(p);

@@ -1,11 +1,13 @@
 // Reading stage: what `kneeimu info` shows of an Xsens text export the reader refuses (a
 // missing channel or rate), and the channel names of an export's header.
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <system_error>
 #include <vector>
 
 #include "kneeimu/read.hpp"
@@ -93,9 +95,12 @@ std::optional<FileSummary> probe_xsens_text_partial(const std::string& path, dou
             stf_values += v && std::isfinite(*v);
         }
         if (counter_col >= fields.size()) continue;
-        const auto c = parse_double(trim(fields[counter_col]), false);
-        if (!c) continue;
-        last = static_cast<std::int64_t>(*c);
+        // Read as the reader reads it (an unsigned integer): a "nan" or "1e300" here is no counter.
+        const std::string_view f = trim(fields[counter_col]);
+        std::uint32_t c = 0;
+        const auto r = std::from_chars(f.data(), f.data() + f.size(), c);
+        if (f.empty() || r.ec != std::errc() || r.ptr != f.data() + f.size()) continue;
+        last = c;
         if (!first) first = last;
     }
     const bool rate = header_rate.has_value() || stf_values >= 2 || option_rate_hz > 0.0;

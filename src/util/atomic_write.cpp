@@ -72,6 +72,12 @@ void install_handlers_once() {
                 ::sigaction(sig, &sa, nullptr);
             }
         }
+        // A write past the file-size limit (`ulimit -f`) would kill the process by SIGXFSZ with its
+        // temporary left behind; ignored, the write fails with EFBIG and the usual "write failed"
+        // error removes the temporary (test_filesystem).
+        struct sigaction old {};
+        if (::sigaction(SIGXFSZ, nullptr, &old) == 0 && !(old.sa_flags & SA_SIGINFO) && old.sa_handler == SIG_DFL)
+            ::signal(SIGXFSZ, SIG_IGN);
     });
 }
 
