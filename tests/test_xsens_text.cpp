@@ -301,6 +301,28 @@ TEST_F(XsensFile, RepeatedCounterIsAnError) {
     EXPECT_TRUE(contains(e.reason(), "PacketCounter 00011 repeats")) << e.what();
 }
 
+TEST_F(XsensFile, CounterGoingBackIsAnErrorNotAWrap) {
+    // Two rows swapped (999, 1001, 1000, 1002): the step 1001 -> 1000 was read as a wrap of 65535
+    // packets, so the trial's common range ended there and the rest was dropped without a word.
+    std::string rows;
+    for (int c : {998, 999, 1001, 1000, 1002}) rows += std::to_string(c) + "\t\t1\t2\t3\t4\t5\t6\n";
+    const std::string p = write("swap.txt", std::string(kOldHeader) + kColumns + rows);
+    const Error e = expect_error([&] { read_xsens_text(p); });
+    EXPECT_EQ(e.where(), p + ":9");
+    EXPECT_TRUE(contains(e.reason(), "PacketCounter 1000 is 1 behind the counter 1001 of line 8: rows out of order"))
+        << e.what();
+    // Half the range forward is still a gap (32767 packets lost), just over it is a step back.
+    for (const auto& [next, ok] : {std::pair{32768 + 10, true}, std::pair{32769 + 10, false}}) {
+        const std::string q = write("far.txt", std::string(kOldHeader) + kColumns + "00010\t\t1\t2\t3\t4\t5\t6\n" +
+                                                   std::to_string(next) + "\t\t1\t2\t3\t4\t5\t6\n");
+        if (ok) {
+            EXPECT_EQ(read_xsens_text(q).counter, (std::vector<std::int64_t>{10, next}));
+        } else {
+            EXPECT_TRUE(contains(expect_error([&] { read_xsens_text(q); }).reason(), "is 32767 behind")) << next;
+        }
+    }
+}
+
 TEST_F(XsensFile, NonNumericFieldNamesLineAndColumn) {
     const std::string p = write("bad.txt", std::string(kOldHeader) + kColumns +
                                                "00010\t\t1\t2\t3\t4\t5\t6\n"

@@ -40,6 +40,9 @@ using detail::trim;
 
 constexpr double kTicksPerSecond = 10000.0;  // SampleTimeFine unit: 100 us
 constexpr double kMaxRateHz = 10000.0;
+// A step of the 16-bit PacketCounter by more than half its range is a step back (serial-number
+// arithmetic, RFC 1982): two swapped rows step by 65535, which is not 655 s of lost packets.
+constexpr std::int64_t kCounterForwardMax = 32768;
 
 }  // namespace
 
@@ -228,7 +231,7 @@ bool XsensTextReader::Impl::parse_plain_row(std::string_view line, std::size_t l
     if (counter_col.index >= 0) {
         if (raw > 65535) return false;
         const std::int64_t delta = (static_cast<std::int64_t>(raw) - st.prev_raw_counter + 65536) % 65536;
-        if (st.rows > 0 && delta == 0) return false;
+        if (st.rows > 0 && (delta == 0 || delta > kCounterForwardMax)) return false;  // parse_row says why
         st.counter = st.rows == 0 ? raw : st.counter + delta;
         st.prev_raw_counter = raw;
         st.prev_counter_line = line_no;
@@ -288,6 +291,11 @@ bool XsensTextReader::Impl::parse_row(std::string_view line, std::size_t line_no
                 throw Error(where(), fmt::format("PacketCounter {} repeats the counter of line {}: the file "
                                                "has duplicated rows or is not one sensor's recording",
                                                f, st.prev_counter_line));
+            if (delta > kCounterForwardMax)
+                throw Error(where(), fmt::format("PacketCounter {} is {} behind the counter {} of line {}: rows out of "
+                                                 "order, or two recordings in one file (a gap of {} packets, over half "
+                                                 "the 16-bit counter's range, cannot be told from that)",
+                                                 f, 65536 - delta, st.prev_raw_counter, st.prev_counter_line, delta - 1));
             st.counter += delta;
         }
         st.prev_raw_counter = raw;
