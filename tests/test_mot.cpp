@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "kneeimu/mot.hpp"
+#include "kneeimu/pipeline.hpp"
 #include "kneeimu/units.hpp"
 #include "shared_data.hpp"
 #include "support/temp_dir.hpp"
@@ -86,4 +87,10 @@ TEST(Mot, WritesOpenSimLayoutWithNegativeFlexion) {
         EXPECT_NEAR(m.rows[4][0], 1.01, 1e-9);
         EXPECT_NEAR(m.rows[4][1], -60.0, 1e-7);
     }
+}
+
+TEST(Mot, OutputExtensionInAnyCaseIsAMot) {
+    // "-o T.MOT" had been written as angles.csv (flexion positive) under a .MOT name, without a word.
+    for (const char* p : {"a.mot", "T.MOT", "x/y.Mot", ".mot"}) EXPECT_TRUE(kneeimu::is_mot_path(p)) << p;
+    for (const char* p : {"a.csv", "mot", "a.mott", "a_mot", "a.mo", ""}) EXPECT_FALSE(kneeimu::is_mot_path(p)) << p;
 }

@@ -14,6 +14,7 @@
 #include "kneeimu/gait_files.hpp"
 #include "kneeimu/output_files.hpp"
 #include "kneeimu/pipeline.hpp"
+#include "read/text_util.hpp"
 
 namespace fs = std::filesystem;
 
@@ -103,7 +104,8 @@ Calibration run_calibrate(const CalibrateParams& p) {
 }
 
 bool is_mot_path(const std::string& path) {
-    return path.size() >= 4 && path.compare(path.size() - 4, 4, ".mot") == 0;
+    // Any case: "T.MOT" written as angles.csv (flexion positive) would be misread as a .mot.
+    return path.size() >= 4 && detail::iequals(std::string_view(path).substr(path.size() - 4), ".mot");
 }
 
 namespace {
