@@ -431,6 +431,26 @@ TEST_F(XsensFile, RateFromSampleTimeFine) {
     EXPECT_TRUE(contains(e.reason(), "50 Hz") && contains(e.reason(), "100 Hz")) << e.what();
 }
 
+TEST_F(XsensFile, UpdateRateContradictingSampleTimeFineIsAnError) {
+    // A header saying 60 Hz on rows 100 ticks apart (100 Hz) had been believed: a time axis 1.67x too
+    // long, a calibration "good" on it. Clock drift (100.5 Hz) and a lost packet still pass.
+    auto file = [&](const char* name, const char* rate, double ticks_per_packet) {
+        std::string t = std::string("// Update Rate: ") + rate + "\n" + kColumns;
+        for (int i = 0; i < 300; ++i) {
+            if (i == 150) continue;  // one lost packet
+            t += fmt::format("{}\t{}\t9.81\t0.5\t-0.25\t0.125\t-1.5\t2\n", 1000 + i,
+                             static_cast<long long>(std::llround(5000 + i * ticks_per_packet)));
+        }
+        return write(name, t);
+    };
+    const std::string bad = file("h60.txt", "60.0Hz", 100.0);
+    const Error e = expect_error([&] { read_xsens_text(bad); });
+    EXPECT_EQ(e.where(), bad + ":1");
+    EXPECT_TRUE(contains(e.reason(), "states 60 Hz but the SampleTimeFine column advances at 100 Hz")) << e.what();
+    EXPECT_NEAR(read_xsens_text(file("h100.txt", "100.0Hz", 100.0)).rate_hz, 100.0, 1e-12);
+    EXPECT_NEAR(read_xsens_text(file("drift.txt", "100.0Hz", 1e4 / 100.5)).rate_hz, 100.0, 1e-12);  // the header's
+}
+
 // Every other SampleTimeFine blank, as plain rows otherwise (the one-pass row scan reads them): a
 // blank is no time stamp, so the rate comes from the stamped rows alone (100 ticks per packet).
 TEST_F(XsensFile, BlankSampleTimeFineIsNoTimeStamp) {

@@ -74,6 +74,10 @@ std::string format_rate(double hz) { return fmt::format("{:g} Hz", hz); }
 // Prescan for the rate from SampleTimeFine: this many data rows at most (bounded memory; for
 // longer files the rate comes from their first 65536 rows, ~11 min at 100 Hz).
 constexpr std::size_t kRatePrescanRows = 65536;
+// Rows read to check a stated rate against SampleTimeFine (20 s at 100 Hz: 0.6 % of an hour's rows
+// read twice), and the relative difference refused (clocks differ by ppm, a wrong header by >= 10 %).
+constexpr std::size_t kRateCheckRows = 2048;
+constexpr double kRateMismatch = 0.02;
 
 struct XsensTextReader::Impl {
     std::string path;
@@ -331,8 +335,9 @@ void XsensTextReader::Impl::determine_rate() {
     // seeks back: the rows are parsed again by next(), with the same checks.
     const std::uint64_t data_offset = lines.offset();
     const std::size_t lines_before = lines.lines_read();
+    // With a stated rate, a shorter prescan only checks it against SampleTimeFine.
     const bool want_stf = !header_rate && stf_col.index >= 0;
-    const std::size_t limit = want_stf ? kRatePrescanRows : 1;
+    const std::size_t limit = want_stf ? kRatePrescanRows : stf_col.index >= 0 ? kRateCheckRows : 1;
     RowState st;
     ImuRow row;
     std::optional<std::uint32_t> stf;
@@ -375,6 +380,11 @@ void XsensTextReader::Impl::determine_rate() {
         if (!std::isfinite(*file_rate) || *file_rate <= 0.0 || *file_rate > kMaxRateHz)
             throw Error(rate_where, fmt::format("sample rate {} from {} is outside (0, {:g}] Hz", *file_rate,
                                                 rate_origin, kMaxRateHz));
+        if (header_rate && stf_rate && std::abs(*header_rate - *stf_rate) > kRateMismatch * *stf_rate)
+            throw Error(rate_where, fmt::format("the '// Update Rate' line states {} but the SampleTimeFine column "
+                                                "advances at {}: the header was edited or belongs to another "
+                                                "recording, so the time axis cannot be trusted",
+                                                format_rate(*header_rate), format_rate(*stf_rate)));
         if (options.rate_hz > 0.0 && std::abs(options.rate_hz - *file_rate) > 0.01 * *file_rate)
             throw Error(rate_where, fmt::format("the file states {} (from {}) but --rate gives {}; drop --rate "
                                                 "or check that this is the right file",
