@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "kneeimu/acc_scale.hpp"
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
@@ -131,6 +132,7 @@ private:
     ChunkSource source_;
     KneeAngleEstimator estimator_;
     TrialCounter counter_;
+    AccScaleCheck acc_scale_;  // judged at the end: a trial in g read as m/s^2 is an error
     std::vector<AlignedChunk> chunks_;
     std::vector<KneeAngleSample> angles_;
 };

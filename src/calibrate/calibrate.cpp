@@ -1,5 +1,6 @@
 // Joint axis and position identification (Seel et al. 2012; thesis 4.5) and the angle zero:
 // calibrate() runs the named steps of steps.hpp in order.
+#include "kneeimu/acc_scale.hpp"
 #include "kneeimu/calibration.hpp"
 
 #include <algorithm>
@@ -254,6 +255,11 @@ Calibration calibrate(const AlignedSegment& seg, const CalibrationOptions& opt, 
     const std::size_t n = seg.size();
     if (n < 5 || !(seg.rate_hz > 0)) {
         throw Error(where, fmt::format("calibration recording has only {} samples", n));
+    }
+    {  // Accelerometers in g read as m/s^2 (or the reverse): refused, --force or not (acc_scale.hpp).
+        AccScaleCheck scale;
+        scale.add(seg);
+        scale.check();
     }
     // Too short to hold what calibrate needs: say that, not which of the needs failed first.
     const double duration_s = static_cast<double>(n) / seg.rate_hz;

@@ -63,10 +63,14 @@ TrialStats count_aligned(const ChunkSource& source) {
 }
 
 bool TrialAngles::next(const AngleSink& sink) {
-    if (!source_(chunks_)) return false;
+    if (!source_(chunks_)) {
+        acc_scale_.check();  // before the caller commits anything
+        return false;
+    }
     for (const auto& ch : chunks_) {
         if (!ch.continues) estimator_.reset();  // a new segment starts afresh, as estimate_angles does
         counter_.add(ch.segment, ch.continues);
+        acc_scale_.add(ch.segment);
         estimate_angles(ch.segment, estimator_, angles_);
         for (const auto& a : angles_) counter_.stats.acc_undefined_samples += (a.flags & kFlagAccUndefined) ? 1 : 0;
         if (sink) sink(ch, angles_);
