@@ -1,6 +1,7 @@
-// The accelerometers' scale against gravity (acc_scale.hpp): simulated motions of every kind pass, a
-// recording in g read as m/s^2 (or in mg) is an error naming the sensor's file, in calibrate() and at
-// the end of a trial's angles, before anything is committed.
+// The checks of a trial's physics: the accelerometers' scale against gravity (acc_scale.hpp):
+// simulated motions of every kind pass, a recording in g read as m/s^2 (or in mg) is an error naming
+// the sensor's file, in calibrate() and at the end of a trial's angles, before anything is committed;
+// and a flexion no knee reaches (a gyroscope in deg/s read as rad/s) is an error at that end too.
 #include <gtest/gtest.h>
 
 #include "kneeimu/acc_scale.hpp"
@@ -94,6 +95,36 @@ TEST(AccScale, TrialAnglesEndsWithTheErrorBeforeTheCallerCommits) {
     EXPECT_TRUE(run.next([&](const AlignedChunk&, const std::vector<KneeAngleSample>& a) { angles += a.size(); }));
     EXPECT_GT(angles, 0u);
     EXPECT_THROW(run.next({}), Error);  // the end: judged there
+}
+
+TEST(TrialEnd, FlexionNoKneeReachesIsAnErrorWithItsTime) {
+    const AlignedSegment cal_seg = walk(SimMotion::Calibration, 30.0, SimMounting::Upright);
+    const Calibration cal = calibrate(cal_seg, CalibrationOptions{}, {"thigh.csv", "shank.csv"});
+    for (const double gyr_factor : {1.0, kDegPerRad}) {  // as recorded; deg/s read as rad/s
+        AlignedSegment s = walk(SimMotion::SitToStand, 20.0, SimMounting::Upright);
+        scale(s.thigh_gyr_rad_s, gyr_factor);
+        scale(s.shank_gyr_rad_s, gyr_factor);
+        TrialAngles run(chunks_of({s}), cal, s.rate_hz, KneeAngleParams{});
+        double lowest = 0, highest = 0;
+        const AngleSink sink = [&](const AlignedChunk&, const std::vector<KneeAngleSample>& a) {
+            for (const auto& x : a) lowest = std::min(lowest, x.fused_rad), highest = std::max(highest, x.fused_rad);
+        };
+        ASSERT_TRUE(run.next(sink));
+        if (gyr_factor == 1.0) {
+            EXPECT_FALSE(run.next(sink));  // a sit-to-stand: 0 to ~100 deg
+            EXPECT_GT(highest * kDegPerRad, 60.0);
+            continue;
+        }
+        ASSERT_TRUE(lowest * kDegPerRad < kMinPlausibleFlexion_deg || highest * kDegPerRad > kMaxPlausibleFlexion_deg)
+            << "the case does not test the bound: " << lowest * kDegPerRad << ".." << highest * kDegPerRad;
+        try {
+            run.next(sink);
+            FAIL() << "angles of a gyroscope in deg/s were accepted";
+        } catch (const Error& e) {
+            EXPECT_EQ(std::string(e.what()).rfind("thigh.csv: the knee flexion reaches ", 0), 0u) << e.what();
+            EXPECT_NE(std::string(e.what()).find("deg/s read as rad/s"), std::string::npos) << e.what();
+        }
+    }
 }
 
 }  // namespace

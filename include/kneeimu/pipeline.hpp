@@ -121,10 +121,18 @@ TrialStats count_aligned(const ChunkSource& source);
 
 /// The angle step of the one trial run: chunk by chunk, the estimator restarting at each new
 /// segment (as estimate_angles does), memory bounded by the chunk size.
+/// No knee reaches these: a fused flexion beyond them means the data does not fit the calibration
+/// (a gyroscope in deg/s read as rad/s, a time column in ms read as s, other sensors), and every
+/// angle of the trial is suspect. Wide on purpose: hyperextension stops near -20 deg and deep
+/// flexion near 160 deg, so a strap that slipped or a knock does not reach them.
+inline constexpr double kMinPlausibleFlexion_deg = -60.0, kMaxPlausibleFlexion_deg = 200.0;
+
 class TrialAngles {
 public:
     TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz, const KneeAngleParams& params);
-    /// One step of the source; false at the end. Throws what the source throws.
+    /// One step of the source; false at the end. Throws what the source throws, and at the end an
+    /// Error when the accelerometers are not in m/s^2 (AccScaleCheck) or the flexion went beyond
+    /// kMin/kMaxPlausibleFlexion_deg (naming the thigh's file, the value and its time).
     bool next(const AngleSink& sink);
     const TrialStats& stats() const { return counter_.stats; }
 
@@ -133,6 +141,9 @@ private:
     KneeAngleEstimator estimator_;
     TrialCounter counter_;
     AccScaleCheck acc_scale_;  // judged at the end: a trial in g read as m/s^2 is an error
+    double lowest_rad_ = 0.0, highest_rad_ = 0.0, lowest_t_s_ = 0.0, highest_t_s_ = 0.0;  // fused flexion
+    std::string thigh_file_;
+    void check_at_end() const;
     std::vector<AlignedChunk> chunks_;
     std::vector<KneeAngleSample> angles_;
 };

@@ -14,6 +14,7 @@
 #include "kneeimu/gait_files.hpp"
 #include "kneeimu/output_files.hpp"
 #include "kneeimu/pipeline.hpp"
+#include "kneeimu/units.hpp"
 #include "read/text_util.hpp"
 
 namespace fs = std::filesystem;
@@ -64,7 +65,7 @@ TrialStats count_aligned(const ChunkSource& source) {
 
 bool TrialAngles::next(const AngleSink& sink) {
     if (!source_(chunks_)) {
-        acc_scale_.check();  // before the caller commits anything
+        check_at_end();  // before the caller commits anything
         return false;
     }
     for (const auto& ch : chunks_) {
@@ -72,10 +73,30 @@ bool TrialAngles::next(const AngleSink& sink) {
         counter_.add(ch.segment, ch.continues);
         acc_scale_.add(ch.segment);
         estimate_angles(ch.segment, estimator_, angles_);
+        for (std::size_t k = 0; k < angles_.size(); ++k) {
+            const double a = angles_[k].fused_rad;
+            if (a < lowest_rad_) lowest_rad_ = a, lowest_t_s_ = ch.segment.time_s(k);
+            if (a > highest_rad_) highest_rad_ = a, highest_t_s_ = ch.segment.time_s(k);
+        }
+        if (thigh_file_.empty()) thigh_file_ = ch.segment.thigh_sensor.file;
         for (const auto& a : angles_) counter_.stats.acc_undefined_samples += (a.flags & kFlagAccUndefined) ? 1 : 0;
         if (sink) sink(ch, angles_);
     }
     return true;
+}
+
+void TrialAngles::check_at_end() const {
+    acc_scale_.check();  // the more specific cause first
+    const double low = lowest_rad_ * kDegPerRad, high = highest_rad_ * kDegPerRad;
+    if (low >= kMinPlausibleFlexion_deg && high <= kMaxPlausibleFlexion_deg) return;
+    const bool over = high > kMaxPlausibleFlexion_deg;
+    throw Error(thigh_file_.empty() ? std::string("angle") : thigh_file_,
+                fmt::format("the knee flexion reaches {:.0f} deg at {:.2f} s, where no knee goes ({:g} to {:g} deg): "
+                            "the data does not fit the calibration (a gyroscope in deg/s read as rad/s, a time "
+                            "column in ms read as s, or other sensors than the calibration's?), so no angle of "
+                            "this trial can be trusted",
+                            over ? high : low, over ? highest_t_s_ : lowest_t_s_, kMinPlausibleFlexion_deg,
+                            kMaxPlausibleFlexion_deg));
 }
 
 ChunkSource chunks_of(std::vector<AlignedSegment> segments) {
