@@ -323,6 +323,25 @@ TEST_F(XsensFile, CounterGoingBackIsAnErrorNotAWrap) {
     }
 }
 
+TEST_F(XsensFile, AllZeroAccelerationIsAPlaceholderNotAMeasurement) {
+    // Rows of zeros (a DOT export's first row, a logger's padding) had been read as measurements:
+    // 56 deg errors in a walk. Acc (0,0,0) is a bad value; its gyr too when that is (0,0,0) as well.
+    const std::string p = write("zeros.txt", std::string(kOldHeader) + kColumns +
+                                                 "00010\t\t0\t0\t9.81\t0\t0\t0\n"      // a real still row
+                                                 "00011\t\t0\t0\t0\t0\t0\t0\n"         // padding
+                                                 "00012\t\t0\t0\t0\t0.5\t0\t0\n"       // acc only
+                                                 "00013\t\t0\t0\t-0\t0.5\t0\t0\n");    // -0 is 0 too
+    const auto r = read_xsens_text(p);
+    ASSERT_EQ(r.size(), 4u);
+    EXPECT_EQ(r.acc_m_s2[0], Eigen::Vector3d(0, 0, 9.81));
+    EXPECT_EQ(r.gyr_rad_s[0], Eigen::Vector3d::Zero());
+    EXPECT_TRUE(r.acc_m_s2[1].array().isNaN().all());
+    EXPECT_TRUE(r.gyr_rad_s[1].array().isNaN().all());
+    EXPECT_TRUE(r.acc_m_s2[2].array().isNaN().all());
+    EXPECT_EQ(r.gyr_rad_s[2], Eigen::Vector3d(0.5, 0, 0));
+    EXPECT_TRUE(r.acc_m_s2[3].array().isNaN().all());
+}
+
 TEST_F(XsensFile, NonNumericFieldNamesLineAndColumn) {
     const std::string p = write("bad.txt", std::string(kOldHeader) + kColumns +
                                                "00010\t\t1\t2\t3\t4\t5\t6\n"

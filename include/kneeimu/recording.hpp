@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <utility>
@@ -23,6 +24,21 @@ inline constexpr double kMaxAbsGyr_rad_s = 100.0;  ///< [rad/s] (5730 deg/s)
 /// A component beyond the sensor ranges above (or NaN/Inf): the value a reader stores as NaN.
 inline bool impossible_acc(double a_m_s2) { return !(std::abs(a_m_s2) <= kMaxAbsAcc_m_s2); }
 inline bool impossible_gyr(double g_rad_s) { return !(std::abs(g_rad_s) <= kMaxAbsGyr_rad_s); }
+
+/// An accelerometer reading of exactly (0, 0, 0) is no measurement: on Earth a sensor reads gravity,
+/// and even in free fall its noise moves each axis off zero. Movella DOT exports (and loggers that pad
+/// rows) write such rows as placeholders; read as data they gave 56 deg errors. Such a row's
+/// acceleration, and its angular rate when that is exactly (0, 0, 0) too, become NaN (a bad value,
+/// repaired and flagged like a blank field).
+template <class V>
+void drop_placeholder_row(V& acc, V& gyr) {
+    if (!(acc[0] == 0.0 && acc[1] == 0.0 && acc[2] == 0.0)) return;
+    const bool gyr_zero = gyr[0] == 0.0 && gyr[1] == 0.0 && gyr[2] == 0.0;
+    for (int k = 0; k < 3; ++k) {
+        acc[k] = std::numeric_limits<double>::quiet_NaN();
+        if (gyr_zero) gyr[k] = std::numeric_limits<double>::quiet_NaN();
+    }
+}
 
 /// The raw samples of one IMU. Rows are in file order; values that were blank, NaN or Inf in the
 /// file, or beyond kMaxAbsAcc_m_s2 / kMaxAbsGyr_rad_s, are stored as NaN (never as zero) so that

@@ -34,6 +34,8 @@ namespace detail {
 
 void drop_impossible_values(MultiRead& m) {
     for (auto& d : m.devices) {
+        for (std::size_t i = 0; i < d.rec.acc_m_s2.size() && i < d.rec.gyr_rad_s.size(); ++i)
+            drop_placeholder_row(d.rec.acc_m_s2[i], d.rec.gyr_rad_s[i]);
         for (auto& a : d.rec.acc_m_s2)
             for (int k = 0; k < 3; ++k)
                 if (impossible_acc(a[k])) a[k] = std::numeric_limits<double>::quiet_NaN();

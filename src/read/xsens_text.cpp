@@ -248,6 +248,7 @@ bool XsensTextReader::Impl::parse_plain_row(std::string_view line, std::size_t l
         row.acc_m_s2[k] = impossible_acc(v[k]) ? kNaN : v[k];
         row.gyr_rad_s[k] = impossible_gyr(v[3 + k]) ? kNaN : v[3 + k];
     }
+    drop_placeholder_row(row.acc_m_s2, row.gyr_rad_s);
     row.counter = st.counter;
     row.line = line_no;
     ++st.rows;
@@ -324,6 +325,7 @@ bool XsensTextReader::Impl::parse_row(std::string_view line, std::size_t line_no
         row.acc_m_s2[k] = impossible_acc(a) ? kNaN : a;
         row.gyr_rad_s[k] = impossible_gyr(g) ? kNaN : g;
     }
+    drop_placeholder_row(row.acc_m_s2, row.gyr_rad_s);
     row.counter = st.counter;
     row.line = line_no;
     ++st.rows;
