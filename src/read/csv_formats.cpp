@@ -70,6 +70,47 @@ double acc_factor(const std::string& unit, const std::string& where) {
 
 bool is_packet_counter(double v) { return v >= 0 && v <= 4294967295.0 && v == std::floor(v); }
 
+/// `--columns` "time=t,acc_x=ax,...": kneeimu's key -> the file's column name. Every command and
+/// the Python binding reach the generic CSV through here. Each key at most once, each column for
+/// at most one key (names are matched ignoring case and surrounding blanks, as the header is);
+/// acc_x..gyr_z required. Errors are "--columns: reason" naming the keys and the column.
+std::map<std::string, std::string> parse_column_mapping(const std::string& columns) {
+    static const std::vector<std::string> keys{"time", "counter", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"};
+    std::map<std::string, std::string> map;
+    std::vector<std::string> order;  // keys as given, for the messages
+    std::vector<std::string_view> kv;
+    split(columns, ',', kv);
+    for (auto p : kv) {
+        const auto eq = p.find('=');
+        if (eq == std::string_view::npos) throw Error("--columns", fmt::format("'{}' is not key=column", p));
+        const std::string key = lower(trim(p.substr(0, eq)));
+        if (std::find(keys.begin(), keys.end(), key) == keys.end())
+            throw Error("--columns", fmt::format("unknown key '{}': use time, counter, acc_x, acc_y, acc_z, "
+                                                 "gyr_x, gyr_y, gyr_z",
+                                                 key));
+        std::string name(trim(p.substr(eq + 1)));
+        if (const auto it = map.find(key); it != map.end())
+            throw Error("--columns", fmt::format("{} is given twice ('{}' and '{}'): give each key once", key,
+                                                 it->second, name));
+        for (const auto& k : order) {
+            const std::string& other = map[k];
+            if (!iequals(other, name)) continue;
+            if (other == name)
+                throw Error("--columns", fmt::format("{} and {} both name column '{}': each key needs a column of its "
+                                                     "own",
+                                                     k, key, name));
+            throw Error("--columns", fmt::format("{} ('{}') and {} ('{}') name the same column (column names are "
+                                                 "matched ignoring case): each key needs a column of its own",
+                                                 k, other, key, name));
+        }
+        order.push_back(key);
+        map[key] = std::move(name);
+    }
+    for (const char* k : {"acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"})
+        if (!map.count(k)) throw Error("--columns", fmt::format("no mapping for {}", k));
+    return map;
+}
+
 }  // namespace
 
 // ---- Movella DOT --------------------------------------------------------------------------
@@ -372,26 +413,7 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     if (o.columns.empty())
         throw Error(path, "generic CSV (no known header): give the column mapping, e.g. --columns "
                           "time=t,acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=gz, and --gyr-unit");
-    std::map<std::string, std::string> map;
-    {
-        std::vector<std::string_view> kv;
-        split(o.columns, ',', kv);
-        for (auto p : kv) {
-            const auto eq = p.find('=');
-            if (eq == std::string_view::npos)
-                throw Error("--columns", fmt::format("'{}' is not key=column", p));
-            const std::string key = lower(trim(p.substr(0, eq)));
-            static const std::vector<std::string> keys{"time",  "counter", "acc_x", "acc_y",
-                                                       "acc_z", "gyr_x",   "gyr_y", "gyr_z"};
-            if (std::find(keys.begin(), keys.end(), key) == keys.end())
-                throw Error("--columns", fmt::format("unknown key '{}': use time, counter, acc_x, acc_y, acc_z, "
-                                                     "gyr_x, gyr_y, gyr_z",
-                                                     key));
-            map[key] = std::string(trim(p.substr(eq + 1)));
-        }
-        for (const char* k : {"acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"})
-            if (!map.count(k)) throw Error("--columns", fmt::format("no mapping for {}", k));
-    }
+    std::map<std::string, std::string> map = parse_column_mapping(o.columns);
     const double gf = gyr_factor(o.gyr_unit, "--gyr-unit");
     const double af = acc_factor(o.acc_unit, "--acc-unit");
     double ts = 1.0;
