@@ -41,7 +41,7 @@ void register_simulate(CLI::App& app) {
     sim->add_option("--motion", motion, "calibration | walking | sit-to-stand | static-hold | stairs")
         ->capture_default_str()->check(one_of({"calibration", "walking", "sit-to-stand", "static-hold", "stairs"}));
     sim->add_option("--duration", sc.duration_s, "Length [s]")->capture_default_str()->check(in_range(0.01, 86400.0, "s"));
-    sim->add_option("--rate", sc.rate_hz, "Sample rate [Hz]")->capture_default_str()->check(in_range(1.0, 2000.0, "Hz"));
+    sim->add_option("--rate", sc.rate_hz, "Sample rate [Hz]")->capture_default_str()->check(in_range(kMinSampleRateHz, 2000.0, "Hz"));
     sim->add_option("--mounting", mounting, "upright | upside-down | random")
         ->capture_default_str()->check(one_of({"upright", "upside-down", "random"}));
     sim->add_option("--mounting-seed", sc.mounting_seed, "Seed of the mounting (same seed = same mounting)")

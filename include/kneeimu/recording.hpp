@@ -20,6 +20,14 @@ namespace kneeimu {
 inline constexpr double kMaxAbsAcc_m_s2 = 2000.0;  ///< [m/s^2] (204 g)
 inline constexpr double kMaxAbsGyr_rad_s = 100.0;  ///< [rad/s] (5730 deg/s)
 
+/// The sample rates kneeimu reads [Hz]: a rate a reader takes from a file (its header, time
+/// stamps or time column) or from --rate outside [kMinSampleRateHz, kMaxSampleRateHz] is an
+/// error, never a recording (a time column in milliseconds read as seconds is 0.1 Hz, seconds
+/// read as milliseconds 100 kHz). The floor is also `kneeimu simulate --rate`'s and `kneeimu
+/// stream --rate`'s, the ceiling `stream`'s and a calibration's rate_hz's.
+inline constexpr double kMinSampleRateHz = 1.0;
+inline constexpr double kMaxSampleRateHz = 10000.0;
+
 /// A component beyond the sensor ranges above (or NaN/Inf): the value a reader stores as NaN.
 inline bool impossible_acc(double a_m_s2) { return !(std::abs(a_m_s2) <= kMaxAbsAcc_m_s2); }
 inline bool impossible_gyr(double g_rad_s) { return !(std::abs(g_rad_s) <= kMaxAbsGyr_rad_s); }

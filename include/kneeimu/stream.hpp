@@ -25,6 +25,7 @@
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
+#include "kneeimu/recording.hpp"
 
 namespace kneeimu {
 
@@ -48,8 +49,8 @@ enum class LineStatus : std::uint8_t {
 const char* to_string(LineStatus s);
 
 /// Plausible ranges of the stream's settings (checked by the assemblers and `kneeimu stream`):
-inline constexpr double kStreamMinRateHz = 1.0;       ///< sample rate [Hz], lowest
-inline constexpr double kStreamMaxRateHz = 10000.0;   ///< sample rate [Hz], highest (as the readers)
+inline constexpr double kStreamMinRateHz = kMinSampleRateHz;  ///< sample rate [Hz], lowest (as the readers)
+inline constexpr double kStreamMaxRateHz = kMaxSampleRateHz;  ///< sample rate [Hz], highest (as the readers)
 inline constexpr double kStreamMaxGapS = 10.0;        ///< --max-gap [s], longest bridged gap
 /// |time_s| beyond this is a bad line [s] (~31 700 years: epoch seconds pass, 1e200 does not,
 /// and every output line keeps its fixed width).

@@ -22,7 +22,7 @@ namespace {
 using nlohmann::json;
 constexpr std::size_t kMaxCalibrationBytes = 1 << 20;  // a calibration.json is a few kB
 constexpr double kMaxJointOffset_m = 1.0;   // a sensor on the thigh or shank is within 1 m of the knee
-constexpr double kMinRate_hz = 1.0, kMaxRate_hz = 10000.0;
+constexpr double kMinRate_hz = kMinSampleRateHz, kMaxRate_hz = kMaxSampleRateHz;  // as the readers (recording.hpp)
 
 json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 

@@ -111,6 +111,31 @@ std::map<std::string, std::string> parse_column_mapping(const std::string& colum
     return map;
 }
 
+/// The generic CSV's time units (--time-unit), in seconds.
+struct TimeUnit {
+    const char* option;  ///< as --time-unit spells it
+    const char* name;
+    double seconds;
+};
+constexpr std::array<TimeUnit, 3> kTimeUnits{{{"s", "seconds", 1.0}, {"ms", "milliseconds", 1e-3},
+                                              {"us", "microseconds", 1e-6}}};
+
+/// What to say when the rate from a generic CSV's time column, read in `unit`, is out of bounds:
+/// the --time-unit that gives a rate kneeimu reads (a time column in ms read as s is 0.1 Hz).
+std::string time_unit_hint(double rate_hz, const TimeUnit& unit) {
+    std::string s = fmt::format("the time column was read in {} (--time-unit {}{})", unit.name, unit.option,
+                                unit.seconds == 1.0 ? ", the default" : "");
+    bool any = false;
+    for (const TimeUnit& u : kTimeUnits) {
+        const double r = rate_hz * unit.seconds / u.seconds;
+        if (u.seconds == unit.seconds || !(r >= kMinSampleRateHz && r <= kMaxSampleRateHz)) continue;
+        s += fmt::format("; if it is in {}, give --time-unit {} (then {:g} Hz)", u.name, u.option, r);
+        any = true;
+    }
+    if (!any) s += " and no other --time-unit (s, ms, us) gives a rate in that range: check the time column";
+    return s + "; or leave time= out of --columns and give --rate HZ";
+}
+
 }  // namespace
 
 // ---- Movella DOT --------------------------------------------------------------------------
@@ -416,13 +441,14 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     std::map<std::string, std::string> map = parse_column_mapping(o.columns);
     const double gf = gyr_factor(o.gyr_unit, "--gyr-unit");
     const double af = acc_factor(o.acc_unit, "--acc-unit");
-    double ts = 1.0;
+    const TimeUnit* time_unit = &kTimeUnits[0];
     {
         const std::string tu = lower(trim(o.time_unit));
-        if (tu == "ms") ts = 1e-3;
-        else if (tu == "us") ts = 1e-6;
-        else if (!tu.empty() && tu != "s") throw Error("--time-unit", fmt::format("unknown unit '{}': s, ms or us", tu));
+        const auto it = std::find_if(kTimeUnits.begin(), kTimeUnits.end(), [&](const TimeUnit& u) { return tu == u.option; });
+        if (it != kTimeUnits.end()) time_unit = &*it;
+        else if (!tu.empty()) throw Error("--time-unit", fmt::format("unknown unit '{}': s, ms or us", tu));
     }
+    const double ts = time_unit->seconds;
     const std::string data = read_whole_file(path, "a CSV file");
     const auto lines = split_lines(data);
     std::size_t hl = 0;
@@ -500,7 +526,10 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     double file_rate = 0.0;
     if (!t.empty())
         if (const auto s = median_step(t)) file_rate = 1.0 / *s;
-    rec.rate_hz = resolve_rate(path, file_rate, "its time column", o.rate_hz);
+    rec.rate_hz = resolve_rate(path, file_rate, "its time column", o.rate_hz,
+                               file_rate > 0 && !(file_rate >= kMinSampleRateHz && file_rate <= kMaxSampleRateHz)
+                                   ? time_unit_hint(file_rate, *time_unit)
+                                   : std::string());
     if (!col.count("counter")) {
         if (!t.empty()) {
             counters_from_time(rec, t);

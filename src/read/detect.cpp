@@ -44,13 +44,24 @@ void drop_impossible_values(MultiRead& m) {
 }
 
 
-double resolve_rate(const std::string& path, double file_rate, const char* origin, double option_rate) {
-    constexpr double kMax = 10000.0;
-    if (!(option_rate >= 0.0) || !std::isfinite(option_rate) || option_rate > kMax)
-        throw Error(path, fmt::format("invalid --rate {}: give a sample rate in (0, {:g}] Hz", option_rate, kMax));
+void check_file_rate(const std::string& where, double rate_hz, std::string_view origin, std::string_view hint) {
+    if (rate_hz >= kMinSampleRateHz && rate_hz <= kMaxSampleRateHz) return;  // false for NaN
+    throw Error(where, fmt::format("sample rate {:g} Hz from {} is outside [{:g}, {:g}] Hz: {}", rate_hz, origin,
+                                   kMinSampleRateHz, kMaxSampleRateHz,
+                                   hint.empty() ? std::string_view("check that this is the right file") : hint));
+}
+
+void check_option_rate(const std::string& where, double rate_hz) {
+    if (rate_hz == 0.0 || (rate_hz >= kMinSampleRateHz && rate_hz <= kMaxSampleRateHz)) return;
+    throw Error(where, fmt::format("invalid --rate {:g}: give a sample rate in [{:g}, {:g}] Hz", rate_hz,
+                                   kMinSampleRateHz, kMaxSampleRateHz));
+}
+
+double resolve_rate(const std::string& path, double file_rate, const char* origin, double option_rate,
+                    std::string_view hint) {
+    check_option_rate(path, option_rate);
     if (file_rate > 0.0) {
-        if (!std::isfinite(file_rate) || file_rate > kMax)
-            throw Error(path, fmt::format("sample rate {} Hz from {} is outside (0, {:g}] Hz", file_rate, origin, kMax));
+        check_file_rate(path, file_rate, origin, hint);
         if (option_rate > 0.0 && std::abs(option_rate - file_rate) > 0.01 * file_rate)
             throw Error(path, fmt::format("the file states {:g} Hz (from {}) but --rate gives {:g} Hz; drop --rate "
                                           "or check that this is the right file",

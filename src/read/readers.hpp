@@ -3,6 +3,7 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "kneeimu/read.hpp"
@@ -54,8 +55,19 @@ std::optional<FileSummary> probe_xsens_text_partial(const std::string& path, dou
 /// A device summary's sample counts from its recording: samples, counters, lost packets, bad values, duration.
 void count_samples(const ImuRecording& r, DeviceSummary& ds);
 
-/// Rate check shared by all readers: file rate vs --rate (error beyond 1%), or --rate, or error.
-double resolve_rate(const std::string& path, double file_rate, const char* origin, double option_rate);
+/// The one bound on a reader's rate: `rate_hz` found in a file outside [kMinSampleRateHz,
+/// kMaxSampleRateHz] (recording.hpp), or not finite, is an Error at `where`: "sample rate R Hz from
+/// ORIGIN is outside [1, 10000] Hz: HINT" (default hint: check the file). Every reader's rate goes
+/// through it: resolve_rate, and the Xsens text reader's own rate.
+void check_file_rate(const std::string& where, double rate_hz, std::string_view origin, std::string_view hint = {});
+/// --rate: 0 (not given), else within the same bounds; otherwise an Error at `where` naming --rate.
+void check_option_rate(const std::string& where, double rate_hz);
+
+/// Rate check shared by all readers: file rate vs --rate (error beyond 1%), or --rate, or error;
+/// both bounded by check_file_rate / check_option_rate. `hint`: what to say when the file's rate is
+/// out of bounds (the generic CSV's time unit), else check_file_rate's default.
+double resolve_rate(const std::string& path, double file_rate, const char* origin, double option_rate,
+                    std::string_view hint = {});
 
 /// Counters from timestamps [s]: round((t - t0) * rate); NaN times are an error naming the line.
 void counters_from_time(ImuRecording& rec, const std::vector<double>& t_s);

@@ -39,7 +39,6 @@ using detail::split;
 using detail::trim;
 
 constexpr double kTicksPerSecond = 10000.0;  // SampleTimeFine unit: 100 us
-constexpr double kMaxRateHz = 10000.0;
 
 }  // namespace
 
@@ -364,9 +363,7 @@ void XsensTextReader::Impl::determine_rate() {
     const std::string rate_where = header_rate ? path + ":" + std::to_string(header_rate_line) : path;
     const char* rate_origin = header_rate ? "its '// Update Rate' line" : "its SampleTimeFine column";
     if (file_rate) {
-        if (!std::isfinite(*file_rate) || *file_rate <= 0.0 || *file_rate > kMaxRateHz)
-            throw Error(rate_where, fmt::format("sample rate {} from {} is outside (0, {:g}] Hz", *file_rate,
-                                                rate_origin, kMaxRateHz));
+        detail::check_file_rate(rate_where, *file_rate, rate_origin);
         if (options.rate_hz > 0.0 && std::abs(options.rate_hz - *file_rate) > 0.01 * *file_rate)
             throw Error(rate_where, fmt::format("the file states {} (from {}) but --rate gives {}; drop --rate "
                                                 "or check that this is the right file",
@@ -383,9 +380,7 @@ void XsensTextReader::Impl::determine_rate() {
 }
 
 XsensTextReader::XsensTextReader(const std::string& path, const XsensReadOptions& options) {
-    if (!(options.rate_hz >= 0.0) || !std::isfinite(options.rate_hz) || options.rate_hz > kMaxRateHz)
-        throw Error(path, fmt::format("invalid --rate {}: give a sample rate in (0, {:g}] Hz",
-                                      options.rate_hz, kMaxRateHz));
+    detail::check_option_rate(path, options.rate_hz);
     impl_ = std::make_unique<Impl>(path, options);
     impl_->read_header();
     impl_->determine_rate();
@@ -443,9 +438,9 @@ void write_xsens_text(const std::string& path, const ImuRecording& rec) {
     if (rec.acc_m_s2.size() != n || rec.gyr_rad_s.size() != n)
         throw Error(path, fmt::format("cannot write: recording has {} counters but {} acc and {} gyr samples", n,
                                       rec.acc_m_s2.size(), rec.gyr_rad_s.size()));
-    if (!std::isfinite(rec.rate_hz) || rec.rate_hz <= 0.0 || rec.rate_hz > kMaxRateHz)
+    if (!std::isfinite(rec.rate_hz) || rec.rate_hz <= 0.0 || rec.rate_hz > kMaxSampleRateHz)
         throw Error(path, fmt::format("cannot write: sample rate {} Hz is outside (0, {:g}] Hz", rec.rate_hz,
-                                      kMaxRateHz));
+                                      kMaxSampleRateHz));
     // "100.0Hz" as MT Manager writes it; other rates with all the digits they need to read back.
     const double r10 = rec.rate_hz * 10.0;
     const std::string rate_text =
