@@ -70,6 +70,72 @@ double acc_factor(const std::string& unit, const std::string& where) {
 
 bool is_packet_counter(double v) { return v >= 0 && v <= 4294967295.0 && v == std::floor(v); }
 
+/// `--columns` "time=t,acc_x=ax,...": kneeimu's key -> the file's column name. Every command and
+/// the Python binding reach the generic CSV through here. Each key at most once, each column for
+/// at most one key (names are matched ignoring case and surrounding blanks, as the header is);
+/// acc_x..gyr_z required. Errors are "--columns: reason" naming the keys and the column.
+std::map<std::string, std::string> parse_column_mapping(const std::string& columns) {
+    static const std::vector<std::string> keys{"time", "counter", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"};
+    std::map<std::string, std::string> map;
+    std::vector<std::string> order;  // keys as given, for the messages
+    std::vector<std::string_view> kv;
+    split(columns, ',', kv);
+    for (auto p : kv) {
+        const auto eq = p.find('=');
+        if (eq == std::string_view::npos) throw Error("--columns", fmt::format("'{}' is not key=column", p));
+        const std::string key = lower(trim(p.substr(0, eq)));
+        if (std::find(keys.begin(), keys.end(), key) == keys.end())
+            throw Error("--columns", fmt::format("unknown key '{}': use time, counter, acc_x, acc_y, acc_z, "
+                                                 "gyr_x, gyr_y, gyr_z",
+                                                 key));
+        std::string name(trim(p.substr(eq + 1)));
+        if (const auto it = map.find(key); it != map.end())
+            throw Error("--columns", fmt::format("{} is given twice ('{}' and '{}'): give each key once", key,
+                                                 it->second, name));
+        for (const auto& k : order) {
+            const std::string& other = map[k];
+            if (!iequals(other, name)) continue;
+            if (other == name)
+                throw Error("--columns", fmt::format("{} and {} both name column '{}': each key needs a column of its "
+                                                     "own",
+                                                     k, key, name));
+            throw Error("--columns", fmt::format("{} ('{}') and {} ('{}') name the same column (column names are "
+                                                 "matched ignoring case): each key needs a column of its own",
+                                                 k, other, key, name));
+        }
+        order.push_back(key);
+        map[key] = std::move(name);
+    }
+    for (const char* k : {"acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"})
+        if (!map.count(k)) throw Error("--columns", fmt::format("no mapping for {}", k));
+    return map;
+}
+
+/// The generic CSV's time units (--time-unit), in seconds.
+struct TimeUnit {
+    const char* option;  ///< as --time-unit spells it
+    const char* name;
+    double seconds;
+};
+constexpr std::array<TimeUnit, 3> kTimeUnits{{{"s", "seconds", 1.0}, {"ms", "milliseconds", 1e-3},
+                                              {"us", "microseconds", 1e-6}}};
+
+/// What to say when the rate from a generic CSV's time column, read in `unit`, is out of bounds:
+/// the --time-unit that gives a rate kneeimu reads (a time column in ms read as s is 0.1 Hz).
+std::string time_unit_hint(double rate_hz, const TimeUnit& unit) {
+    std::string s = fmt::format("the time column was read in {} (--time-unit {}{})", unit.name, unit.option,
+                                unit.seconds == 1.0 ? ", the default" : "");
+    bool any = false;
+    for (const TimeUnit& u : kTimeUnits) {
+        const double r = rate_hz * unit.seconds / u.seconds;
+        if (u.seconds == unit.seconds || !(r >= kMinSampleRateHz && r <= kMaxSampleRateHz)) continue;
+        s += fmt::format("; if it is in {}, give --time-unit {} (then {:g} Hz)", u.name, u.option, r);
+        any = true;
+    }
+    if (!any) s += " and no other --time-unit (s, ms, us) gives a rate in that range: check the time column";
+    return s + "; or leave time= out of --columns and give --rate HZ";
+}
+
 }  // namespace
 
 // ---- Movella DOT --------------------------------------------------------------------------
@@ -372,35 +438,17 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     if (o.columns.empty())
         throw Error(path, "generic CSV (no known header): give the column mapping, e.g. --columns "
                           "time=t,acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=gz, and --gyr-unit");
-    std::map<std::string, std::string> map;
-    {
-        std::vector<std::string_view> kv;
-        split(o.columns, ',', kv);
-        for (auto p : kv) {
-            const auto eq = p.find('=');
-            if (eq == std::string_view::npos)
-                throw Error("--columns", fmt::format("'{}' is not key=column", p));
-            const std::string key = lower(trim(p.substr(0, eq)));
-            static const std::vector<std::string> keys{"time",  "counter", "acc_x", "acc_y",
-                                                       "acc_z", "gyr_x",   "gyr_y", "gyr_z"};
-            if (std::find(keys.begin(), keys.end(), key) == keys.end())
-                throw Error("--columns", fmt::format("unknown key '{}': use time, counter, acc_x, acc_y, acc_z, "
-                                                     "gyr_x, gyr_y, gyr_z",
-                                                     key));
-            map[key] = std::string(trim(p.substr(eq + 1)));
-        }
-        for (const char* k : {"acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"})
-            if (!map.count(k)) throw Error("--columns", fmt::format("no mapping for {}", k));
-    }
+    std::map<std::string, std::string> map = parse_column_mapping(o.columns);
     const double gf = gyr_factor(o.gyr_unit, "--gyr-unit");
     const double af = acc_factor(o.acc_unit, "--acc-unit");
-    double ts = 1.0;
+    const TimeUnit* time_unit = &kTimeUnits[0];
     {
         const std::string tu = lower(trim(o.time_unit));
-        if (tu == "ms") ts = 1e-3;
-        else if (tu == "us") ts = 1e-6;
-        else if (!tu.empty() && tu != "s") throw Error("--time-unit", fmt::format("unknown unit '{}': s, ms or us", tu));
+        const auto it = std::find_if(kTimeUnits.begin(), kTimeUnits.end(), [&](const TimeUnit& u) { return tu == u.option; });
+        if (it != kTimeUnits.end()) time_unit = &*it;
+        else if (!tu.empty()) throw Error("--time-unit", fmt::format("unknown unit '{}': s, ms or us", tu));
     }
+    const double ts = time_unit->seconds;
     const std::string data = read_whole_file(path, "a CSV file");
     const auto lines = split_lines(data);
     std::size_t hl = 0;
@@ -478,7 +526,10 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     double file_rate = 0.0;
     if (!t.empty())
         if (const auto s = median_step(t)) file_rate = 1.0 / *s;
-    rec.rate_hz = resolve_rate(path, file_rate, "its time column", o.rate_hz);
+    rec.rate_hz = resolve_rate(path, file_rate, "its time column", o.rate_hz,
+                               file_rate > 0 && !(file_rate >= kMinSampleRateHz && file_rate <= kMaxSampleRateHz)
+                                   ? time_unit_hint(file_rate, *time_unit)
+                                   : std::string());
     if (!col.count("counter")) {
         if (!t.empty()) {
             counters_from_time(rec, t);
