@@ -119,14 +119,14 @@ private:
 /// A recording's stats without its angles (acc_undefined_samples 0): every chunk of `source`.
 TrialStats count_aligned(const ChunkSource& source);
 
-/// The angle step of the one trial run: chunk by chunk, the estimator restarting at each new
-/// segment (as estimate_angles does), memory bounded by the chunk size.
 /// No knee reaches these: a fused flexion beyond them means the data does not fit the calibration
 /// (a gyroscope in deg/s read as rad/s, a time column in ms read as s, other sensors), and every
 /// angle of the trial is suspect. Wide on purpose: hyperextension stops near -20 deg and deep
 /// flexion near 160 deg, so a strap that slipped or a knock does not reach them.
 inline constexpr double kMinPlausibleFlexion_deg = -60.0, kMaxPlausibleFlexion_deg = 200.0;
 
+/// The angle step of the one trial run: chunk by chunk, the estimator restarting at each new
+/// segment (as estimate_angles does), memory bounded by the chunk size.
 class TrialAngles {
 public:
     TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz, const KneeAngleParams& params);

@@ -28,6 +28,8 @@ inline constexpr double kMaxAbsGyr_rad_s = 100.0;  ///< [rad/s] (5730 deg/s)
 /// stream --rate`'s, the ceiling `stream`'s and a calibration's rate_hz's.
 inline constexpr double kMinSampleRateHz = 1.0;
 inline constexpr double kMaxSampleRateHz = 10000.0;
+/// Within [kMinSampleRateHz, kMaxSampleRateHz] (false for NaN).
+inline bool readable_rate(double rate_hz) { return rate_hz >= kMinSampleRateHz && rate_hz <= kMaxSampleRateHz; }
 
 /// A component beyond the sensor ranges above (or NaN/Inf): the value a reader stores as NaN.
 inline bool impossible_acc(double a_m_s2) { return !(std::abs(a_m_s2) <= kMaxAbsAcc_m_s2); }

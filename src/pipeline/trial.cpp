@@ -74,12 +74,12 @@ bool TrialAngles::next(const AngleSink& sink) {
         acc_scale_.add(ch.segment);
         estimate_angles(ch.segment, estimator_, angles_);
         for (std::size_t k = 0; k < angles_.size(); ++k) {
-            const double a = angles_[k].fused_rad;
-            if (a < lowest_rad_) lowest_rad_ = a, lowest_t_s_ = ch.segment.time_s(k);
-            if (a > highest_rad_) highest_rad_ = a, highest_t_s_ = ch.segment.time_s(k);
+            const KneeAngleSample& a = angles_[k];
+            counter_.stats.acc_undefined_samples += (a.flags & kFlagAccUndefined) ? 1 : 0;
+            if (a.fused_rad < lowest_rad_) lowest_rad_ = a.fused_rad, lowest_t_s_ = ch.segment.time_s(k);
+            if (a.fused_rad > highest_rad_) highest_rad_ = a.fused_rad, highest_t_s_ = ch.segment.time_s(k);
         }
         if (thigh_file_.empty()) thigh_file_ = ch.segment.thigh_sensor.file;
-        for (const auto& a : angles_) counter_.stats.acc_undefined_samples += (a.flags & kFlagAccUndefined) ? 1 : 0;
         if (sink) sink(ch, angles_);
     }
     return true;

@@ -128,7 +128,7 @@ std::string time_unit_hint(double rate_hz, const TimeUnit& unit) {
     bool any = false;
     for (const TimeUnit& u : kTimeUnits) {
         const double r = rate_hz * unit.seconds / u.seconds;
-        if (u.seconds == unit.seconds || !(r >= kMinSampleRateHz && r <= kMaxSampleRateHz)) continue;
+        if (u.seconds == unit.seconds || !readable_rate(r)) continue;
         s += fmt::format("; if it is in {}, give --time-unit {} (then {:g} Hz)", u.name, u.option, r);
         any = true;
     }
@@ -527,7 +527,7 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     if (!t.empty())
         if (const auto s = median_step(t)) file_rate = 1.0 / *s;
     rec.rate_hz = resolve_rate(path, file_rate, "its time column", o.rate_hz,
-                               file_rate > 0 && !(file_rate >= kMinSampleRateHz && file_rate <= kMaxSampleRateHz)
+                               file_rate > 0 && !readable_rate(file_rate)
                                    ? time_unit_hint(file_rate, *time_unit)
                                    : std::string());
     if (!col.count("counter")) {

@@ -47,14 +47,14 @@ void drop_impossible_values(MultiRead& m) {
 
 
 void check_file_rate(const std::string& where, double rate_hz, std::string_view origin, std::string_view hint) {
-    if (rate_hz >= kMinSampleRateHz && rate_hz <= kMaxSampleRateHz) return;  // false for NaN
+    if (readable_rate(rate_hz)) return;
     throw Error(where, fmt::format("sample rate {:g} Hz from {} is outside [{:g}, {:g}] Hz: {}", rate_hz, origin,
                                    kMinSampleRateHz, kMaxSampleRateHz,
                                    hint.empty() ? std::string_view("check that this is the right file") : hint));
 }
 
 void check_option_rate(const std::string& where, double rate_hz) {
-    if (rate_hz == 0.0 || (rate_hz >= kMinSampleRateHz && rate_hz <= kMaxSampleRateHz)) return;
+    if (rate_hz == 0.0 || readable_rate(rate_hz)) return;
     throw Error(where, fmt::format("invalid --rate {:g}: give a sample rate in [{:g}, {:g}] Hz", rate_hz,
                                    kMinSampleRateHz, kMaxSampleRateHz));
 }
