@@ -302,6 +302,26 @@ int main(int argc, char** argv) {
             const SimResult sim = simulate(c);
             rows.push_back(run("bad: rigid knee", true, align(sim.thigh, sim.shank).front(), {}, &sim.truth));
         }
+        {
+            // Two sensors on one segment as real ones are: skin wobble and jitter make the pair
+            // rotate against each other a little, so it is not a clean rigid body.
+            SimConfig c = SimConfig::realistic();
+            const SimConfig b = cfg(SimMotion::Calibration, 20, mount, seed);
+            c.motion = b.motion;
+            c.duration_s = b.duration_s;
+            c.mounting = b.mounting;
+            c.mounting_seed = b.mounting_seed;
+            c.noise_seed = b.noise_seed;
+            c.knee_motion_scale = 0.0;
+            const SimResult sim = simulate(c);
+            rows.push_back(run("bad: realistic rigid knee", true, align(sim.thigh, sim.shank).front(), {}, &sim.truth));
+            for (double scale : {0.25, 0.5}) {
+                c.knee_motion_scale = scale;
+                const SimResult small = simulate(c);
+                rows.push_back(run("good: realistic calibration, knee bending 25-50 %", false,
+                                   align(small.thigh, small.shank).front(), {}, &small.truth));
+            }
+        }
         for (std::size_t k = first; k < rows.size(); ++k) rows[k].index = i;
     }
     const std::filesystem::path shared = KNEEIMU_SHARED_DIR "/data/neura-walk-left";
@@ -317,6 +337,10 @@ int main(int argc, char** argv) {
             rows.push_back(run("real: --zero inside the walk", true, seg, mid, nullptr));
             for (std::size_t k = first; k < rows.size(); ++k) rows[k].index = shank[7] == '4' ? 0 : 1;
         }
+        // Both shank sensors: two sensors on one segment, in either order.
+        const auto pair = align(read_imu(f("00B40BA5")), read_imu(f("00B40C44"))).front();
+        rows.push_back(run("real: two shank sensors (one segment)", true, pair, {}, nullptr));
+        rows.push_back(run("real: two shank sensors (one segment)", true, swapped(pair), {}, nullptr));
     } else {
         fmt::print("(../shared absent: real rows skipped)\n");
     }
@@ -332,6 +356,8 @@ int main(int argc, char** argv) {
         {"split_position_cm", [](const Row& r) { return 100 * r.q.split_position_m; }},
         {"zero_still_fraction", [](const Row& r) { return r.q.zero_still_fraction; }},
         {"flexion_p02_deg", [](const Row& r) { return r.q.flexion_p02_deg; }},
+        {"knee_range_deg", [](const Row& r) { return r.q.flexion_p98_deg - r.q.flexion_p02_deg; }},
+        {"relative_motion", [](const Row& r) { return r.q.relative_motion_rms_rad_s; }},
         {"thigh_above_knee", [](const Row& r) { return r.q.thigh_sensor_above_knee; }},
         {"shank_below_knee", [](const Row& r) { return r.q.shank_sensor_below_knee; }},
         {"zero_pose_flexion_deg", [](const Row& r) { return std::abs(r.q.zero_pose_flexion_deg); }},

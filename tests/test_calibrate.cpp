@@ -192,6 +192,26 @@ INSTANTIATE_TEST_SUITE_P(
                       RefusalCase{"too_short", 1.0, 1.0, 4.0, "s of leg motion"}),
     [](const auto& info) { return std::string(info.param.name); });
 
+TEST(CalibrationRefusal, AKneeThatBarelyBendsIsRefusedOnItsRange) {
+    // The knee-range check alone (the relative-motion check off): a rigid knee reads a few degrees.
+    CalibrationOptions o;
+    o.min_relative_motion_rad_s = 0.0;
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+        SimConfig c = sim_config(SimMotion::Calibration, 20.0, SimMounting::Random, seed, seed + 7);
+        c.knee_motion_scale = 0.0;
+        try {
+            calibrate(aligned(simulate(c)), o, {"cal_thigh.txt", "cal_shank.txt"});
+            FAIL() << seed << ": a rigid knee was accepted";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("the knee bent only"), std::string::npos) << e.what();
+        }
+        // A knee bending a quarter as far as the usual calibration motion keeps the check.
+        c.knee_motion_scale = 0.25;
+        const Calibration cal = calibrate(aligned(simulate(c)), o);
+        EXPECT_GE(cal.quality.flexion_p98_deg - cal.quality.flexion_p02_deg, o.min_knee_range_deg) << seed;
+    }
+}
+
 TEST(CalibrationRefusal, GoodCalibrationsAreNotRefused) {
     // Every simulated mounting and several noise draws: none refused, all "good".
     for (std::uint64_t seed = 1; seed <= 8; ++seed) {

@@ -60,7 +60,7 @@ TEST(CalibrationLimits, NotANumberKeepsNoLimit) {
     CalibrationQuality q;
     for (const CalibrationLimit* l : L::all) {
         q.residual_ratio = q.j_thigh_sd_deg = q.o_thigh_sd_m = q.split_axis_deg = q.split_position_m =
-            q.thigh_motion_rms_rad_s = q.shank_motion_rms_rad_s = q.relative_motion_rms_rad_s = std::nan("");
+            q.thigh_motion_rms_rad_s = q.shank_motion_rms_rad_s = q.relative_motion_rms_rad_s = q.flexion_p98_deg = std::nan("");
         EXPECT_FALSE(l->kept(q, CalibrationOptions{})) << l->name;
     }
 }

@@ -93,4 +93,21 @@ TEST(RealWalk, PlainHingeFitIsTheThesisBaseline) {
     EXPECT_EQ(level.quality.axis_method, AxisMethod::Level);
 }
 
+TEST(RealWalk, TwoSensorsOnOneSegmentAreRefused) {
+    // 00B40C44 and 00B40BA5 both sit on the shank: a "knee" between them barely bends (a few
+    // degrees of skin wobble), yet its hinge fit looks tight. Marked good before the knee range check.
+    KNEEIMU_REQUIRE_SHARED(kDir + "S02-Trial-Walk-1-000_00B40BA5.txt");
+    const auto a = read_xsens_text(test::shared_path(kDir + "S02-Trial-Walk-1-000_00B40BA5.txt"));
+    const auto b = read_xsens_text(test::shared_path(kDir + "S02-Trial-Walk-1-000_00B40C44.txt"));
+    for (const bool exchanged : {false, true}) {
+        const auto seg = exchanged ? align(b, a).front() : align(a, b).front();
+        try {
+            calibrate(seg, {}, {"t.txt", "s.txt"});
+            FAIL() << "accepted two sensors on one segment (exchanged: " << exchanged << ")";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("the knee bent only"), std::string::npos) << e.what();
+        }
+    }
+}
+
 }  // namespace

@@ -105,6 +105,12 @@ struct CalibrationOptions {
     /// reason, unless `force`, which returns it marked "poor" with the reasons listed.
     double min_segment_motion_rad_s = 0.3;  ///< RMS angular rate each segment must reach [rad/s]
     double min_relative_motion_rad_s = 0.3; ///< RMS rate of the knee's own rotation [rad/s]
+    /// The knee must bend for its axis to be observable: the knee's range over the recording
+    /// (flexion_p98_deg - flexion_p02_deg) must reach this. Two sensors on one segment read a few
+    /// degrees of wobble (real, both shank sensors of ../shared's walk: 5.8 deg; simulated rigid
+    /// knees: at most 3.4 deg); simulated calibrations bending the knee a quarter as far as usual
+    /// read 14.9 deg or more (bench_calibration, 40 cases) [deg].
+    double min_knee_range_deg = 10.0;
     double max_axis_sd_deg = 3.0;           ///< largest 1-sigma axis uncertainty [deg]
     double max_position_sd_m = 0.03;        ///< largest 1-sigma position uncertainty [m]
     /// The hinge model must explain the motion: RMS gyroscope-constraint residual over RMS angular

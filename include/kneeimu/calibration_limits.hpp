@@ -2,7 +2,7 @@
 // figure of CalibrationQuality against a threshold of CalibrationOptions. One table for the checks
 // that refuse a calibration beyond them (src/calibrate/checks.cpp, one message each) and for the
 // report's margins (how much of each allowance a calibration used). The other refusals (the zero
-// period, the axis sign, the knee's range, thigh and shank roles) judge the zero pose, not a figure
+// period, the axis sign, hyperextension, thigh and shank roles) judge the zero pose, not a figure
 // of the fit, and stay in checks.cpp.
 //
 // Header only (constexpr): the calibrate stage and the report both use it, and the report need not
@@ -68,11 +68,16 @@ inline constexpr CalibrationLimit relative_motion{
     "knee's own rotation (RMS)", "rad/s", "the knee hardly bent: the leg moved as one piece", false,
     &CalibrationOptions::min_relative_motion_rad_s,
     [](const CalibrationQuality& q) { return q.relative_motion_rms_rad_s; }, 2};
+inline constexpr CalibrationLimit knee_range{
+    "knee's range (2nd to 98th percentile)", "deg",
+    "the knee bent too little to show its axis: kept straight, or both sensors on one segment", false,
+    &CalibrationOptions::min_knee_range_deg,
+    [](const CalibrationQuality& q) { return q.flexion_p98_deg - q.flexion_p02_deg; }, 1};
 
 /// Every limit above, in the order the report lists them.
-inline constexpr std::array<const CalibrationLimit*, 8> all{&residual_ratio, &axis_sd,      &position_sd,
-                                                            &split_axis,     &split_position, &thigh_motion,
-                                                            &shank_motion,   &relative_motion};
+inline constexpr std::array<const CalibrationLimit*, 9> all{&residual_ratio, &axis_sd,         &position_sd,
+                                                            &split_axis,     &split_position,  &thigh_motion,
+                                                            &shank_motion,   &relative_motion, &knee_range};
 
 }  // namespace calibration_limits
 }  // namespace kneeimu

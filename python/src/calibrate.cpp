@@ -41,6 +41,7 @@ void init_calibrate(py::module_& m) {
         .def_readwrite("max_level_tilt_deg", &CalibrationOptions::max_level_tilt_deg)
         .def_readwrite("min_segment_motion_rad_s", &CalibrationOptions::min_segment_motion_rad_s)
         .def_readwrite("min_relative_motion_rad_s", &CalibrationOptions::min_relative_motion_rad_s)
+        .def_readwrite("min_knee_range_deg", &CalibrationOptions::min_knee_range_deg)
         .def_readwrite("max_axis_sd_deg", &CalibrationOptions::max_axis_sd_deg)
         .def_readwrite("max_position_sd_m", &CalibrationOptions::max_position_sd_m)
         .def_readwrite("max_residual_ratio", &CalibrationOptions::max_residual_ratio)

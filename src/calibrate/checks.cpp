@@ -63,6 +63,13 @@ std::vector<std::string> problems_of(const CalibrationQuality& q, double motion_
         p.push_back("the knee hardly bent (the leg moved as one piece): repeat the calibration, bending and "
                     "straightening the knee while moving the leg");
     }
+    if (!L::knee_range.kept(q, opt)) {
+        p.push_back(fmt::format("the knee bent only {:.1f} deg during the recording (at least {:.0f} deg needed to find "
+                                "its axis): the two sensors may be on one segment rather than on the thigh and the "
+                                "shank, or the knee was kept straight; repeat the calibration bending and "
+                                "straightening the knee",
+                                L::knee_range.value(q), L::knee_range.limit(opt)));
+    }
     if (!L::axis_sd.kept(q, opt)) {
         p.push_back(fmt::format("the knee axis is poorly determined (uncertainty {}): repeat the calibration with "
                                 "more varied leg motion",
