@@ -22,6 +22,7 @@
 #include "kneeimu/html_report.hpp"
 #include "kneeimu/mot.hpp"
 #include "kneeimu/read.hpp"
+#include "kneeimu/role_check.hpp"
 #include "kneeimu/angles_csv.hpp"
 
 namespace kneeimu {
@@ -129,10 +130,14 @@ inline constexpr double kMinPlausibleFlexion_deg = -60.0, kMaxPlausibleFlexion_d
 /// segment (as estimate_angles does), memory bounded by the chunk size.
 class TrialAngles {
 public:
-    TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz, const KneeAngleParams& params);
+    /// check_roles: judge thigh and shank against the calibration's joint centre (RoleCheck); off
+    /// where device ids already confirm them, or with --force.
+    TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz, const KneeAngleParams& params,
+                bool check_roles = true);
     /// One step of the source; false at the end. Throws what the source throws, and at the end an
-    /// Error when the accelerometers are not in m/s^2 (AccScaleCheck) or the flexion went beyond
-    /// kMin/kMaxPlausibleFlexion_deg (naming the thigh's file, the value and its time).
+    /// Error when the accelerometers are not in m/s^2 (AccScaleCheck), thigh and shank appear
+    /// exchanged (RoleCheck) or the flexion went beyond kMin/kMaxPlausibleFlexion_deg (naming the
+    /// thigh's file, the value and its time).
     bool next(const AngleSink& sink);
     const TrialStats& stats() const { return counter_.stats; }
 
@@ -141,6 +146,7 @@ private:
     KneeAngleEstimator estimator_;
     TrialCounter counter_;
     AccScaleCheck acc_scale_;  // judged at the end: a trial in g read as m/s^2 is an error
+    std::optional<RoleCheck> roles_;  // judged at the end: exchanged files without device ids
     double lowest_rad_ = 0.0, highest_rad_ = 0.0, lowest_t_s_ = 0.0, highest_t_s_ = 0.0;  // fused flexion
     std::string thigh_file_;
     void check_at_end() const;

@@ -313,7 +313,11 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         detail::fill_calibration(row, cal);
         ctx.stop_point();
 
-        TrialAngles angles(std::move(chunks), cal, rate_hz, s.angle);
+        // A trial calibrated from itself has the roles it was calibrated with.
+        const bool self_calibrated = t.calibration.empty() && t.cal_thigh.empty();
+        const bool check_roles = !self_calibrated && !s.calibration.force &&
+                                 !roles_confirmed_by_device_ids(cal, src.thigh_source(), src.shank_source());
+        TrialAngles angles(std::move(chunks), cal, rate_hz, s.angle, check_roles);
         const std::string angles_tmp = staged.stage(out("angles.csv"), [&](std::ostream& o) {
             o << kAnglesCsvHeader;
             std::string rows;

@@ -36,8 +36,10 @@ std::string recording_done_text(const TrialStats& s) {
 const char* to_string(Notice::Level level) { return level == Notice::Level::warning ? "warning" : "note"; }
 
 TrialAngles::TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz,
-                         const KneeAngleParams& params)
-    : source_(std::move(source)), estimator_(calibration, rate_hz, params) {}
+                         const KneeAngleParams& params, bool check_roles)
+    : source_(std::move(source)), estimator_(calibration, rate_hz, params) {
+    if (check_roles) roles_.emplace(calibration);
+}
 
 void TrialCounter::add(const AlignedSegment& seg, bool continues) {
     if (!continues) {
@@ -72,6 +74,7 @@ bool TrialAngles::next(const AngleSink& sink) {
         if (!ch.continues) estimator_.reset();  // a new segment starts afresh, as estimate_angles does
         counter_.add(ch.segment, ch.continues);
         acc_scale_.add(ch.segment);
+        if (roles_) roles_->add(ch.segment, ch.continues);
         estimate_angles(ch.segment, estimator_, angles_);
         for (std::size_t k = 0; k < angles_.size(); ++k) {
             const KneeAngleSample& a = angles_[k];
@@ -88,12 +91,17 @@ bool TrialAngles::next(const AngleSink& sink) {
 void TrialAngles::check_at_end() const {
     acc_scale_.check();  // the more specific cause first
     const double low = lowest_rad_ * kDegPerRad, high = highest_rad_ * kDegPerRad;
-    if (low >= kMinPlausibleFlexion_deg && high <= kMaxPlausibleFlexion_deg) return;
+    if (low >= kMinPlausibleFlexion_deg && high <= kMaxPlausibleFlexion_deg) {
+        // Only on angles a knee can make: data beyond them (a gyroscope in deg/s) fits no roles.
+        if (roles_) roles_->check();
+        return;
+    }
     const bool over = high > kMaxPlausibleFlexion_deg;
     throw Error(thigh_file_.empty() ? std::string("angle") : thigh_file_,
                 fmt::format("the knee flexion reaches {:.0f} deg at {:.2f} s, where no knee goes ({:g} to {:g} deg): "
                             "the data does not fit the calibration (a gyroscope in deg/s read as rad/s, a time "
-                            "column in ms read as s, or other sensors than the calibration's?), so no angle of "
+                            "column in ms read as s, thigh and shank exchanged, or other sensors than the "
+                            "calibration's?), so no angle of "
                             "this trial can be trusted",
                             over ? high : low, over ? highest_t_s_ : lowest_t_s_, kMinPlausibleFlexion_deg,
                             kMaxPlausibleFlexion_deg));
@@ -178,7 +186,7 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
     check_calibration_matches(cal, src.thigh_source(), src.shank_source(), p.calibration_path, p.force);
     AlignStream stream(*src.thigh, *src.shank, src.align, kAngleChunkSamples);
     TrialAngles run([&stream](std::vector<AlignedChunk>& c) { return stream.next(c); }, cal, stream.rate_hz(),
-                    p.angle);
+                    p.angle, !p.force && !roles_confirmed_by_device_ids(cal, src.thigh_source(), src.shank_source()));
     AngleResult res;
     res.calibration = cal;
     res.side = p.side ? p.side : cal.side;

@@ -1,0 +1,90 @@
+// Calibrate stage: thigh and shank roles against the calibration's joint centre (role_check.hpp).
+#include "kneeimu/role_check.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Geometry>
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+
+namespace kneeimu {
+
+using Eigen::Vector3d;
+
+namespace {
+
+double median(std::vector<double> v) {
+    if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+    const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
+}
+
+// |a - Gamma(g, dg) o|: the sensor's acceleration less the rotation's share at o, which is the
+// joint centre's acceleration when o is right.
+double joint_centre_acc(const Vector3d& a, const Vector3d& g, const Vector3d& dg, const Vector3d& o) {
+    return (a - (g.cross(g.cross(o)) + dg.cross(o))).norm();
+}
+
+}  // namespace
+
+RoleCheck::RoleCheck(const Calibration& c, const RoleCheckLimits& limits)
+    : o_thigh_m_(c.o_thigh_m), o_shank_m_(c.o_shank_m), limits_(limits) {}
+
+void RoleCheck::add(const AlignedSegment& seg, bool continues) {
+    if (seg.size() == 0) return;
+    if (!continues) filled_ = 0;
+    if (rate_hz_ == 0.0) {
+        rate_hz_ = seg.rate_hz;
+        max_samples_ = static_cast<std::size_t>(limits_.max_seconds * seg.rate_hz);
+        thigh_file_ = seg.thigh_sensor.file;
+    }
+    for (std::size_t k = 0; k < seg.size() && given_.size() < max_samples_; ++k) {
+        std::rotate(window_.begin(), window_.begin() + 1, window_.end());
+        window_.back() = {seg.thigh_gyr_rad_s[k], seg.shank_gyr_rad_s[k], seg.thigh_acc_m_s2[k], seg.shank_acc_m_s2[k],
+                          (seg.flags[k] & (kFlagLostPacket | kFlagBadValue)) != 0};
+        filled_ = std::min<std::size_t>(filled_ + 1, window_.size());
+        if (filled_ == window_.size()) judge(seg.rate_hz);
+    }
+}
+
+// The centre of the window, with its five-point derivative; interpolated samples are no evidence.
+void RoleCheck::judge(double rate_hz) {
+    if (std::any_of(window_.begin(), window_.end(), [](const Sample& s) { return s.repaired; })) return;
+    const Sample& c = window_[2];
+    if (std::max(c.g1.norm(), c.g2.norm()) <= limits_.min_rate_rad_s) return;
+    const double k = rate_hz / 12.0;
+    const Vector3d dg1 = k * (window_[0].g1 - 8.0 * window_[1].g1 + 8.0 * window_[3].g1 - window_[4].g1);
+    const Vector3d dg2 = k * (window_[0].g2 - 8.0 * window_[1].g2 + 8.0 * window_[3].g2 - window_[4].g2);
+    const double given = joint_centre_acc(c.a1, c.g1, dg1, o_thigh_m_) - joint_centre_acc(c.a2, c.g2, dg2, o_shank_m_);
+    const double exchanged =
+        joint_centre_acc(c.a2, c.g2, dg2, o_thigh_m_) - joint_centre_acc(c.a1, c.g1, dg1, o_shank_m_);
+    if (!std::isfinite(given) || !std::isfinite(exchanged)) return;
+    given_.push_back(std::abs(given));
+    exchanged_.push_back(std::abs(exchanged));
+}
+
+std::array<double, 2> RoleCheck::medians() const { return {median(given_), median(exchanged_)}; }
+
+void RoleCheck::check() const {
+    if (!(rate_hz_ > 0.0) || static_cast<double>(given_.size()) < limits_.min_seconds * rate_hz_) return;
+    const auto [given, exchanged] = medians();
+    if (!(given >= limits_.max_ratio * exchanged)) return;
+    throw Error(thigh_file_.empty() ? std::string("angle") : thigh_file_,
+                fmt::format("thigh and shank appear exchanged: the calibration's joint centre fits this trial {:.1f}x "
+                            "better with the two files the other way round (median residual {:.2f} against {:.2f} "
+                            "m/s^2 over {:.0f} s of motion; no device ids confirm the roles): exchange --thigh "
+                            "and --shank (--force keeps them as given)",
+                            given / exchanged, given, exchanged, static_cast<double>(given_.size()) / rate_hz_));
+}
+
+bool roles_confirmed_by_device_ids(const Calibration& c, const SensorSource& thigh, const SensorSource& shank) {
+    const auto& ct = c.thigh_sensor.device_id;
+    const auto& cs = c.shank_sensor.device_id;
+    return !ct.empty() && !cs.empty() && ct == thigh.device_id && cs == shank.device_id;
+}
+
+}  // namespace kneeimu
