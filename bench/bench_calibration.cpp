@@ -7,6 +7,8 @@
 // --dump FILE writes every case's calibration (axes, positions, zero, check quantities, verdict and
 // reasons) at full precision; --compare FILE sets them against such a dump (a change to the fits
 // must keep the answers: issue 16.3). --time N: calibrate() on 60 s at 100 Hz, N times, median.
+// --roles N: RoleCheck's ratio over N grid cases (2 sensor models x 3 motions each), as calibrated
+// and exchanged.
 #include <algorithm>
 #include <chrono>
 #include <ctime>
@@ -25,6 +27,7 @@
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/read.hpp"
+#include "kneeimu/role_check.hpp"
 #include "kneeimu/simulate.hpp"
 #include "kneeimu/units.hpp"
 #include "support/sim_cases.hpp"
@@ -212,6 +215,83 @@ void time_calibration(int n) {
                seg.size(), n, wall[wall.size() / 2], wall.front(), cpu[cpu.size() / 2], cpu.front());
 }
 
+// RoleCheck (thigh and shank exchanged at angle time): the ratio of the given roles' median
+// joint-centre residual to the exchanged roles', for trials as calibrated and with their files
+// exchanged, over motions, mountings, legs, rates and sensor models; each trial calibrated from
+// its own mounting's calibration recording. Refused at kRoleCheckLimits.max_ratio and above.
+void role_grid(int cases) {
+    struct Cls {
+        std::vector<double> ratio;
+        int refused = 0;
+    };
+    std::map<std::string, Cls> by;
+    auto ratio_of = [](const AlignedSegment& seg, const Calibration& cal) {
+        RoleCheck r(cal);
+        r.add(seg, false);
+        const auto m = r.medians();
+        return m[0] / m[1];
+    };
+    const SimMounting mounts[] = {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random};
+    const SimMotion motions[] = {SimMotion::Walking, SimMotion::Stairs, SimMotion::SitToStand};
+    const double rates[] = {60.0, 100.0, 200.0};
+    for (int i = 0; i < cases; ++i) {
+        const auto seed = static_cast<std::uint64_t>(i + 1);
+        for (const bool realistic : {false, true}) {
+            SimConfig c = realistic ? SimConfig::realistic() : SimConfig();
+            c.mounting = mounts[i % 3];
+            c.mounting_seed = seed;
+            c.noise_seed = seed + 1000;
+            c.side = i % 2 ? SimSide::Right : SimSide::Left;
+            c.rate_hz = rates[(i / 3) % 3];
+            c.motion = SimMotion::Calibration;
+            c.duration_s = 20;
+            const SimResult cs = simulate(c);
+            Calibration cal;
+            try {
+                cal = calibrate(align(cs.thigh, cs.shank).front());
+            } catch (const Error&) {
+                continue;  // a refused calibration gives no angles
+            }
+            for (const SimMotion m : motions) {
+                c.motion = m;
+                c.duration_s = 30;
+                const SimResult ts = simulate(c);
+                const auto seg = align(ts.thigh, ts.shank).front();
+                for (const bool exchanged : {false, true}) {
+                    const double r = ratio_of(exchanged ? swapped(seg) : seg, cal);
+                    Cls& k = by[fmt::format("{}{}", exchanged ? "exchanged" : "as calibrated",
+                                            realistic ? ", realistic" : "")];
+                    k.ratio.push_back(r);
+                    k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
+                    if (exchanged == (r < kRoleCheckLimits.max_ratio))
+                        fmt::print("wrong: case {} motion {} {} ratio {:.2f}\n", i, static_cast<int>(m),
+                                   exchanged ? "exchanged" : "as calibrated", r);
+                }
+            }
+        }
+    }
+    const std::filesystem::path shared = KNEEIMU_SHARED_DIR "/data/neura-walk-left";
+    if (std::filesystem::exists(shared)) {
+        const auto f = [&](const char* id) { return (shared / fmt::format("S02-Trial-Walk-1-000_{}.txt", id)).string(); };
+        for (const char* shank : {"00B40C44", "00B40BA5"}) {
+            const auto seg = align(read_imu(f("00B40C45")), read_imu(f(shank))).front();
+            const Calibration cal = calibrate(seg);
+            for (const bool exchanged : {false, true}) {
+                const double r = ratio_of(exchanged ? swapped(seg) : seg, cal);
+                Cls& k = by[exchanged ? "real walk, exchanged" : "real walk, as calibrated"];
+                k.ratio.push_back(r);
+                k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
+            }
+        }
+    }
+    fmt::print("| trials | n | refused (ratio >= {:.1f}) | given / exchanged median residual: median / p05 / p95 / min / max |\n"
+               "|---|---|---|---|\n",
+               kRoleCheckLimits.max_ratio);
+    for (const auto& [name, k] : by)
+        fmt::print("| {} | {} | {} | {:.2f} / {:.2f} / {:.2f} / {:.2f} / {:.2f} |\n", name, k.ratio.size(), k.refused,
+                   pct(k.ratio, 0.5), pct(k.ratio, 0.05), pct(k.ratio, 0.95), pct(k.ratio, 0.0), pct(k.ratio, 1.0));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -222,6 +302,10 @@ int main(int argc, char** argv) {
         if (a == "--cases") cases = std::stoi(argv[i + 1]);
         if (a == "--dump") dump_to = argv[i + 1];
         if (a == "--compare") compare_to = argv[i + 1];
+        if (a == "--roles") {
+            role_grid(std::stoi(argv[i + 1]));
+            return 0;
+        }
         if (a == "--time") {
             time_calibration(std::stoi(argv[i + 1]));
             return 0;
