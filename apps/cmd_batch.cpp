@@ -123,7 +123,8 @@ void register_batch(CLI::App& app) {
     cmd->add_option("--method", o->method, "Axis identification of trials calibrated here: auto | hinge | level")
         ->capture_default_str()->check(one_of({"auto", "hinge", "level"}));
     cmd->add_flag("--force", s.calibration.force,
-                  "Keep calibrations that fail the quality checks (verdict poor) instead of failing the trial");
+                  "Keep calibrations that fail the quality checks (verdict poor), or that other sensors or the other "
+                  "roles seem to fit, instead of failing the trial");
     cmd->add_option("--time-constant", s.angle.fusion_time_constant_s, "Fusion time constant [s]")
         ->capture_default_str()->check(in_range(0.0, 60.0, "s"));
     cmd->callback([o] {

@@ -226,7 +226,7 @@ void role_grid(int cases) {
     };
     std::map<std::string, Cls> by;
     auto ratio_of = [](const AlignedSegment& seg, const Calibration& cal) {
-        RoleCheck r(cal);
+        RoleCheck r(cal, seg.rate_hz);
         r.add(seg, false);
         const auto m = r.medians();
         return m[0] / m[1];

@@ -30,10 +30,10 @@ std::string trial_error(const AlignedSegment& seg, const Calibration& cal, bool 
 
 // RoleCheck alone over a trial: the error's text, or "" when none.
 std::string role_error(const AlignedSegment& seg, const Calibration& cal) {
-    RoleCheck check(cal);
+    RoleCheck check(cal, seg.rate_hz);
     check.add(seg, false);
     try {
-        check.check();
+        check.check("t.txt");
     } catch (const Error& e) {
         return e.what();
     }
@@ -91,9 +91,9 @@ TEST(RoleCheck, AStillTrialIsNotJudged) {
         calibrate(test::aligned(simulate(test::sim_config(SimMotion::Calibration, 20.0, SimMounting::Random, 4, 5))));
     const AlignedSegment still =
         test::aligned(simulate(test::sim_config(SimMotion::StaticHold, 30.0, SimMounting::Random, 4, 6)));
-    RoleCheck check(cal);
+    RoleCheck check(cal, still.rate_hz);
     check.add(test::swapped(still), false);
-    EXPECT_NO_THROW(check.check());
+    EXPECT_NO_THROW(check.check("t.txt"));
     EXPECT_EQ(trial_error(test::swapped(still), cal), "");
 }
 
@@ -121,7 +121,7 @@ TEST(RealWalk, ExchangedFilesAreRefused) {
         const std::string err = role_error(test::swapped(seg), cal);
         EXPECT_NE(err.find("thigh and shank appear exchanged"), std::string::npos) << shank_id << ": " << err;
         EXPECT_NE(trial_error(test::swapped(seg), cal), "") << shank_id;
-        RoleCheck given(cal), exchanged(cal);
+        RoleCheck given(cal, seg.rate_hz), exchanged(cal, seg.rate_hz);
         given.add(seg, false);
         exchanged.add(test::swapped(seg), false);
         EXPECT_LT(given.medians()[0], given.medians()[1]) << shank_id;

@@ -206,6 +206,45 @@ TEST_F(Stream, CsvStreamEqualsOfflineAngleOnRealRecording) {
 
 // ---- Gaps and bad lines ------------------------------------------------------------------------
 
+// ---- The trial's physics, live (TrialChecks) ----------------------------------------------------
+
+TEST_F(Stream, TrialChecksRunLiveAsOffline) {
+    save_calibration(p("c.json"), sim_calibration(SimMounting::Random, 4));
+    const SimResult walk = simulate(sim_config(SimMotion::Walking, 30.0, SimMounting::Random, 4, 2));
+    const AlignedSegment seg = aligned(walk);
+    const std::string cmd = "stream --calibration " + p("c.json");
+    ASSERT_EQ(cli(cmd, csv_of(seg)).status, 0);
+
+    // Accelerometers in g read as m/s^2: judged at 10 s, refused.
+    AlignedSegment in_g = seg;
+    for (auto* v : {&in_g.thigh_acc_m_s2, &in_g.shank_acc_m_s2})
+        for (auto& a : *v) a /= kStandardGravity_m_s2;
+    auto r = cli(cmd, csv_of(in_g));
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_NE(r.err.find("kneeimu: error: <stdin>: the thigh accelerometer's magnitude"), std::string::npos) << r.err;
+
+    // A gyroscope in deg/s read as rad/s: refused at the first angle no knee reaches, before its line.
+    AlignedSegment in_deg = seg;
+    for (auto* v : {&in_deg.thigh_gyr_rad_s, &in_deg.shank_gyr_rad_s})
+        for (auto& g : *v) g *= kDegPerRad;
+    r = cli(cmd, csv_of(in_deg));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.err.find("where no knee goes"), std::string::npos) << r.err;
+    for (const auto& l : stream_rows(r)) {
+        const Row row = parse_row(l);
+        EXPECT_GE(row.deg, kMinPlausibleFlexion_deg) << l;
+        EXPECT_LE(row.deg, kMaxPlausibleFlexion_deg) << l;
+    }
+
+    // Thigh and shank columns exchanged: CSV lines carry no device ids, so the joint centre judges.
+    r = cli(cmd, csv_of(swapped(seg)));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_TRUE(r.err.find("thigh and shank appear exchanged") != std::string::npos ||
+                r.err.find("thigh and shank exchanged") != std::string::npos)
+        << r.err;
+    EXPECT_EQ(cli(cmd + " --force", csv_of(swapped(seg))).status, 0) << "--force keeps them as given";
+}
+
 TEST_F(Stream, GapsAreBridgedAndBadLinesFlaggedNeverFatal) {
     save_calibration(p("c.json"), sim_calibration(SimMounting::Upright, 1));
     const SimResult walk = simulate(sim_config(SimMotion::Walking, 8.0, SimMounting::Upright, 1, 3));

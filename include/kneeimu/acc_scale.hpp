@@ -24,7 +24,15 @@ inline constexpr AccScaleLimits kAccScaleLimits{};
 /// Sums |a|^2 of both sensors over the aligned segments as they pass (no sqrt per sample).
 class AccScaleCheck {
 public:
+    /// A segment's samples; its sensors name the files in messages.
     void add(const AlignedSegment& segment);
+    /// One sample (a live stream); `sources` first, for the rate and the names in messages.
+    void add(const Eigen::Vector3d& thigh_acc_m_s2, const Eigen::Vector3d& shank_acc_m_s2) {
+        thigh_sum_ += thigh_acc_m_s2.squaredNorm();
+        shank_sum_ += shank_acc_m_s2.squaredNorm();
+        ++samples_;
+    }
+    void sources(const SensorSource& thigh, const SensorSource& shank, double rate_hz);
     /// Error naming the sensor's file when its RMS magnitude is outside the limits over at least
     /// min_seconds of samples; nothing otherwise.
     void check(const AccScaleLimits& limits = kAccScaleLimits) const;

@@ -14,7 +14,6 @@
 #include <string>
 #include <vector>
 
-#include "kneeimu/acc_scale.hpp"
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
@@ -22,7 +21,7 @@
 #include "kneeimu/html_report.hpp"
 #include "kneeimu/mot.hpp"
 #include "kneeimu/read.hpp"
-#include "kneeimu/role_check.hpp"
+#include "kneeimu/trial_checks.hpp"
 #include "kneeimu/angles_csv.hpp"
 
 namespace kneeimu {
@@ -120,12 +119,6 @@ private:
 /// A recording's stats without its angles (acc_undefined_samples 0): every chunk of `source`.
 TrialStats count_aligned(const ChunkSource& source);
 
-/// No knee reaches these: a fused flexion beyond them means the data does not fit the calibration
-/// (a gyroscope in deg/s read as rad/s, a time column in ms read as s, other sensors), and every
-/// angle of the trial is suspect. Wide on purpose: hyperextension stops near -20 deg and deep
-/// flexion near 160 deg, so a strap that slipped or a knock does not reach them.
-inline constexpr double kMinPlausibleFlexion_deg = -60.0, kMaxPlausibleFlexion_deg = 200.0;
-
 /// The angle step of the one trial run: chunk by chunk, the estimator restarting at each new
 /// segment (as estimate_angles does), memory bounded by the chunk size.
 class TrialAngles {
@@ -134,10 +127,9 @@ public:
     /// where device ids already confirm them, or with --force.
     TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz, const KneeAngleParams& params,
                 bool check_roles = true);
-    /// One step of the source; false at the end. Throws what the source throws, and at the end an
-    /// Error when the accelerometers are not in m/s^2 (AccScaleCheck), thigh and shank appear
-    /// exchanged (RoleCheck) or the flexion went beyond kMin/kMaxPlausibleFlexion_deg (naming the
-    /// thigh's file, the value and its time).
+    /// One step of the source; false at the end. Throws what the source throws, and at the end
+    /// TrialChecks' Error (accelerometer scale, a flexion no knee reaches, thigh and shank
+    /// exchanged), before the caller commits anything.
     bool next(const AngleSink& sink);
     const TrialStats& stats() const { return counter_.stats; }
 
@@ -145,11 +137,7 @@ private:
     ChunkSource source_;
     KneeAngleEstimator estimator_;
     TrialCounter counter_;
-    AccScaleCheck acc_scale_;  // judged at the end: a trial in g read as m/s^2 is an error
-    std::optional<RoleCheck> roles_;  // judged at the end: exchanged files without device ids
-    double lowest_rad_ = 0.0, highest_rad_ = 0.0, lowest_t_s_ = 0.0, highest_t_s_ = 0.0;  // fused flexion
-    std::string thigh_file_;
-    void check_at_end() const;
+    TrialChecks checks_;  // judged at the end
     std::vector<AlignedChunk> chunks_;
     std::vector<KneeAngleSample> angles_;
 };

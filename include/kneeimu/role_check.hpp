@@ -16,6 +16,8 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -42,29 +44,35 @@ inline constexpr RoleCheckLimits kRoleCheckLimits{};
 /// they pass (a centred five-point derivative of the rates, carried across chunk boundaries).
 class RoleCheck {
 public:
-    explicit RoleCheck(const Calibration& calibration, const RoleCheckLimits& limits = kRoleCheckLimits);
+    RoleCheck(const Calibration& calibration, double rate_hz, const RoleCheckLimits& limits = kRoleCheckLimits);
     /// continues: AlignedChunk::continues (the derivative's window restarts at a new segment).
     void add(const AlignedSegment& segment, bool continues);
-    /// Error naming the thigh's file when the exchanged roles fit by max_ratio or more; nothing
-    /// when they do not, or when fewer than min_seconds of fast samples were seen.
-    void check() const;
+    /// One sample (flags: SampleFlag bits; restart: a new segment starts here).
+    void add(const Eigen::Vector3d& thigh_gyr_rad_s, const Eigen::Vector3d& shank_gyr_rad_s,
+             const Eigen::Vector3d& thigh_acc_m_s2, const Eigen::Vector3d& shank_acc_m_s2, std::uint8_t flags,
+             bool restart);
+    /// Error naming `where` (the thigh's file) when the exchanged roles fit by max_ratio or more;
+    /// nothing when they do not, or when fewer than min_seconds of fast samples were seen.
+    void check(const std::string& where) const;
     /// Median residuals so far, given and exchanged roles [m/s^2]; NaN before any sample.
     std::array<double, 2> medians() const;
+    /// max_seconds of fast samples were judged: later samples change nothing.
+    bool full() const { return given_.size() >= max_samples_; }
 
 private:
     struct Sample {
         Eigen::Vector3d g1, g2, a1, a2;
         bool repaired;
     };
-    void judge(double rate_hz);
+    void judge();
     Eigen::Vector3d o_thigh_m_, o_shank_m_;
     RoleCheckLimits limits_;
+    double rate_hz_;
+    std::size_t max_samples_;
     std::array<Sample, 5> window_{};  // the last five samples, oldest first
     std::size_t filled_ = 0;
-    std::size_t max_samples_ = 0;
-    double rate_hz_ = 0.0;
     std::vector<double> given_, exchanged_;  // |residual| per judged sample [m/s^2]
-    std::string thigh_file_;
+    mutable std::vector<double> scratch_;    // for the medians
 };
 
 /// Whether the device ids of calibration and trial show the roles are the calibration's: both

@@ -26,6 +26,7 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/recording.hpp"
+#include "kneeimu/trial_checks.hpp"
 
 namespace kneeimu {
 
@@ -281,12 +282,17 @@ using StreamSampleHook = std::function<void(const GridSample&, const KneeAngleSa
 
 /// Runs KneeAngleEstimator::update() on every grid sample and appends the output lines to a
 /// string the caller drains (clear()) whenever it likes; reserve() it once at start-up.
+/// The trial's physics (TrialChecks) are judged every kLiveCheckInterval_s and at the end, and at
+/// once, before its line, on a flexion no knee reaches; they throw kneeimu::Error naming <stdin>.
+/// check_roles: thigh and shank against the calibration's joint centre (RoleCheck), where no
+/// device ids tell them apart.
 class StreamAngleWriter : public StreamSink {
 public:
     StreamAngleWriter(const Calibration& calibration, double rate_hz, const KneeAngleParams& params,
-                      std::string& out, StreamColumns columns = StreamColumns::Basic);
+                      std::string& out, StreamColumns columns = StreamColumns::Basic, bool check_roles = true);
     void sample(const GridSample& s) override;
     void carried(double time_s, std::uint8_t flags) override;
+    void finish() override { checks_.check(); }
     const KneeAngleSample& last() const { return last_; }
     KneeAngleEstimator& estimator() { return est_; }
     /// Optional; called after the sample's line was appended.
@@ -294,6 +300,7 @@ public:
 
 private:
     KneeAngleEstimator est_;
+    TrialChecks checks_;
     std::string* out_;
     StreamColumns columns_;
     KneeAngleSample last_;

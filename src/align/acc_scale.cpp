@@ -11,16 +11,16 @@
 namespace kneeimu {
 
 void AccScaleCheck::add(const AlignedSegment& seg) {
-    for (std::size_t k = 0; k < seg.size(); ++k) {
-        thigh_sum_ += seg.thigh_acc_m_s2[k].squaredNorm();
-        shank_sum_ += seg.shank_acc_m_s2[k].squaredNorm();
-    }
-    samples_ += seg.size();
-    if (seg.size() > 0) {
-        rate_hz_ = seg.rate_hz;
-        thigh_ = seg.thigh_sensor;
-        shank_ = seg.shank_sensor;
-    }
+    for (std::size_t k = 0; k < seg.size(); ++k) add(seg.thigh_acc_m_s2[k], seg.shank_acc_m_s2[k]);
+    if (seg.size() > 0) sources(seg.thigh_sensor, seg.shank_sensor, seg.rate_hz);
+}
+
+void AccScaleCheck::sources(const SensorSource& thigh, const SensorSource& shank, double rate_hz) {
+    // Once per source, not per chunk: two strings each.
+    if (rate_hz_ == rate_hz && thigh_.file == thigh.file && shank_.file == shank.file) return;
+    rate_hz_ = rate_hz;
+    thigh_ = thigh;
+    shank_ = shank;
 }
 
 void AccScaleCheck::check(const AccScaleLimits& limits) const {

@@ -16,10 +16,12 @@ using Eigen::Vector3d;
 
 namespace {
 
-double median(std::vector<double> v) {
+// In `scratch`, reserved as large as `v` can grow, so a live stream allocates nothing per judgement.
+double median(const std::vector<double>& v, std::vector<double>& scratch) {
     if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-    const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-    std::nth_element(v.begin(), mid, v.end());
+    scratch.assign(v.begin(), v.end());
+    const auto mid = scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2);
+    std::nth_element(scratch.begin(), mid, scratch.end());
     return *mid;
 }
 
@@ -31,32 +33,40 @@ double joint_centre_acc(const Vector3d& a, const Vector3d& g, const Vector3d& dg
 
 }  // namespace
 
-RoleCheck::RoleCheck(const Calibration& c, const RoleCheckLimits& limits)
-    : o_thigh_m_(c.o_thigh_m), o_shank_m_(c.o_shank_m), limits_(limits) {}
+RoleCheck::RoleCheck(const Calibration& c, double rate_hz, const RoleCheckLimits& limits)
+    : o_thigh_m_(c.o_thigh_m),
+      o_shank_m_(c.o_shank_m),
+      limits_(limits),
+      rate_hz_(rate_hz),
+      max_samples_(static_cast<std::size_t>(std::max(0.0, limits.max_seconds * rate_hz))) {
+    // All memory up front: no allocation per sample (the stream's rule).
+    given_.reserve(max_samples_);
+    exchanged_.reserve(max_samples_);
+    scratch_.reserve(max_samples_);
+}
 
 void RoleCheck::add(const AlignedSegment& seg, bool continues) {
-    if (seg.size() == 0) return;
-    if (!continues) filled_ = 0;
-    if (rate_hz_ == 0.0) {
-        rate_hz_ = seg.rate_hz;
-        max_samples_ = static_cast<std::size_t>(limits_.max_seconds * seg.rate_hz);
-        thigh_file_ = seg.thigh_sensor.file;
-    }
-    for (std::size_t k = 0; k < seg.size() && given_.size() < max_samples_; ++k) {
-        std::rotate(window_.begin(), window_.begin() + 1, window_.end());
-        window_.back() = {seg.thigh_gyr_rad_s[k], seg.shank_gyr_rad_s[k], seg.thigh_acc_m_s2[k], seg.shank_acc_m_s2[k],
-                          (seg.flags[k] & (kFlagLostPacket | kFlagBadValue)) != 0};
-        filled_ = std::min<std::size_t>(filled_ + 1, window_.size());
-        if (filled_ == window_.size()) judge(seg.rate_hz);
-    }
+    for (std::size_t k = 0; k < seg.size() && !full(); ++k)
+        add(seg.thigh_gyr_rad_s[k], seg.shank_gyr_rad_s[k], seg.thigh_acc_m_s2[k], seg.shank_acc_m_s2[k],
+            seg.flags[k], k == 0 && !continues);
+}
+
+void RoleCheck::add(const Vector3d& g1, const Vector3d& g2, const Vector3d& a1, const Vector3d& a2,
+                    std::uint8_t flags, bool restart) {
+    if (full()) return;
+    if (restart) filled_ = 0;
+    std::rotate(window_.begin(), window_.begin() + 1, window_.end());
+    window_.back() = {g1, g2, a1, a2, (flags & (kFlagLostPacket | kFlagBadValue)) != 0};
+    filled_ = std::min<std::size_t>(filled_ + 1, window_.size());
+    if (filled_ == window_.size()) judge();
 }
 
 // The centre of the window, with its five-point derivative; interpolated samples are no evidence.
-void RoleCheck::judge(double rate_hz) {
+void RoleCheck::judge() {
     if (std::any_of(window_.begin(), window_.end(), [](const Sample& s) { return s.repaired; })) return;
     const Sample& c = window_[2];
     if (std::max(c.g1.norm(), c.g2.norm()) <= limits_.min_rate_rad_s) return;
-    const double k = rate_hz / 12.0;
+    const double k = rate_hz_ / 12.0;
     const Vector3d dg1 = k * (window_[0].g1 - 8.0 * window_[1].g1 + 8.0 * window_[3].g1 - window_[4].g1);
     const Vector3d dg2 = k * (window_[0].g2 - 8.0 * window_[1].g2 + 8.0 * window_[3].g2 - window_[4].g2);
     const double given = joint_centre_acc(c.a1, c.g1, dg1, o_thigh_m_) - joint_centre_acc(c.a2, c.g2, dg2, o_shank_m_);
@@ -67,13 +77,16 @@ void RoleCheck::judge(double rate_hz) {
     exchanged_.push_back(std::abs(exchanged));
 }
 
-std::array<double, 2> RoleCheck::medians() const { return {median(given_), median(exchanged_)}; }
+std::array<double, 2> RoleCheck::medians() const {
+    const double given = median(given_, scratch_);
+    return {given, median(exchanged_, scratch_)};
+}
 
-void RoleCheck::check() const {
+void RoleCheck::check(const std::string& where) const {
     if (!(rate_hz_ > 0.0) || static_cast<double>(given_.size()) < limits_.min_seconds * rate_hz_) return;
     const auto [given, exchanged] = medians();
     if (!(given >= limits_.max_ratio * exchanged)) return;
-    throw Error(thigh_file_.empty() ? std::string("angle") : thigh_file_,
+    throw Error(where,
                 fmt::format("thigh and shank appear exchanged: the calibration's joint centre fits this trial {:.1f}x "
                             "better with the two files the other way round (median residual {:.2f} against {:.2f} "
                             "m/s^2 over {:.0f} s of motion; no device ids confirm the roles): exchange --thigh "

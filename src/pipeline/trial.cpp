@@ -37,9 +37,7 @@ const char* to_string(Notice::Level level) { return level == Notice::Level::warn
 
 TrialAngles::TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz,
                          const KneeAngleParams& params, bool check_roles)
-    : source_(std::move(source)), estimator_(calibration, rate_hz, params) {
-    if (check_roles) roles_.emplace(calibration);
-}
+    : source_(std::move(source)), estimator_(calibration, rate_hz, params), checks_(calibration, rate_hz, check_roles) {}
 
 void TrialCounter::add(const AlignedSegment& seg, bool continues) {
     if (!continues) {
@@ -67,44 +65,19 @@ TrialStats count_aligned(const ChunkSource& source) {
 
 bool TrialAngles::next(const AngleSink& sink) {
     if (!source_(chunks_)) {
-        check_at_end();  // before the caller commits anything
+        checks_.check();  // before the caller commits anything
         return false;
     }
     for (const auto& ch : chunks_) {
         if (!ch.continues) estimator_.reset();  // a new segment starts afresh, as estimate_angles does
         counter_.add(ch.segment, ch.continues);
-        acc_scale_.add(ch.segment);
-        if (roles_) roles_->add(ch.segment, ch.continues);
         estimate_angles(ch.segment, estimator_, angles_);
-        for (std::size_t k = 0; k < angles_.size(); ++k) {
-            const KneeAngleSample& a = angles_[k];
+        checks_.add(ch.segment, ch.continues, angles_);
+        for (const KneeAngleSample& a : angles_)
             counter_.stats.acc_undefined_samples += (a.flags & kFlagAccUndefined) ? 1 : 0;
-            if (a.fused_rad < lowest_rad_) lowest_rad_ = a.fused_rad, lowest_t_s_ = ch.segment.time_s(k);
-            if (a.fused_rad > highest_rad_) highest_rad_ = a.fused_rad, highest_t_s_ = ch.segment.time_s(k);
-        }
-        if (thigh_file_.empty()) thigh_file_ = ch.segment.thigh_sensor.file;
         if (sink) sink(ch, angles_);
     }
     return true;
-}
-
-void TrialAngles::check_at_end() const {
-    acc_scale_.check();  // the more specific cause first
-    const double low = lowest_rad_ * kDegPerRad, high = highest_rad_ * kDegPerRad;
-    if (low >= kMinPlausibleFlexion_deg && high <= kMaxPlausibleFlexion_deg) {
-        // Only on angles a knee can make: data beyond them (a gyroscope in deg/s) fits no roles.
-        if (roles_) roles_->check();
-        return;
-    }
-    const bool over = high > kMaxPlausibleFlexion_deg;
-    throw Error(thigh_file_.empty() ? std::string("angle") : thigh_file_,
-                fmt::format("the knee flexion reaches {:.0f} deg at {:.2f} s, where no knee goes ({:g} to {:g} deg): "
-                            "the data does not fit the calibration (a gyroscope in deg/s read as rad/s, a time "
-                            "column in ms read as s, thigh and shank exchanged, or other sensors than the "
-                            "calibration's?), so no angle of "
-                            "this trial can be trusted",
-                            over ? high : low, over ? highest_t_s_ : lowest_t_s_, kMinPlausibleFlexion_deg,
-                            kMaxPlausibleFlexion_deg));
 }
 
 ChunkSource chunks_of(std::vector<AlignedSegment> segments) {

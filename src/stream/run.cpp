@@ -252,7 +252,9 @@ private:
             };
         }
         if (cal_) {
-            auto w = std::make_unique<StreamAngleWriter>(*cal_, so_.rate_hz, a_.params, out_, columns_);
+            // Interleaved lines carry device ids, matched to the calibration's (resolve_sensor_ids).
+            auto w = std::make_unique<StreamAngleWriter>(*cal_, so_.rate_hz, a_.params, out_, columns_,
+                                                         !interleaved_ && !a_.force);
             w->on_sample = hook;
             sink_ = std::move(w);
             return;

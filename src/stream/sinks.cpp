@@ -46,12 +46,17 @@ void append_stream_full_line(std::string& out, double time_s, const KneeAngleSam
 }
 
 StreamAngleWriter::StreamAngleWriter(const Calibration& calibration, double rate_hz, const KneeAngleParams& params,
-                                     std::string& out, StreamColumns columns)
-    : est_(calibration, rate_hz, params), out_(&out), columns_(columns) {}
+                                     std::string& out, StreamColumns columns, bool check_roles)
+    : est_(calibration, rate_hz, params), checks_(calibration, rate_hz, check_roles), out_(&out), columns_(columns) {
+    checks_.sources({"<stdin>", "", rate_hz}, {"<stdin>", "", rate_hz});
+}
 
 void StreamAngleWriter::sample(const GridSample& s) {
     if (s.restart) est_.reset();
     last_ = est_.update(s.thigh_acc_m_s2, s.thigh_gyr_rad_s, s.shank_acc_m_s2, s.shank_gyr_rad_s, s.flags);
+    if (checks_.add(s.time_s, s.thigh_acc_m_s2, s.thigh_gyr_rad_s, s.shank_acc_m_s2, s.shank_gyr_rad_s, s.flags,
+                    s.restart, last_))
+        checks_.check();
     have_ = true;
     if (columns_ == StreamColumns::Full)
         append_stream_full_line(*out_, s.time_s, last_);  // bad lines were not written: their repair is
@@ -116,6 +121,7 @@ void StreamCalibrator::carried(double time_s, std::uint8_t flags) {
 
 void StreamCalibrator::finish() {
     if (!writer_) calibrate_now(true);
+    writer_->finish();
 }
 
 void StreamCalibrator::calibrate_now(bool at_end) {
@@ -154,7 +160,7 @@ void StreamCalibrator::calibrate_now(bool at_end) {
     }
     cal_ = calibrate(seg, copt_, {"<stdin>"});
     if (on_calibrated) on_calibrated(*cal_);
-    writer_.emplace(*cal_, rate_hz_, params_, *out_, columns_);
+    writer_.emplace(*cal_, rate_hz_, params_, *out_, columns_, false);  // its own roles
     writer_->on_sample = on_sample;
     for (const auto& e : buf_) writer_->sample(e);
     buf_.clear();

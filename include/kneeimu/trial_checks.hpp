@@ -1,0 +1,59 @@
+// Angle stage: a trial's physics, judged as its samples and angles pass, offline (TrialAngles:
+// angle, batch) and live (the stream's angle writer). Three checks, each needing no threshold
+// fitted to data: the accelerometers' scale against gravity (AccScaleCheck), a flexion no knee
+// reaches, and thigh and shank exchanged (RoleCheck, where device ids do not confirm the roles).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "kneeimu/acc_scale.hpp"
+#include "kneeimu/align.hpp"
+#include "kneeimu/angle.hpp"
+#include "kneeimu/calibration.hpp"
+#include "kneeimu/role_check.hpp"
+
+namespace kneeimu {
+
+/// No knee reaches these: a fused flexion beyond them means the data does not fit the calibration
+/// (a gyroscope in deg/s read as rad/s, a time column in ms read as s, other sensors), and every
+/// angle of the trial is suspect. Wide on purpose: hyperextension stops near -20 deg and deep
+/// flexion near 160 deg, so a strap that slipped or a knock does not reach them.
+inline constexpr double kMinPlausibleFlexion_deg = -60.0, kMaxPlausibleFlexion_deg = 200.0;
+/// Live: the checks are judged this often (and at once on a flexion beyond the bounds) [s].
+inline constexpr double kLiveCheckInterval_s = 10.0;
+
+class TrialChecks {
+public:
+    /// check_roles: judge thigh and shank against the calibration's joint centre (RoleCheck).
+    TrialChecks(const Calibration& calibration, double rate_hz, bool check_roles);
+    /// One segment (offline: a chunk) and its angles; continues: AlignedChunk::continues.
+    void add(const AlignedSegment& segment, bool continues, std::span<const KneeAngleSample> angles);
+    /// One live sample and its angle; true when the checks should be judged now (a flexion beyond
+    /// the bounds, or kLiveCheckInterval_s since the last time).
+    bool add(double time_s, const Eigen::Vector3d& thigh_acc_m_s2, const Eigen::Vector3d& thigh_gyr_rad_s,
+             const Eigen::Vector3d& shank_acc_m_s2, const Eigen::Vector3d& shank_gyr_rad_s, std::uint8_t flags,
+             bool restart, const KneeAngleSample& angle);
+    /// The names in messages (a live stream has no files); add(segment) takes them from it.
+    void sources(const SensorSource& thigh, const SensorSource& shank);
+    /// Throws the first Error of: accelerometer scale, flexion beyond the bounds (naming the
+    /// thigh's file, the value and its time), thigh and shank exchanged (only on angles a knee
+    /// can make: data beyond them fits no roles).
+    void check() const;
+
+private:
+    void extremes(double fused_rad, double time_s);
+    AccScaleCheck acc_scale_;
+    std::optional<RoleCheck> roles_;
+    double rate_hz_;
+    double lowest_rad_ = 0.0, highest_rad_ = 0.0, lowest_t_s_ = 0.0, highest_t_s_ = 0.0;  // fused flexion
+    std::string thigh_file_;
+    std::size_t since_judged_ = 0;  // live samples since the last judgement
+};
+
+}  // namespace kneeimu

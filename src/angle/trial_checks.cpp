@@ -1,0 +1,64 @@
+// Angle stage: a trial's physics as its angles pass (trial_checks.hpp).
+#include "kneeimu/trial_checks.hpp"
+
+#include <fmt/format.h>
+
+#include "kneeimu/error.hpp"
+#include "kneeimu/units.hpp"
+
+namespace kneeimu {
+
+TrialChecks::TrialChecks(const Calibration& calibration, double rate_hz, bool check_roles) : rate_hz_(rate_hz) {
+    if (check_roles) roles_.emplace(calibration, rate_hz);
+}
+
+void TrialChecks::extremes(double fused_rad, double time_s) {
+    if (fused_rad < lowest_rad_) lowest_rad_ = fused_rad, lowest_t_s_ = time_s;
+    if (fused_rad > highest_rad_) highest_rad_ = fused_rad, highest_t_s_ = time_s;
+}
+
+void TrialChecks::sources(const SensorSource& thigh, const SensorSource& shank) {
+    acc_scale_.sources(thigh, shank, rate_hz_);
+    if (thigh_file_.empty()) thigh_file_ = thigh.file;
+}
+
+void TrialChecks::add(const AlignedSegment& seg, bool continues, std::span<const KneeAngleSample> angles) {
+    acc_scale_.add(seg);
+    if (roles_) roles_->add(seg, continues);
+    for (std::size_t k = 0; k < angles.size(); ++k) extremes(angles[k].fused_rad, seg.time_s(k));
+    if (thigh_file_.empty()) thigh_file_ = seg.thigh_sensor.file;
+}
+
+bool TrialChecks::add(double time_s, const Eigen::Vector3d& thigh_acc_m_s2, const Eigen::Vector3d& thigh_gyr_rad_s,
+                      const Eigen::Vector3d& shank_acc_m_s2, const Eigen::Vector3d& shank_gyr_rad_s,
+                      std::uint8_t flags, bool restart, const KneeAngleSample& angle) {
+    acc_scale_.add(thigh_acc_m_s2, shank_acc_m_s2);
+    if (roles_) roles_->add(thigh_gyr_rad_s, shank_gyr_rad_s, thigh_acc_m_s2, shank_acc_m_s2, flags, restart);
+    extremes(angle.fused_rad, time_s);
+    const double deg = angle.fused_rad * kDegPerRad;
+    if (static_cast<double>(++since_judged_) >= kLiveCheckInterval_s * rate_hz_ || deg < kMinPlausibleFlexion_deg ||
+        deg > kMaxPlausibleFlexion_deg) {
+        since_judged_ = 0;
+        return true;
+    }
+    return false;
+}
+
+void TrialChecks::check() const {
+    acc_scale_.check();  // the more specific cause first
+    const double low = lowest_rad_ * kDegPerRad, high = highest_rad_ * kDegPerRad;
+    if (low >= kMinPlausibleFlexion_deg && high <= kMaxPlausibleFlexion_deg) {
+        if (roles_) roles_->check(thigh_file_.empty() ? std::string("angle") : thigh_file_);
+        return;
+    }
+    const bool over = high > kMaxPlausibleFlexion_deg;
+    throw Error(thigh_file_.empty() ? std::string("angle") : thigh_file_,
+                fmt::format("the knee flexion reaches {:.0f} deg at {:.2f} s, where no knee goes ({:g} to {:g} deg): "
+                            "the data does not fit the calibration (a gyroscope in deg/s read as rad/s, a time "
+                            "column in ms read as s, thigh and shank exchanged, or other sensors than the "
+                            "calibration's?), so no angle of this trial can be trusted",
+                            over ? high : low, over ? highest_t_s_ : lowest_t_s_, kMinPlausibleFlexion_deg,
+                            kMaxPlausibleFlexion_deg));
+}
+
+}  // namespace kneeimu
