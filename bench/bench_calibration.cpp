@@ -282,6 +282,32 @@ void role_grid(int cases) {
                 k.ratio.push_back(r);
                 k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
             }
+            // Calibrated on the start (standing, then the first 5-9 s of walking), judged on the
+            // rest only: the calibration did not see the samples it is judged on.
+            for (const double cut_s : {16.0, 18.0, 20.0}) {
+                const auto cut = static_cast<std::size_t>(cut_s * seg.rate_hz);
+                auto part = [&](std::size_t a, std::size_t b) {
+                    AlignedSegment p = seg;
+                    for (auto* v : {&p.thigh_acc_m_s2, &p.thigh_gyr_rad_s, &p.shank_acc_m_s2, &p.shank_gyr_rad_s})
+                        *v = std::vector<Eigen::Vector3d>(v->begin() + static_cast<long>(a), v->begin() + static_cast<long>(b));
+                    p.flags = std::vector<std::uint8_t>(seg.flags.begin() + static_cast<long>(a),
+                                                        seg.flags.begin() + static_cast<long>(b));
+                    return p;
+                };
+                // Kept with force where refused (its halves disagree): a poorer calibration, a
+                // harder test of the files as calibrated.
+                CalibrationOptions forced;
+                forced.force = true;
+                const Calibration first = calibrate(part(0, cut), forced);
+                const AlignedSegment rest = part(cut, seg.size());
+                for (const bool exchanged : {false, true}) {
+                    const double r = ratio_of(exchanged ? swapped(rest) : rest, first);
+                    Cls& k = by[exchanged ? "real walk, calibrated on its start, exchanged"
+                                          : "real walk, calibrated on its start, as calibrated"];
+                    k.ratio.push_back(r);
+                    k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
+                }
+            }
         }
     }
     fmt::print("| trials | n | refused (ratio >= {:.1f}) | given / exchanged median residual: median / p05 / p95 / min / max |\n"
