@@ -249,11 +249,44 @@ TEST(Align, OnlyTheOverlapIsKept) {
     expect_signal(segs[0]);
 }
 
-TEST(Align, NoOverlapIsAnError) {
-    const Error e = expect_error([&] { align(make("thigh.txt", 100, 199, 1), make("shank.txt", 300, 399, 2)); });
+// No common counter: the error names the file that starts after the other ends (it was always
+// the thigh's), and the other file in its reason.
+TEST(Align, NoOverlapIsAnErrorNamingTheLateFile) {
+    Error e = expect_error([&] { align(make("thigh.txt", 100, 199, 1), make("shank.txt", 300, 399, 2)); });
+    EXPECT_EQ(e.where(), "shank.txt");
+    EXPECT_TRUE(contains(e.reason(), "thigh.txt")) << e.what();
+    EXPECT_TRUE(contains(e.reason(), "300..399") && contains(e.reason(), "100..199")) << e.what();
+    EXPECT_TRUE(contains(e.reason(), "shank recording starts after the thigh recording ends")) << e.what();
+    e = expect_error([&] { align(make("thigh.txt", 300, 399, 1), make("shank.txt", 100, 199, 2)); });
     EXPECT_EQ(e.where(), "thigh.txt");
     EXPECT_TRUE(contains(e.reason(), "shank.txt")) << e.what();
-    EXPECT_TRUE(contains(e.reason(), "100..199") && contains(e.reason(), "300..399")) << e.what();
+    EXPECT_TRUE(contains(e.reason(), "thigh recording starts after the shank recording ends")) << e.what();
+}
+
+// Common counters but no sample valid in both: the file without any finite sample there is
+// named; both files when each has some but never at the same counter, or neither has any.
+TEST(Align, NoFiniteCommonSampleNamesTheFileAtFault) {
+    auto nan_rows = [](ImuRecording r, std::int64_t from, std::int64_t to) {
+        for (std::size_t i = 0; i < r.counter.size(); ++i)
+            if (r.counter[i] >= from && r.counter[i] <= to) r.gyr_rad_s[i].x() = kNaN;
+        return r;
+    };
+    // The shank is NaN where the two overlap (100..149), finite after the thigh ended.
+    Error e = expect_error([&] { align(make("thigh.txt", 0, 149, 1), nan_rows(make("shank.txt", 100, 299, 2), 100, 149)); });
+    EXPECT_EQ(e.where(), "shank.txt");
+    EXPECT_TRUE(contains(e.reason(), "100..149") && contains(e.reason(), "thigh.txt")) << e.what();
+    e = expect_error([&] { align(nan_rows(make("thigh.txt", 0, 149, 1), 0, 149), make("shank.txt", 100, 299, 2)); });
+    EXPECT_EQ(e.where(), "thigh.txt");
+    EXPECT_TRUE(contains(e.reason(), "100..149") && contains(e.reason(), "shank.txt")) << e.what();
+    // Each valid on every other counter, in turn: neither alone is at fault.
+    ImuRecording t = make("thigh.txt", 0, 99, 1), s = make("shank.txt", 0, 99, 2);
+    for (std::size_t i = 0; i < 100; ++i) (i % 2 ? t : s).acc_m_s2[i].z() = kNaN;
+    e = expect_error([&] { align(t, s); });
+    EXPECT_EQ(e.where(), "thigh.txt and shank.txt");
+    EXPECT_TRUE(contains(e.reason(), "50 and 50 rows with finite values")) << e.what();
+    e = expect_error([&] { align(nan_rows(make("thigh.txt", 0, 99, 1), 0, 99), nan_rows(make("shank.txt", 0, 99, 2), 0, 99)); });
+    EXPECT_EQ(e.where(), "thigh.txt and shank.txt");
+    EXPECT_TRUE(contains(e.reason(), "in either file")) << e.what();
 }
 
 TEST(Align, RatesMustAgree) {

@@ -49,6 +49,7 @@ struct AlignStream::Impl final : BridgeSink {
     std::int64_t first_counter[2] = {0, 0}, last_counter[2] = {0, 0};  // own scale
     std::size_t first_line[2] = {0, 0}, last_line[2] = {0, 0};
     std::size_t rows_read[2] = {0, 0};
+    std::size_t finite_fed[2] = {0, 0};  // rows with finite values fed (in the common range)
 
     std::vector<AlignedChunk> pending;  // the chunk being filled
     std::size_t pending_samples = 0;
@@ -90,15 +91,22 @@ struct AlignStream::Impl final : BridgeSink {
 
     static std::int64_t raw(std::int64_t c) { return ((c % kCounterWrap) + kCounterWrap) % kCounterWrap; }
 
+    // Disjoint counter ranges: the file that starts after the other ends is named (it is the one
+    // that does not belong: another trial, or a sensor switched on late).
     [[noreturn]] void no_common_packets() {
         for (int k = 0; k < 2; ++k)
             while (read(k)) {
             }
-        const std::int64_t f0 = first_counter[0], l0 = last_counter[0], f1 = first_counter[1], l1 = last_counter[1];
-        throw Error(sensor[0].file,
+        const int late = to_thigh(1, first_counter[1]) > last_counter[0] ? 1 : 0;
+        const int other = 1 - late;
+        const std::int64_t f = first_counter[late], l = last_counter[late];
+        const std::int64_t of = first_counter[other], ol = last_counter[other];
+        throw Error(sensor[late].file,
                     fmt::format("no common packets with {}: PacketCounter {}..{} here, {}..{} there (raw {:05d}..{:05d} "
-                                "and {:05d}..{:05d}); the files are not from the same recording",
-                                sensor[1].file, f0, l0, f1, l1, raw(f0), raw(l0), raw(f1), raw(l1)));
+                                "and {:05d}..{:05d}); this {} recording starts after the {} recording ends: the files "
+                                "are not from the same recording",
+                                sensor[other].file, f, l, of, ol, raw(f), raw(l), raw(of), raw(ol), role[late],
+                                role[other]));
     }
 
     void start() {
@@ -126,6 +134,7 @@ struct AlignStream::Impl final : BridgeSink {
             if (to_thigh(k, rk.counter) != c) continue;
             r[k] = {rk.acc_m_s2, rk.gyr_rad_s, rk.line};
             p[k] = &r[k];
+            finite_fed[k] += r[k].valid() ? 1 : 0;
         }
         bridge.push(c - lo, p[0], p[1]);
         for (int k = 0; k < 2; ++k)
@@ -262,9 +271,25 @@ struct AlignStream::Impl final : BridgeSink {
                 while (read(k)) {
                 }
             const std::int64_t hi = std::min(last_counter[0], to_thigh(1, last_counter[1]));
-            throw Error(sensor[0].file, fmt::format("no sample in the common PacketCounter range {}..{} where both "
-                                                    "this file and {} have finite values",
-                                                    lo, hi, sensor[1].file));
+            // The file without a finite sample there is named; when each has some but never at the
+            // same counter (or neither has any), neither alone is at fault: both are named.
+            if ((finite_fed[0] == 0) != (finite_fed[1] == 0)) {
+                const int k = finite_fed[0] == 0 ? 0 : 1;
+                const std::int64_t own = k == 1 ? shift : 0;  // counters on this file's own scale
+                throw Error(sensor[k].file,
+                            fmt::format("no sample with finite values in the PacketCounter range {}..{} it shares "
+                                        "with {} (every row there is blank, NaN/Inf or beyond the sensor range)",
+                                        lo - own, hi - own, sensor[1 - k].file));
+            }
+            const std::string both = fmt::format("{} and {}", sensor[0].file, sensor[1].file);
+            if (finite_fed[0] == 0)
+                throw Error(both, fmt::format("no sample with finite values in the common PacketCounter range {}..{} "
+                                              "in either file",
+                                              lo, hi));
+            throw Error(both, fmt::format("no sample in the common PacketCounter range {}..{} where both files have "
+                                          "finite values ({} and {} rows with finite values there, never at the "
+                                          "same counter)",
+                                          lo, hi, finite_fed[0], finite_fed[1]));
         }
         throw Error(sensor[0].file, fmt::format("after splitting at the gaps longer than {:g} s, no part of at least "
                                                 "2 samples is left in common with {}",
