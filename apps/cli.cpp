@@ -3,6 +3,7 @@
 // the option instead of reaching an allocation or a loop (`--rate 1e300`).
 #include <cmath>
 #include <cstdlib>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,24 +42,46 @@ void add_input_options(CLI::App* cmd, TrialInput& in) {
 
 void check_input_ranges(CLI::App* cmd) {
     // The options of add_input_options: 0 = the file states the rate.
-    if (auto* o = cmd->get_option_no_throw("--rate")) o->check(in_range(0.0, 100000.0, "Hz"));
+    if (auto* o = cmd->get_option_no_throw("--rate")) o->check(rate_option());
     if (auto* o = cmd->get_option_no_throw("--max-gap")) o->check(in_range(0.0, 60.0, "s"));
 }
 
 void check_output(const std::string& out, const std::vector<std::string>& inputs) { check_not_input(out, inputs); }
 
+namespace {
+// A whole option value as a number, or nullopt.
+std::optional<double> number_of(const std::string& s) {
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || end != s.c_str() + s.size()) return std::nullopt;
+    return v;
+}
+}  // namespace
+
 CLI::Validator in_range(double lo, double hi, const std::string& unit) {
     const std::string range = fmt::format("{:g}..{:g}{}", lo, hi, unit.empty() ? "" : " " + unit);
     return CLI::Validator(
         [lo, hi, range](std::string& s) -> std::string {
-            char* end = nullptr;
-            const double v = std::strtod(s.c_str(), &end);
-            if (s.empty() || end != s.c_str() + s.size()) return fmt::format("'{}' is not a number", s);
-            if (!std::isfinite(v) || v < lo || v > hi)
+            const auto v = number_of(s);
+            if (!v) return fmt::format("'{}' is not a number", s);
+            if (!std::isfinite(*v) || *v < lo || *v > hi)
                 return fmt::format("{} is outside the plausible range {}", s, range);
             return {};
         },
         "in " + range);
+}
+
+CLI::Validator rate_option() {
+    const std::string range = fmt::format("{:g}..{:g} Hz", kMinSampleRateHz, kMaxSampleRateHz);
+    return CLI::Validator(
+        [range](std::string& s) -> std::string {
+            const auto v = number_of(s);
+            if (!v) return fmt::format("'{}' is not a number", s);
+            if (*v != 0.0 && !readable_rate(*v))
+                return fmt::format("{} is outside the plausible range {} (0: the file's rate)", s, range);
+            return {};
+        },
+        "0 or in " + range);
 }
 
 CLI::Validator one_of(const std::vector<std::string>& values) {

@@ -22,6 +22,9 @@ void check_output(const std::string& out, const std::vector<std::string>& inputs
 // Checks of option values; the messages name the option (CLI11 prefixes it).
 /// A finite number in [lo, hi]; `unit` is shown in --help and in the message.
 CLI::Validator in_range(double lo, double hi, const std::string& unit = "");
+/// A reader's --rate [Hz]: 0 (the file states it) or what the readers read (readable_rate,
+/// kMinSampleRateHz..kMaxSampleRateHz): a rate they would refuse is a command-line error.
+CLI::Validator rate_option();
 /// One of `values`, listed in the message.
 CLI::Validator one_of(const std::vector<std::string>& values);
 

@@ -113,7 +113,7 @@ void register_batch(CLI::App& app) {
                   "Skip trials whose outputs are complete and were made from the same manifest row, settings and "
                   "input files (after an interrupted run)");
     cmd->add_option("--rate", s.read.rate_hz, "Sample rate [Hz] for files that do not state it")
-        ->check(in_range(0.0, 100000.0, "Hz"));
+        ->check(rate_option());
     cmd->add_option("--max-gap", s.align.max_gap_s, "Longest run of lost/bad samples to interpolate [s]")
         ->capture_default_str()->check(in_range(0.0, 60.0, "s"));
     cmd->add_flag("--split", s.align.split, "Split at longer gaps instead of failing the trial");

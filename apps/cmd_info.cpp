@@ -26,7 +26,7 @@ void register_info(CLI::App& app) {
     cmd->add_option("FILE", o->files, "Sensor files (any supported format)")->required();
     cmd->add_flag("--json", o->json, "Print JSON instead of text");
     cmd->add_option("--rate", o->read.rate_hz, "Sample rate [Hz] for files that do not state it")
-        ->check(in_range(0.0, 100000.0, "Hz"));
+        ->check(rate_option());
     cmd->add_option("--columns", o->read.columns, "Generic CSV column mapping (see 'angle --help')");
     cmd->add_option("--gyr-unit", o->read.gyr_unit, "Generic CSV gyroscope unit")->check(one_of({"rad/s", "deg/s"}));
     cmd->add_option("--acc-unit", o->read.acc_unit, "Generic CSV accelerometer unit")->check(one_of({"m/s^2", "g"}));

@@ -158,4 +158,27 @@ TEST_F(Cli, UsageErrorsAreOneLineWithExitStatus2) {
     EXPECT_NE(slurp(p("a.mot")).find("knee_angle_l"), std::string::npos);
 }
 
+// --rate on the command line has the readers' range (kMinSampleRateHz..kMaxSampleRateHz), or 0
+// for the file's rate: up to 100 kHz had passed the command line, to be refused by the reader as
+// a data error (exit 1), and 0.5 Hz likewise.
+TEST_F(Cli, RateOptionHasTheReadersRange) {
+    std::ofstream(p("m.csv")) << "patient,visit,thigh,shank\n";
+    const std::string in = " --thigh a --shank b -o " + p("c.json");
+    for (const std::string& rate : {"50000", "10000.5", "0.5", "-1"}) {
+        for (const std::string& cmd :
+             std::vector<std::string>{"calibrate" + in, "angle --calibration c" + in, "info a.txt", "batch " + p("m.csv")}) {
+            const auto r = run(cmd + " --rate " + rate);
+            SCOPED_TRACE(cmd + " --rate " + rate);
+            EXPECT_EQ(r.status, 2) << r.out;
+            EXPECT_EQ(r.out, "kneeimu: error: --rate: " + rate + " is outside the plausible range 1..10000 Hz (0: the file's rate)\n");
+        }
+    }
+    // The bounds and 0 pass the command line (then: no such file a, exit 1).
+    for (const std::string& rate : {"0", "1", "10000"}) {
+        const auto r = run("calibrate" + in + " --rate " + rate);
+        EXPECT_EQ(r.status, 1) << rate << ": " << r.out;
+        EXPECT_EQ(r.out.find("--rate"), std::string::npos) << rate << ": " << r.out;
+    }
+}
+
 }  // namespace

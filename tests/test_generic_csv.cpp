@@ -206,8 +206,15 @@ TEST_F(GenericCsv, RateOptionBelowTheFloorIsRefused) {
     for (int i = 0; i < 5; ++i) s += "0,0,9.81,0,0,0\n";
     const std::string f = file("no_time.csv", s);
     const std::string cols = "acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=gz";
+    // On the command line a usage error (exit 2) before the file is read; the reader's own bound
+    // (for library callers) names the file.
     const auto r = cli("info " + f + " --columns " + cols + " --rate 0.5");
-    EXPECT_EQ(error_line(r, f), "invalid --rate 0.5: give a sample rate in [1, 10000] Hz\n");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_EQ(r.err, "kneeimu: error: --rate: 0.5 is outside the plausible range 1..10000 Hz (0: the file's rate)\n");
+    ReadOptions o;
+    o.columns = cols;
+    o.rate_hz = 0.5;
+    EXPECT_EQ(error_of([&] { read_imu(f, o); }), f + ": invalid --rate 0.5: give a sample rate in [1, 10000] Hz");
     EXPECT_EQ(cli("info " + f + " --columns " + cols + " --rate 1").status, 0);
 }
 
