@@ -588,6 +588,31 @@ TEST_F(XsensFile, WriteReadRoundTrip) {
     EXPECT_EQ(files, 1);
 }
 
+// The writer (the simulator's) writes only rates the readers read (readable_rate): 0.5 Hz had been
+// written, a file every reader then refused; 1 Hz and 10 kHz are the bounds and write.
+TEST_F(XsensFile, WriterRefusesARateTheReadersRefuse) {
+    ImuRecording rec;
+    for (int i = 0; i < 3; ++i) {
+        rec.counter.push_back(i);
+        rec.acc_m_s2.emplace_back(0.0, 0.0, 9.81);
+        rec.gyr_rad_s.emplace_back(0.0, 0.1, 0.0);
+    }
+    for (const double rate : {0.5, 0.0, -1.0, 10000.5, std::numeric_limits<double>::quiet_NaN()}) {
+        rec.rate_hz = rate;
+        const std::string p = (dir / fmt::format("r{}.txt", rate)).string();
+        const Error e = expect_error([&] { kneeimu::write_xsens_text(p, rec); });
+        EXPECT_EQ(e.where(), p);
+        EXPECT_TRUE(contains(e.reason(), "is outside [1, 10000] Hz")) << rate << ": " << e.what();
+        EXPECT_FALSE(fs::exists(p)) << rate;
+    }
+    for (const double rate : {1.0, 10000.0}) {
+        rec.rate_hz = rate;
+        const std::string p = (dir / fmt::format("ok{}.txt", rate)).string();
+        kneeimu::write_xsens_text(p, rec);
+        EXPECT_EQ(read_xsens_text(p).rate_hz, rate);
+    }
+}
+
 // The streaming reader's 1 MiB blocks: a 3.6 MB file (lines cross every block boundary; CRLF ends,
 // so a block may end between CR and LF) reads back every row, counter and line number; without an
 // Update Rate line the rate comes from the first 65536 rows' SampleTimeFine (the file has 70000).

@@ -70,7 +70,7 @@ ImuRecording read_xsens_text(XsensTextReader& reader);
 /// temporary file, then renamed over `path`.
 /// Values are written with 9 significant digits ("%.9g"), non-finite values as `NaN`. The device
 /// id is not written into the file (MT Manager 4.x headers have no DeviceId line): name the file
-/// `..._XXXXXXXX.txt` to keep it.
+/// `..._XXXXXXXX.txt` to keep it. A rate the readers refuse (not readable_rate) is an Error.
 void write_xsens_text(const std::string& path, const ImuRecording& rec);
 
 

@@ -458,9 +458,10 @@ void write_xsens_text(const std::string& path, const ImuRecording& rec) {
     if (rec.acc_m_s2.size() != n || rec.gyr_rad_s.size() != n)
         throw Error(path, fmt::format("cannot write: recording has {} counters but {} acc and {} gyr samples", n,
                                       rec.acc_m_s2.size(), rec.gyr_rad_s.size()));
-    if (!std::isfinite(rec.rate_hz) || rec.rate_hz <= 0.0 || rec.rate_hz > kMaxSampleRateHz)
-        throw Error(path, fmt::format("cannot write: sample rate {} Hz is outside (0, {:g}] Hz", rec.rate_hz,
-                                      kMaxSampleRateHz));
+    // Only what every reader reads back: a file of another rate would be refused by all of them.
+    if (!readable_rate(rec.rate_hz))
+        throw Error(path, fmt::format("cannot write: sample rate {} Hz is outside [{:g}, {:g}] Hz", rec.rate_hz,
+                                      kMinSampleRateHz, kMaxSampleRateHz));
     // "100.0Hz" as MT Manager writes it; other rates with all the digits they need to read back.
     const double r10 = rec.rate_hz * 10.0;
     const std::string rate_text =
