@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "support/command.hpp"
@@ -376,6 +377,36 @@ TEST_F(Tmp, ApdmCsvUnitsRowIsHonoured) {
     EXPECT_DOUBLE_EQ(r.acc_m_s2[0][0], 9.80665);
     EXPECT_DOUBLE_EQ(r.gyr_rad_s[0][0], std::numbers::pi);
     EXPECT_EQ(r.counter, (std::vector<std::int64_t>{0, 1, 3}));  // gap from the time column
+}
+
+// A 'Sample Rate:' line that contradicts the Time column (128 Hz stated, rows 10 ms apart) had been
+// believed: counters from the time column at 128 Hz, so about every fourth packet invented as lost.
+// Refused beyond 2 %, as the Xsens reader refuses an '// Update Rate' line against SampleTimeFine;
+// a lost packet, clock drift and times rounded to milliseconds (7 and 8 ms steps at 128 Hz) still
+// pass, with the stated rate.
+TEST_F(Tmp, ApdmCsvSampleRateContradictingTheTimeColumnIsAnError) {
+    auto apdm = [&](const std::string& name, const char* stated, double step_s, int decimals = 6) {
+        std::string t = std::string("Test Name:,t\nSample Rate:,") + stated +
+                        ",Hz\nTime,A/Acceleration/X,A/Acceleration/Y,A/Acceleration/Z,A/Angular Velocity/X,"
+                        "A/Angular Velocity/Y,A/Angular Velocity/Z\ns,m/s^2,m/s^2,m/s^2,rad/s,rad/s,rad/s\n";
+        for (int i = 0; i < 300; ++i) {
+            if (i == 150) continue;  // one lost packet
+            t += fmt::format("{:.{}f},9.81,0.5,-0.25,0.125,-1.5,2\n", 3.5 + i * step_s, decimals);
+        }
+        return file(name, t);
+    };
+    const std::string bad = apdm("r128.csv", "128", 0.01);
+    const std::string msg = error_of([&] { read_imu(bad); });
+    EXPECT_EQ(msg.rfind(bad + ":2: ", 0), 0u) << msg;
+    EXPECT_NE(msg.find("the 'Sample Rate:' line states 128 Hz but the Time column advances at 100 Hz"), std::string::npos)
+        << msg;
+    EXPECT_NE(error_of([&] { read_imu(apdm("r50.csv", "50", 0.01)); }).find("states 50 Hz"), std::string::npos);
+    EXPECT_EQ(read_imu(apdm("r100.csv", "100", 0.01)).rate_hz, 100.0);
+    EXPECT_EQ(read_imu(apdm("drift.csv", "100", 1 / 100.05)).rate_hz, 100.0);  // the stated rate
+    EXPECT_EQ(read_imu(apdm("ms.csv", "128", 1 / 128.0, 3)).rate_hz, 128.0);
+    const ImuRecording lost = read_imu(apdm("lost.csv", "100", 0.01));
+    EXPECT_EQ(lost.size(), 299u);
+    EXPECT_EQ(lost.counter.back(), 299);
 }
 
 // ---- generic CSV -----------------------------------------------------------------------

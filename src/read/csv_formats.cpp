@@ -281,6 +281,7 @@ MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o) {
     std::size_t first_data = 0;
     double time_scale = 1.0;  // to seconds
     double stated_rate = 0.0;
+    std::size_t stated_rate_line = 0;  // 1-based line of the 'Sample Rate:' line
     if (lines.empty()) throw Error(path, "empty file");
     if (istarts_with(trim(lines[0]), "Format=")) {
         // Format=7: line 1 ids/labels, line 2 groups, line 3 axes, then data; time in microseconds.
@@ -312,7 +313,7 @@ MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o) {
         for (std::size_t i = 0; i < lines.size() && i < 50; ++i) {
             split(lines[i], ',', f);
             if (!f.empty() && istarts_with(trim(f[0]), "Sample Rate") && f.size() > 1) {
-                if (auto r = parse_double(trim(f[1]), false)) stated_rate = *r;
+                if (auto r = parse_double(trim(f[1]), false)) stated_rate = *r, stated_rate_line = i + 1;
             }
             if (!f.empty() && iequals(trim(f[0]), "Time") && lines[i].find("/Acceleration/") != std::string::npos) {
                 hl = i;
@@ -415,6 +416,11 @@ MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o) {
     double file_rate = stated_rate > 0 ? stated_rate : (step ? 1.0 / *step : 0.0);
     const char* origin = stated_rate > 0 ? "its 'Sample Rate:' line" : "its Time column";
     const double rate = resolve_rate(path, file_rate, origin, o.rate_hz);
+    // A stated rate the times contradict would turn every step into lost packets (or collide counters).
+    if (stated_rate > 0)
+        if (const auto measured = time_column_rate(t))
+            check_stated_rate(fmt::format("{}:{}", path, stated_rate_line), stated_rate, "the 'Sample Rate:' line",
+                              *measured, "the Time column");
     for (std::size_t s = 0; s < sensors.size(); ++s) {
         DeviceRead dr;
         dr.rec = std::move(recs[s]);

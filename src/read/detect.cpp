@@ -53,6 +53,14 @@ void check_file_rate(const std::string& where, double rate_hz, std::string_view 
                                    hint.empty() ? std::string_view("check that this is the right file") : hint));
 }
 
+void check_stated_rate(const std::string& where, double stated_hz, std::string_view stated, double measured_hz,
+                       std::string_view measured) {
+    if (std::abs(stated_hz - measured_hz) <= kStatedRateMismatch * measured_hz) return;
+    throw Error(where, fmt::format("{} states {:g} Hz but {} advances at {:g} Hz: the header was edited or belongs to "
+                                   "another recording, so the time axis cannot be trusted",
+                                   stated, stated_hz, measured, measured_hz));
+}
+
 void check_option_rate(const std::string& where, double rate_hz) {
     if (rate_hz == 0.0 || readable_rate(rate_hz)) return;
     throw Error(where, fmt::format("invalid --rate {:g}: give a sample rate in [{:g}, {:g}] Hz", rate_hz,

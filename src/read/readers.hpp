@@ -63,6 +63,16 @@ void check_file_rate(const std::string& where, double rate_hz, std::string_view 
 /// --rate: 0 (not given), else within the same bounds; otherwise an Error at `where` naming --rate.
 void check_option_rate(const std::string& where, double rate_hz);
 
+/// A file that states its rate (an Xsens '// Update Rate' line, an APDM 'Sample Rate:' line) and
+/// whose time stamps advance at another by more than this fraction is refused: clocks differ by
+/// ppm, a header edited or copied from another recording by >= 10 %.
+inline constexpr double kStatedRateMismatch = 0.02;
+/// The refusal: an Error at `where` (the header line) naming both rates and where each came from
+/// (`stated`: "the '// Update Rate' line", `measured`: "the SampleTimeFine column"), when they
+/// differ by more than kStatedRateMismatch of `measured_hz`.
+void check_stated_rate(const std::string& where, double stated_hz, std::string_view stated, double measured_hz,
+                       std::string_view measured);
+
 /// Rate check shared by all readers: file rate vs --rate (error beyond 1%), or --rate, or error;
 /// both bounded by check_file_rate / check_option_rate. `hint`: what to say when the file's rate is
 /// out of bounds (the generic CSV's time unit), else check_file_rate's default.

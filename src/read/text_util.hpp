@@ -278,4 +278,23 @@ inline std::optional<double> median_step(const std::vector<double>& t) {
     return *mid;
 }
 
+/// The rate a time column advances at [Hz], to check a stated rate against: one sample period is
+/// the lower median of the positive steps (a lost packet makes a longer step, and a short file may
+/// have as many of those as of single steps), the rate the mean of the steps within half a period
+/// of it (times rounded to a few digits alternate between two steps). nullopt without a step.
+inline std::optional<double> time_column_rate(const std::vector<double>& t_s) {
+    std::vector<double> d;
+    for (std::size_t i = 1; i < t_s.size(); ++i)
+        if (std::isfinite(t_s[i]) && std::isfinite(t_s[i - 1]) && t_s[i] > t_s[i - 1]) d.push_back(t_s[i] - t_s[i - 1]);
+    if (d.empty()) return std::nullopt;
+    auto mid = d.begin() + static_cast<std::ptrdiff_t>((d.size() - 1) / 2);
+    std::nth_element(d.begin(), mid, d.end());
+    const double period = *mid;
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (const double x : d)
+        if (std::abs(x - period) < 0.5 * period) sum += x, ++n;
+    return static_cast<double>(n) / sum;
+}
+
 }  // namespace kneeimu::detail

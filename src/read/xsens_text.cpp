@@ -74,9 +74,8 @@ std::string format_rate(double hz) { return fmt::format("{:g} Hz", hz); }
 // longer files the rate comes from their first 65536 rows, ~11 min at 100 Hz).
 constexpr std::size_t kRatePrescanRows = 65536;
 // Rows read to check a stated rate against SampleTimeFine (20 s at 100 Hz: 0.6 % of an hour's rows
-// read twice), and the relative difference refused (clocks differ by ppm, a wrong header by >= 10 %).
+// read twice; the difference refused: detail::kStatedRateMismatch).
 constexpr std::size_t kRateCheckRows = 2048;
-constexpr double kRateMismatch = 0.02;
 
 struct XsensTextReader::Impl {
     std::string path;
@@ -379,11 +378,9 @@ void XsensTextReader::Impl::determine_rate() {
     const char* rate_origin = header_rate ? "its '// Update Rate' line" : "its SampleTimeFine column";
     if (file_rate) {
         detail::check_file_rate(rate_where, *file_rate, rate_origin);
-        if (header_rate && stf_rate && std::abs(*header_rate - *stf_rate) > kRateMismatch * *stf_rate)
-            throw Error(rate_where, fmt::format("the '// Update Rate' line states {} but the SampleTimeFine column "
-                                                "advances at {}: the header was edited or belongs to another "
-                                                "recording, so the time axis cannot be trusted",
-                                                format_rate(*header_rate), format_rate(*stf_rate)));
+        if (header_rate && stf_rate)
+            detail::check_stated_rate(rate_where, *header_rate, "the '// Update Rate' line", *stf_rate,
+                                      "the SampleTimeFine column");
         if (options.rate_hz > 0.0 && std::abs(options.rate_hz - *file_rate) > 0.01 * *file_rate)
             throw Error(rate_where, fmt::format("the file states {} (from {}) but --rate gives {}; drop --rate "
                                                 "or check that this is the right file",
