@@ -2,6 +2,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #ifdef __GLIBC__
 #include <malloc.h>
@@ -73,9 +74,11 @@ void register_calibrate(CLI::App& app) {
         o->p.side = knee_side_from_string(o->side);
         TerminalProgress progress("calibrate");  // stderr on a terminal only
         o->p.progress = [&progress](const std::string& doing) { progress.set(doing); };
-        const Calibration cal = run_calibrate(o->p);
+        std::vector<Notice> notices;
+        const Calibration cal = run_calibrate(o->p, &notices);
         progress.stop();
         o->p.progress = nullptr;  // it points at `progress`
+        print_notices(notices);
         fmt::print("calibration written to {}\n{}", o->p.calibration_path, calibration_text(cal));
     });
 }

@@ -249,6 +249,37 @@ TEST(Align, OnlyTheOverlapIsKept) {
     expect_signal(segs[0]);
 }
 
+// What is left out of each recording when they only partly overlap, for a note: the packets before
+// the first common counter and after the last one, per sensor (on the thigh's counter scale for
+// wrapped shank counters); the same from AlignStream at the end of the rows.
+TEST(Align, PartialOverlapSaysWhatWasLeftOut) {
+    kneeimu::AlignTrim t;
+    align(make("thigh.txt", 100, 299, 1), make("shank.txt", 150, 400, 2, {399}), {}, &t);
+    EXPECT_EQ(t.thigh_start_packets, 50);
+    EXPECT_EQ(t.thigh_end_packets, 0);
+    EXPECT_EQ(t.shank_start_packets, 0);
+    EXPECT_EQ(t.shank_end_packets, 101);  // 300..400, the lost 399 among them
+    EXPECT_DOUBLE_EQ(t.rate_hz, 100.0);
+    EXPECT_TRUE(t.any());
+    align(make("thigh.txt", 100, 199, 1), make("shank.txt", 100, 199, 2), {}, &t);
+    EXPECT_FALSE(t.any());
+    // The shank's counters from after a 65535 -> 0 wrap, the thigh's from before it.
+    align(make("thigh.txt", 65530, 65600, 1), make("shank.txt", 3, 100, 2, {}, 100.0, 65536), {}, &t);
+    EXPECT_EQ(t.thigh_start_packets, 9);
+    EXPECT_EQ(t.shank_end_packets, 65636 - 65600);
+    EXPECT_EQ(t.thigh_end_packets + t.shank_start_packets, 0);
+    // Streamed in small chunks: known once the rows are read.
+    const ImuRecording a = make("thigh.txt", 0, 999, 1), b = make("shank.txt", 300, 1200, 2);
+    kneeimu::RecordingView va(a), vb(b);
+    kneeimu::AlignStream stream(va, vb, {}, 64);
+    std::vector<kneeimu::AlignedChunk> chunks;
+    while (stream.next(chunks)) {
+    }
+    EXPECT_EQ(stream.trimmed().thigh_start_packets, 300);
+    EXPECT_EQ(stream.trimmed().shank_end_packets, 201);  // 1000..1200
+    EXPECT_EQ(stream.trimmed().thigh_end_packets + stream.trimmed().shank_start_packets, 0);
+}
+
 // No common counter: the error names the file that starts after the other ends (it was always
 // the thigh's), and the other file in its reason.
 TEST(Align, NoOverlapIsAnErrorNamingTheLateFile) {

@@ -181,4 +181,43 @@ TEST_F(Cli, RateOptionHasTheReadersRange) {
     }
 }
 
+// Recordings that only partly overlap are trimmed to the common part, as before, but no longer
+// silently: calibrate and angle say which file lost how much at which end (time 0 is the later
+// start), and still succeed. Recordings with the same counters say nothing.
+TEST_F(Cli, PartialOverlapIsANote) {
+    ASSERT_EQ(run("simulate --motion calibration --duration 15 --mounting random --mounting-seed 4 -o " + p("w")).status, 0);
+    auto r = kneeimu::test::run_cli_split("calibrate --thigh " + p("w_thigh.txt") + " --shank " + p("w_shank.txt") +
+                                          " -o " + p("c.json"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, "");
+    auto cut = [&](const std::string& from, const std::string& to, std::size_t drop_first, std::size_t drop_last) {
+        std::ifstream in(from);
+        std::vector<std::string> lines;
+        for (std::string l; std::getline(in, l);) lines.push_back(l);
+        std::ofstream out(to);
+        const std::size_t header = 5;  // 4 comment lines and the column line
+        for (std::size_t i = 0; i < lines.size(); ++i)
+            if (i < header || (i >= header + drop_first && i + drop_last < lines.size())) out << lines[i] << "\n";
+    };
+    cut(p("w_thigh.txt"), p("t.txt"), 50, 0);   // the thigh starts 0.5 s after the shank
+    cut(p("w_shank.txt"), p("s.txt"), 0, 100);  // the shank ends 1 s before the thigh
+    const std::string in = " --thigh " + p("t.txt") + " --shank " + p("s.txt");
+    const std::string note = "kneeimu: note: the first 0.50 s (50 packets) of " + p("s.txt") + " (before " + p("t.txt") +
+                             " starts) and the last 1.00 s (100 packets) of " + p("t.txt") + " (after " + p("s.txt") +
+                             " ends) are not in both recordings and were left out; time 0 is the first sample of both\n";
+    r = kneeimu::test::run_cli_split("calibrate --force" + in + " -o " + p("cut.json"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, note);
+    r = kneeimu::test::run_cli_split("angle --calibration " + p("c.json") + in + " -o " + p("a.csv"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, note);
+    const std::string a = slurp(p("a.csv"));
+    EXPECT_EQ(a.substr(a.find('\n') + 1, 7), "0.0000,");  // time 0: the first sample of both
+    // The whole recordings: no note.
+    r = kneeimu::test::run_cli_split("angle --calibration " + p("c.json") + " --thigh " + p("w_thigh.txt") + " --shank " +
+                                     p("w_shank.txt") + " -o " + p("b.csv"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, "");
+}
+
 }  // namespace

@@ -52,6 +52,16 @@ struct AlignedSegment {
     double time_s(std::size_t k) const { return t0_s + static_cast<double>(k) / rate_hz; }
 };
 
+/// What the align stage leaves out when the two recordings only partly overlap: each sensor's
+/// packets before the first common PacketCounter and after the last one (their counter span, lost
+/// packets included). Time 0 of the aligned grid is the first common packet.
+struct AlignTrim {
+    double rate_hz = 0.0;  ///< the aligned rate: packets / rate_hz is the time left out [s]
+    std::int64_t thigh_start_packets = 0, thigh_end_packets = 0;
+    std::int64_t shank_start_packets = 0, shank_end_packets = 0;
+    bool any() const { return thigh_start_packets + thigh_end_packets + shank_start_packets + shank_end_packets > 0; }
+};
+
 /// Aligns by packet counter (wrap-aware), keeps the samples both sensors cover, and repairs lost
 /// packets and non-finite values by linear interpolation with a flag. Throws kneeimu::Error for
 /// mismatched rates, no overlap, or a gap longer than options.max_gap_s (unless options.split).
@@ -70,9 +80,10 @@ struct AlignedSegment {
 /// - Between two such samples at most max_gap_s * rate samples are bridged. A longer stretch is
 ///   an error naming the file, line and counters; with options.split the grid is cut there
 ///   instead and every part of at least 2 samples is returned. An empty result is an error.
+/// - `trimmed` (if given) receives what was left out at the ends (AlignTrim).
 /// Built on AlignStream (one chunk): the streamed and the in-memory path are one code.
 std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
-                                  const AlignOptions& options = {});
+                                  const AlignOptions& options = {}, AlignTrim* trimmed = nullptr);
 
 /// Appends `more` (which starts one sample period after `to` ends, e.g. an AlignedChunk that
 /// continues) to `to`.
@@ -197,6 +208,9 @@ public:
     /// Throws kneeimu::Error as align() does (a too long gap, no common packets, ...).
     bool next(std::vector<AlignedChunk>& out);
     double rate_hz() const { return rate_hz_; }
+    /// What was left out at the ends (AlignTrim); known once next() returned false (the rows of
+    /// the longer recording are read to its end for it).
+    const AlignTrim& trimmed() const;
 
 private:
     struct Impl;

@@ -34,6 +34,10 @@ struct Notice {
     std::string text;
 };
 const char* to_string(Notice::Level level);  ///< "note", "warning"
+/// The note when the two recordings only partly overlap (AlignTrim: what of which file was left out
+/// at which end); nullopt when nothing was.
+std::optional<Notice> partial_overlap_notice(const AlignTrim& trimmed, const std::string& thigh_file,
+                                             const std::string& shank_file);
 
 /// What a long step is doing now, in words ("reading and aligning the recording", "01:00:00 of the
 /// recording"), for a progress line (the command shows it on a terminal only). May be empty.
@@ -67,8 +71,9 @@ SensorPair resolve_inputs(const TrialInput& in, const std::vector<std::string>& 
 
 /// Reads both sensors whole and aligns them (for calibrate(), which needs the whole motion).
 std::vector<AlignedSegment> read_aligned(const TrialInput& in, const std::vector<std::string>& outputs = {});
-/// The same for a pair resolve_inputs(in, ...) gave (the caller needs the files' names too).
-std::vector<AlignedSegment> read_aligned(const TrialInput& in, const SensorPair& files);
+/// The same for a pair resolve_inputs(in, ...) gave (the caller needs the files' names too);
+/// `trimmed` (if given) receives what align() left out at the ends.
+std::vector<AlignedSegment> read_aligned(const TrialInput& in, const SensorPair& files, AlignTrim* trimmed = nullptr);
 
 /// Both sensors as row sources (Xsens text exports stream in bounded memory), for AlignStream.
 struct PairSources {
@@ -158,8 +163,9 @@ struct CalibrateParams {
     std::optional<KneeSide> side;  ///< the leg, recorded in calibration.json (unknown if unset)
     ProgressFn progress;           ///< told each step (reading, fitting)
 };
-/// read -> align -> calibrate (the longest segment) -> calibration.json.
-Calibration run_calibrate(const CalibrateParams& params);
+/// read -> align -> calibrate (the longest segment) -> calibration.json. `notices` (if given)
+/// receives what the user should read (recordings that only partly overlap).
+Calibration run_calibrate(const CalibrateParams& params, std::vector<Notice>* notices = nullptr);
 
 struct AngleParams {
     TrialInput input;
@@ -182,7 +188,8 @@ struct AngleResult {
     /// move the result, never copy it).
     std::vector<AlignedSegment> segments;
     std::vector<AngleTrack> tracks;
-    std::vector<Notice> notices;  ///< a calibration marked poor, a rate other than the calibration's
+    /// a calibration marked poor, a rate other than the calibration's, recordings that only partly overlap
+    std::vector<Notice> notices;
     std::optional<KneeSide> side;  ///< params.side, else the calibration's
 };
 bool is_mot_path(const std::string& path);

@@ -75,7 +75,7 @@ double common_rate(const ImuRecording& thigh, const ImuRecording& shank) {
 }  // namespace detail
 
 std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording& shank,
-                                  const AlignOptions& options) {
+                                  const AlignOptions& options, AlignTrim* trimmed) {
     check_recording(thigh, "thigh");
     check_recording(shank, "shank");
     RecordingView t(thigh), s(shank);
@@ -89,6 +89,7 @@ std::vector<AlignedSegment> align(const ImuRecording& thigh, const ImuRecording&
             else
                 out.push_back(std::move(ch.segment));
         }
+    if (trimmed) *trimmed = stream.trimmed();
     return out;
 }
 

@@ -57,6 +57,7 @@ struct AlignStream::Impl final : BridgeSink {
     bool have_spare = false;
     bool segment_open = false;   // the last segment may continue (no gap since its last sample)
     bool handed_out_any = false;
+    AlignTrim trim;  // filled at the end of the rows
 
     Impl(ImuRowSource& t, ImuRowSource& s, const AlignOptions& o, std::size_t c, double rate)
         : src{&t, &s}, options(o), chunk(std::max<std::size_t>(c, 16)), rate_hz(rate),
@@ -238,6 +239,20 @@ struct AlignStream::Impl final : BridgeSink {
                                 h.length(), raw(before), raw(after), h.first_bad_line, h.last_bad_line, tail));
     }
 
+    // At the end of the common rows: the longer recording read to its end, and what each sensor has
+    // outside the common counters (a note for the user: time 0 is the later start).
+    void measure_trim() {
+        for (int k = 0; k < 2; ++k)
+            while (have[k] && read(k)) {
+            }
+        const std::int64_t hi = std::min(last_counter[0], to_thigh(1, last_counter[1]));
+        trim.rate_hz = rate_hz;
+        trim.thigh_start_packets = lo - first_counter[0];
+        trim.shank_start_packets = lo - to_thigh(1, first_counter[1]);
+        trim.thigh_end_packets = last_counter[0] - hi;
+        trim.shank_end_packets = to_thigh(1, last_counter[1]) - hi;
+    }
+
     // Hands out the pending chunk (a lone first sample of a segment waits for its second).
     void hand_out(std::vector<AlignedChunk>& out) {
         AlignedChunk held;
@@ -304,6 +319,7 @@ struct AlignStream::Impl final : BridgeSink {
         while (pending_samples < chunk || (pending.size() == 1 && !pending.back().continues &&
                                            pending.back().segment.size() == 1)) {
             if (!feed()) {
+                measure_trim();
                 bridge.finish();  // trailing holes: trimmed
                 drop_single_sample_segment();
                 done = true;
@@ -335,5 +351,7 @@ AlignStream::AlignStream(ImuRowSource& thigh, ImuRowSource& shank, const AlignOp
 AlignStream::~AlignStream() = default;
 
 bool AlignStream::next(std::vector<AlignedChunk>& out) { return impl_->next(out); }
+
+const AlignTrim& AlignStream::trimmed() const { return impl_->trim; }
 
 }  // namespace kneeimu

@@ -198,11 +198,11 @@ std::vector<AlignedSegment> read_aligned(const TrialInput& in, const std::vector
     return read_aligned(in, resolve_inputs(in, outputs));
 }
 
-std::vector<AlignedSegment> read_aligned(const TrialInput& in, const SensorPair& p) {
+std::vector<AlignedSegment> read_aligned(const TrialInput& in, const SensorPair& p, AlignTrim* trimmed) {
     const auto [thigh, shank] = thigh_and_shank<ImuRecording>(on_two_threads(p),
         [&] { return read_imu(p.thigh.path, read_options(in, p.thigh.device)); },
         [&] { return read_imu(p.shank.path, read_options(in, p.shank.device)); });
-    return align(thigh, shank, in.align);
+    return align(thigh, shank, in.align, trimmed);
 }
 
 PairSources open_pair(const TrialInput& in, const std::vector<std::string>& outputs) {

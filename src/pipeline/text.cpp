@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <cmath>
 #include <iterator>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -92,6 +93,31 @@ std::string gait_side_text(const GaitSide& s, const std::string& name) {
         t += fmt::format("{}{} {:.2f}-{:.2f} s: {} strides, peak flexion {:.1f} deg\n", name, to_string(b.type),
                          b.start_s, b.end_s, b.stride_count, b.peak_flexion_deg);
     return t;
+}
+
+std::optional<Notice> partial_overlap_notice(const AlignTrim& t, const std::string& thigh_file,
+                                             const std::string& shank_file) {
+    if (!t.any() || !(t.rate_hz > 0)) return std::nullopt;
+    std::vector<std::string> parts;
+    // "the first 0.50 s (50 packets) of S.txt (before T.txt starts)"
+    auto part = [&](std::int64_t packets, const char* which, const std::string& file, const char* when,
+                    const std::string& other, const char* does) {
+        if (packets <= 0) return;
+        parts.push_back(fmt::format("the {} {:.2f} s ({} packet{}) of {} ({} {} {})", which,
+                                    static_cast<double>(packets) / t.rate_hz, packets, packets == 1 ? "" : "s", file,
+                                    when, other, does));
+    };
+    part(t.thigh_start_packets, "first", thigh_file, "before", shank_file, "starts");
+    part(t.shank_start_packets, "first", shank_file, "before", thigh_file, "starts");
+    part(t.thigh_end_packets, "last", thigh_file, "after", shank_file, "ends");
+    part(t.shank_end_packets, "last", shank_file, "after", thigh_file, "ends");
+    std::string list;
+    for (std::size_t i = 0; i < parts.size(); ++i)
+        list += (i == 0 ? "" : i + 1 == parts.size() ? " and " : ", ") + parts[i];
+    const bool one = parts.size() == 1;
+    return Notice{Notice::Level::note,
+                  fmt::format("{} {} not in both recordings and {} left out; time 0 is the first sample of both", list,
+                              one ? "is" : "are", one ? "was" : "were")};
 }
 
 std::string angle_result_text(const std::string& angles_path, const TrialStats& s) {

@@ -35,6 +35,15 @@ std::string recording_done_text(const TrialStats& s) {
 
 const char* to_string(Notice::Level level) { return level == Notice::Level::warning ? "warning" : "note"; }
 
+namespace {
+// The partial-overlap note of a pair, naming the device where both are in one file.
+std::optional<Notice> overlap_notice(const AlignTrim& t, const SensorSource& thigh, const SensorSource& shank) {
+    if (thigh.file != shank.file) return partial_overlap_notice(t, thigh.file, shank.file);
+    return partial_overlap_notice(t, fmt::format("{} (device {})", thigh.file, thigh.device_id),
+                                  fmt::format("{} (device {})", shank.file, shank.device_id));
+}
+}  // namespace
+
 TrialAngles::TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz,
                          const KneeAngleParams& params)
     : source_(std::move(source)), estimator_(calibration, rate_hz, params) {}
@@ -113,14 +122,19 @@ ChunkSource chunks_of(std::vector<AlignedSegment> segments) {
     };
 }
 
-Calibration run_calibrate(const CalibrateParams& p) {
+Calibration run_calibrate(const CalibrateParams& p, std::vector<Notice>* notices) {
     const std::string& out = p.calibration_path;
     check_outputs({out}, {p.input.thigh_path, p.input.shank_path});
     // The files resolved (also from --recording or --mapping): calibration.json's sources and
     // the file messages name.
     const SensorPair files = resolve_inputs(p.input, {out});
     tell(p.progress, "reading and aligning the recording");
-    const auto segs = read_aligned(p.input, files);
+    AlignTrim trimmed;
+    const auto segs = read_aligned(p.input, files, &trimmed);
+    if (auto n = overlap_notice(trimmed, {files.thigh.path, files.thigh.device, 0.0},
+                                {files.shank.path, files.shank.device, 0.0});
+        n && notices)
+        notices->push_back(std::move(*n));
     tell(p.progress, "fitting the joint axes and positions");
     Calibration cal = calibrate(longest(segs), p.options, {files.thigh.path, files.shank.path});
     cal.side = p.side;
@@ -209,6 +223,8 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
     for (std::size_t i = 0; i < res.segments.size(); ++i) res.tracks.push_back({&res.segments[i], std::move(kept[i])});
     if (mot) write_angles_mot(out, res.tracks, res.side.value_or(KneeSide::right));  // OpenSim, flexion negative
     res.stats = run.stats();
+    if (auto n = overlap_notice(stream.trimmed(), src.thigh_source(), src.shank_source()))
+        res.notices.push_back(std::move(*n));
     // After the output is written: a file that turns out bad halfway gives its one error line only.
     if (cal.quality.verdict != CalibrationVerdict::Good) {
         std::string why;
