@@ -35,7 +35,7 @@ void register_angle(CLI::App& app) {
     cmd->callback([o] {
         AngleParams& p = o->p;
         if (!o->report.empty() && is_mot_path(p.angles_path))
-            throw Error(p.angles_path, "--report needs an angles.csv output, not .mot");
+            throw UsageError(p.angles_path, "--report needs an angles.csv output, not .mot");
         p.side = knee_side_from_string(o->side);
         // Every output (the report's figures too) distinct, none an input, each replaceable:
         // checked before the trial is read.

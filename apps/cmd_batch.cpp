@@ -128,9 +128,9 @@ void register_batch(CLI::App& app) {
         ->capture_default_str()->check(in_range(0.0, 60.0, "s"));
     cmd->callback([o] {
         if (int(o->summarize) + int(o->p.only_row > 0) + int(o->count) > 1)
-            throw Error("", "give at most one of --summarize, --only-row and --count");
+            throw UsageError("", "give at most one of --summarize, --only-row and --count");
         if (o->p.resume && (o->summarize || o->count))
-            throw Error("", "--resume processes trials: not with --summarize or --count");
+            throw UsageError("", "--resume processes trials: not with --summarize or --count");
         o->p.settings.calibration.axis_method = axis_method_of(o->method);
         run(*o);
     });

@@ -30,7 +30,7 @@ std::optional<std::pair<double, double>> parse_zero(const std::string& s) {
         if (!(a >= 0 && b > a && b <= 86400.0)) throw std::invalid_argument("range");
         return std::make_pair(a, b);
     } catch (const std::exception&) {
-        throw Error("--zero", fmt::format("'{}' is not START:END in seconds with 0 <= START < END <= 86400 (e.g. 0.5:2.5)", s));
+        throw UsageError("--zero", fmt::format("'{}' is not START:END in seconds with 0 <= START < END <= 86400 (e.g. 0.5:2.5)", s));
     }
 }
 

@@ -67,7 +67,7 @@ void register_gait(CLI::App& app) {
                                                  : SwingPolarity::Auto;
         r.side = knee_side_from_string(o->side);
         if (p.min_stride_s >= p.max_stride_s)
-            throw Error("--min-stride", fmt::format("{} s is not below --max-stride {} s", p.min_stride_s, p.max_stride_s));
+            throw UsageError("--min-stride", fmt::format("{} s is not below --max-stride {} s", p.min_stride_s, p.max_stride_s));
         if (!o->report.empty()) {
             check_report_outputs(o->report, true, {r.angles_path, r.angles_right_path});  // before gait.json is written
             r.other_outputs = {o->report, report_figure_path(o->report, "angle"), report_figure_path(o->report, "cycle")};

@@ -17,14 +17,14 @@ SimMotion parse_motion(const std::string& s) {
     if (s == "sit-to-stand") return SimMotion::SitToStand;
     if (s == "static-hold") return SimMotion::StaticHold;
     if (s == "stairs") return SimMotion::Stairs;
-    throw Error("--motion", "unknown motion '" + s + "'");
+    throw UsageError("--motion", "unknown motion '" + s + "'");
 }
 
 SimMounting parse_mounting(const std::string& s) {
     if (s == "upright") return SimMounting::Upright;
     if (s == "upside-down") return SimMounting::UpsideDown;
     if (s == "random") return SimMounting::Random;
-    throw Error("--mounting", "unknown mounting '" + s + "'");
+    throw UsageError("--mounting", "unknown mounting '" + s + "'");
 }
 
 }  // namespace
@@ -74,8 +74,8 @@ void register_simulate(CLI::App& app) {
         auto& [sc, motion, mounting, side, prefix, realistic] = *o;
         // The whole recording is held in memory: at most 10^7 samples (27 h at 100 Hz).
         if (sc.duration_s * sc.rate_hz > 1e7)
-            throw Error("--duration", fmt::format("{} s at {} Hz is {:.3g} samples; at most 1e7 are simulated",
-                                                  sc.duration_s, sc.rate_hz, sc.duration_s * sc.rate_hz));
+            throw UsageError("--duration", fmt::format("{} s at {} Hz is {:.3g} samples; at most 1e7 are simulated",
+                                                       sc.duration_s, sc.rate_hz, sc.duration_s * sc.rate_hz));
         check_outputs({prefix + "_thigh.txt", prefix + "_shank.txt", prefix + "_truth.csv", prefix + "_truth.json"}, {});
         if (realistic) {
             const SimConfig r = SimConfig::realistic();
@@ -87,7 +87,7 @@ void register_simulate(CLI::App& app) {
         }
         if (side == "left") sc.side = SimSide::Left;
         else if (side == "right") sc.side = SimSide::Right;
-        else throw Error("--side", "unknown side '" + side + "' (left | right)");
+        else throw UsageError("--side", "unknown side '" + side + "' (left | right)");
         sc.motion = parse_motion(motion);
         sc.mounting = parse_mounting(mounting);
         write_simulation(simulate(sc), prefix);

@@ -173,6 +173,10 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         fmt::print(stderr, "kneeimu: error: {}\n", usage_message(app, e));
         return kExitUsage;
+    } catch (const kneeimu::UsageError& e) {  // an option checked after parsing
+        std::fflush(stdout);
+        fmt::print(stderr, "kneeimu: error: {}\n", e.what());
+        return kExitUsage;
     } catch (const kneeimu::Error& e) {
         std::fflush(stdout);
         fmt::print(stderr, "kneeimu: error: {}\n", e.what());

@@ -158,6 +158,39 @@ TEST_F(Cli, UsageErrorsAreOneLineWithExitStatus2) {
     EXPECT_NE(slurp(p("a.mot")).find("knee_angle_l"), std::string::npos);
 }
 
+// Option values and combinations the commands check after CLI11 has parsed (--zero, --min-stride
+// against --max-stride, simulate's sample count, batch's exclusive flags, angle's .mot with
+// --report): the same one line and exit 2 as CLI11's own usage errors (they were exit 1, the status
+// of a problem with the data).
+TEST_F(Cli, OptionErrorsFoundAfterParsingExitWith2) {
+    const std::string out = " -o " + p("c.json");
+    std::ofstream(p("m.csv")) << "patient,visit,thigh,shank\n";
+    struct Case {
+        std::string args, expect;
+    };
+    const std::vector<Case> cases = {
+        {"calibrate --zero 5:1 --thigh a --shank b" + out, "--zero: '5:1' is not START:END"},
+        {"calibrate --zero abc --thigh a --shank b" + out, "--zero: 'abc' is not START:END"},
+        {"calibrate --zero 0:1e6 --thigh a --shank b" + out, "--zero: '0:1e6' is not START:END"},
+        {"gait --min-stride 2 --max-stride 1 --angles a -o " + p("g.json"), "--min-stride: 2 s is not below --max-stride 1 s"},
+        {"simulate --duration 86400 --rate 2000 -o " + p("s"), "--duration: 86400 s at 2000 Hz"},
+        {"batch " + p("m.csv") + " --summarize --count", "give at most one of --summarize, --only-row and --count"},
+        {"batch " + p("m.csv") + " --resume --count", "--resume processes trials"},
+        {"angle --calibration c --thigh a --shank b -o " + p("a.mot") + " --report " + p("r.html"),
+         "--report needs an angles.csv output"},
+    };
+    for (const auto& c : cases) {
+        const auto r = run(c.args);
+        SCOPED_TRACE("kneeimu " + c.args);
+        EXPECT_EQ(r.status, 2) << r.out;
+        EXPECT_EQ(r.out.rfind("kneeimu: error: ", 0), 0u) << r.out;
+        EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+        EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
+    }
+    EXPECT_FALSE(fs::exists(p("c.json")));
+    EXPECT_FALSE(fs::exists(p("s_thigh.txt")));
+}
+
 // --rate on the command line has the readers' range (kMinSampleRateHz..kMaxSampleRateHz), or 0
 // for the file's rate: up to 100 kHz had passed the command line, to be refused by the reader as
 // a data error (exit 1), and 0.5 Hz likewise.

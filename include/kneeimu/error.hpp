@@ -21,4 +21,12 @@ private:
     std::string reason_;
 };
 
+/// A command-line error: an option's value, or options that do not go together, wrong whatever the
+/// files hold (`--zero 5:1`, `--thigh` without `--shank`). The command exits 2, as for the parser's
+/// own usage errors; a problem with the data or a file is an Error (exit 1).
+class UsageError : public Error {
+public:
+    using Error::Error;
+};
+
 }  // namespace kneeimu
