@@ -41,6 +41,8 @@ void register_info(CLI::App& app) {
                 const FileSummary s = probe_imu(f, o->read);
                 if (o->json) json_files.push_back(file_summary_json(s));
                 else fmt::print("{}", file_summary_text(s));
+            } catch (const UsageError&) {
+                throw;  // the command line's (--columns), not this file's: exit 2
             } catch (const Error& e) {
                 if (!first_error) first_error = e;
                 ++n_errors;

@@ -9,10 +9,11 @@ namespace kneeimu::cli {
 namespace {
 
 void run(const StreamRunOptions& a) {
-    check_stream_options(a);
-    // The outputs are not any input and not each other (the command line's common check).
+    // The outputs are not any input and not each other (the command line's common check), said
+    // before the options' own errors: an output that would overwrite an input matters most.
     if (!a.output_path.empty()) check_output(a.output_path, {a.calibration_path, a.save_calibration_path});
     if (!a.save_calibration_path.empty()) check_output(a.save_calibration_path, {a.calibration_path});
+    check_stream_options(a);
     run_stream(a);
 }
 

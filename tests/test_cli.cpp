@@ -191,6 +191,44 @@ TEST_F(Cli, OptionErrorsFoundAfterParsingExitWith2) {
     EXPECT_FALSE(fs::exists(p("s_thigh.txt")));
 }
 
+// The same for the options the library checks (UsageError): the input options that do not go
+// together or are missing, --columns, and (test_stream) stream's options. A problem of the data or
+// a file they name stays exit 1.
+TEST_F(Cli, InputAndColumnOptionErrorsExitWith2) {
+    const std::string out = " -o " + p("c.json");
+    std::ofstream(p("g.csv")) << "t,ax,ay,az,gx,gy,gz\n0,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n";
+    std::ofstream(p("map.txt")) << "thigh=A\nshank=B\nrecording=r\n";
+    struct Case {
+        std::string args, expect;
+    };
+    const std::vector<Case> cases = {
+        {"calibrate" + out, "no input: give --thigh FILE --shank FILE"},
+        {"calibrate --thigh a" + out, "--shank is missing"},
+        {"calibrate --shank b" + out, "--thigh is missing"},
+        {"calibrate --thigh a --shank b --recording r" + out, "not both"},
+        {"calibrate --recording r --thigh-id A" + out, "--recording: --shank-id is missing"},
+        {"calibrate --recording r --thigh-id A --shank-id a" + out, "--recording: thigh and shank are the same device"},
+        {"calibrate --mapping " + p("map.txt") + " --thigh-id A" + out, "either in the mapping file or with --thigh-id"},
+        {"info " + p("g.csv") + " --columns time=t,acc_x=ax", "--columns: no mapping for"},
+        {"info " + p("g.csv") + " --columns time", "--columns: 'time' is not key=column"},
+        {"info " + p("g.csv") + " --columns t=t,acc_x=ax", "--columns: unknown key 't'"},
+    };
+    for (const auto& c : cases) {
+        const auto r = run(c.args);
+        SCOPED_TRACE("kneeimu " + c.args);
+        EXPECT_EQ(r.status, 2) << r.out;
+        EXPECT_EQ(r.out.rfind("kneeimu: error: ", 0), 0u) << r.out;
+        EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+        EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
+    }
+    // The same device named twice in a mapping file is the file's problem.
+    std::ofstream(p("same.txt")) << "thigh=A\nshank=a\nrecording=r\n";
+    const auto r = run("calibrate --mapping " + p("same.txt") + out);
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("same.txt: thigh and shank are the same device"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(p("c.json")));
+}
+
 // --rate on the command line has the readers' range (kMinSampleRateHz..kMaxSampleRateHz), or 0
 // for the file's rate: up to 100 kHz had passed the command line, to be refused by the reader as
 // a data error (exit 1), and 0.5 Hz likewise.

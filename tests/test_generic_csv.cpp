@@ -58,7 +58,8 @@ protected:
 /// The one line `kneeimu: error: WHERE: ...` (exit 1, nothing on stdout): its text after "WHERE: ",
 /// or a failure naming what was printed.
 std::string error_line(const test::CommandResult& r, const std::string& where) {
-    EXPECT_EQ(r.status, 1) << r.out << r.err;
+    // --columns is the command line's (a UsageError, exit 2), the rest the file's.
+    EXPECT_EQ(r.status, where == "--columns" ? 2 : 1) << r.out << r.err;
     EXPECT_EQ(r.out, "");
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     const std::string head = "kneeimu: error: " + where + ": ";

@@ -482,10 +482,10 @@ TEST_F(Tmp, CliRecordingAndMappingErrors) {
     EXPECT_NE(r.out.find("00B4FFFF"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("00B421AF, 00B42263, 00B42268, 00B42279, 00B4227B"), std::string::npos) << r.out;
     r = run("calibrate --recording " + prefix + " --thigh x.txt --thigh-id 00B4227B --shank-id 00B421AF -o " + out);
-    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.status, 2);  // options that do not go together: a command-line error
     EXPECT_NE(r.out.find("not both"), std::string::npos) << r.out;
     r = run("calibrate -o " + out);
-    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.status, 2);
     EXPECT_NE(r.out.find("no input"), std::string::npos) << r.out;
     const std::string map = file("map.txt", "# trial031\nthigh=00B4227B\nshank = 00B4FFFE\n");
     r = run("calibrate --recording " + prefix + " --mapping " + map + " -o " + out);

@@ -779,7 +779,7 @@ TEST_F(Stream, NumericOptionsOutsideTheirRangeAreRefusedNamingTheOption) {
     for (auto [args, option] : cases) {
         if (const auto pos = args.find("--calibration C "); pos != std::string::npos) args.replace(pos + 14, 1, p("c.json"));
         const auto r = cli("stream " + args, in);
-        EXPECT_EQ(r.status, 1) << args << ": " << r.err;
+        EXPECT_EQ(r.status, 2) << args << ": " << r.err;  // a command-line error (was 1, a data error's)
         EXPECT_EQ(r.err.rfind("kneeimu: error: " + option + ":", 0), 0u) << args << ": " << r.err;
         EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
         EXPECT_EQ(r.out, "") << args;
@@ -953,12 +953,12 @@ TEST_F(Stream, OutputOptionAndEarlyChecks) {
     EXPECT_EQ(slurp(p("live.csv")), a.out);
     // -o with a .json name: the old meaning; refused with the new option named.
     r = cli("stream --calibrate-seconds 20 --rate 100 -o " + p("new.json"), csv_of(seg));
-    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.status, 2);  // a command-line error
     EXPECT_NE(r.err.find("--save-calibration"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(p("new.json")));
     // A refused command leaves no (empty) output behind.
     r = cli("stream --calibrate-seconds 600 --rate 10000 -o " + p("none.csv"), csv_of(seg));
-    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_EQ(r.status, 2) << r.err;  // a command-line error
     EXPECT_FALSE(fs::exists(p("none.csv")));
     // Unwritable outputs are reported at once: before any input is read (stdin never ends here).
     for (const std::string args : {"-o " + p("no/such/dir/live.csv"), "--save-calibration " + p("no/such/c.json")}) {

@@ -84,15 +84,17 @@ void check_outputs(const std::vector<std::string>& outputs, const std::vector<st
 SensorPair resolve_inputs(const TrialInput& in, const std::vector<std::string>& outputs) {
     const bool files = !in.thigh_path.empty() || !in.shank_path.empty();
     const bool rec = !in.recording.empty() || !in.mapping_path.empty();
-    if (files && rec) throw Error("", "give either --thigh/--shank or --recording/--mapping, not both");
+    // Options missing or not going together are command-line errors (exit 2); what the files named
+    // hold, or a mapping file says, is the data's (exit 1).
+    if (files && rec) throw UsageError("", "give either --thigh/--shank or --recording/--mapping, not both");
     if (!files && !rec)
-        throw Error("", "no input: give --thigh FILE --shank FILE, or --recording PREFIX --thigh-id ID --shank-id ID, "
+        throw UsageError("", "no input: give --thigh FILE --shank FILE, or --recording PREFIX --thigh-id ID --shank-id ID, "
                         "or --mapping FILE");
     if (files) {
         check_against(outputs, {in.thigh_path, in.shank_path});
         if (in.thigh_path.empty() || in.shank_path.empty())
-            throw Error("", fmt::format("--{} is missing: give both --thigh and --shank",
-                                        in.thigh_path.empty() ? "thigh" : "shank"));
+            throw UsageError("", fmt::format("--{} is missing: give both --thigh and --shank",
+                                             in.thigh_path.empty() ? "thigh" : "shank"));
         return {{in.thigh_path, in.thigh_id}, {in.shank_path, in.shank_id}};
     }
     std::string recording = in.recording, thigh_id = in.thigh_id, shank_id = in.shank_id;
@@ -100,8 +102,8 @@ SensorPair resolve_inputs(const TrialInput& in, const std::vector<std::string>& 
     check_against(outputs, {in.mapping_path, in.recording});
     if (!in.mapping_path.empty()) {
         if (!thigh_id.empty() || !shank_id.empty())
-            throw Error(in.mapping_path,
-                        "give the device ids either in the mapping file or with --thigh-id/--shank-id, not both");
+            throw UsageError(in.mapping_path,
+                             "give the device ids either in the mapping file or with --thigh-id/--shank-id, not both");
         const DeviceMapping m = read_device_mapping(in.mapping_path);
         thigh_id = m.thigh;
         shank_id = m.shank;
@@ -114,11 +116,18 @@ SensorPair resolve_inputs(const TrialInput& in, const std::vector<std::string>& 
         if (recording.empty())
             throw Error(in.mapping_path, "no recording: add recording=PREFIX to the mapping file or give --recording");
     }
-    if (thigh_id.empty() || shank_id.empty())
-        throw Error(where, fmt::format("--{}-id is missing: name the thigh and the shank device",
-                                       thigh_id.empty() ? "thigh" : "shank"));
-    if (upper(thigh_id) == upper(shank_id))
-        throw Error(where, fmt::format("thigh and shank are the same device {}", thigh_id));
+    const bool ids_given = in.mapping_path.empty();  // on the command line, not in the mapping file
+    if (thigh_id.empty() || shank_id.empty()) {
+        const std::string why = fmt::format("--{}-id is missing: name the thigh and the shank device",
+                                            thigh_id.empty() ? "thigh" : "shank");
+        if (ids_given) throw UsageError(where, why);
+        throw Error(where, why);
+    }
+    if (upper(thigh_id) == upper(shank_id)) {
+        const std::string why = fmt::format("thigh and shank are the same device {}", thigh_id);
+        if (ids_given) throw UsageError(where, why);
+        throw Error(where, why);
+    }
     check_against(outputs, {recording});
     // One multi-device file (.mtb, APDM .csv/.h5): pick the devices inside it.
     if (fs::is_regular_file(recording)) return {{recording, thigh_id}, {recording, shank_id}};

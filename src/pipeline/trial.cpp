@@ -277,7 +277,7 @@ GaitRunResult run_gait(const GaitRunParams& p) {
     check_outputs(outs, {p.angles_path, p.angles_right_path});
     const bool two = !p.angles_right_path.empty();
     if (two && p.side)
-        throw Error("--side", "not with --angles-right: the two legs are --angles (left) and --angles-right (right)");
+        throw UsageError("--side", "not with --angles-right: the two legs are --angles (left) and --angles-right (right)");
     tell(p.progress, fmt::format("reading {}", p.angles_path));
     std::vector<GaitInput> in = load_gait_inputs(p.angles_path);
     const auto left_span = time_span(in);

@@ -73,7 +73,7 @@ bool is_packet_counter(double v) { return v >= 0 && v <= 4294967295.0 && v == st
 /// `--columns` "time=t,acc_x=ax,...": kneeimu's key -> the file's column name. Every command and
 /// the Python binding reach the generic CSV through here. Each key at most once, each column for
 /// at most one key (names are matched ignoring case and surrounding blanks, as the header is);
-/// acc_x..gyr_z required. Errors are "--columns: reason" naming the keys and the column.
+/// acc_x..gyr_z required. Errors are UsageErrors "--columns: reason" naming the keys and the column.
 std::map<std::string, std::string> parse_column_mapping(const std::string& columns) {
     static const std::vector<std::string> keys{"time", "counter", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"};
     std::map<std::string, std::string> map;
@@ -82,32 +82,32 @@ std::map<std::string, std::string> parse_column_mapping(const std::string& colum
     split(columns, ',', kv);
     for (auto p : kv) {
         const auto eq = p.find('=');
-        if (eq == std::string_view::npos) throw Error("--columns", fmt::format("'{}' is not key=column", p));
+        if (eq == std::string_view::npos) throw UsageError("--columns", fmt::format("'{}' is not key=column", p));
         const std::string key = lower(trim(p.substr(0, eq)));
         if (std::find(keys.begin(), keys.end(), key) == keys.end())
-            throw Error("--columns", fmt::format("unknown key '{}': use time, counter, acc_x, acc_y, acc_z, "
-                                                 "gyr_x, gyr_y, gyr_z",
-                                                 key));
+            throw UsageError("--columns", fmt::format("unknown key '{}': use time, counter, acc_x, acc_y, acc_z, "
+                                                      "gyr_x, gyr_y, gyr_z",
+                                                      key));
         std::string name(trim(p.substr(eq + 1)));
         if (const auto it = map.find(key); it != map.end())
-            throw Error("--columns", fmt::format("{} is given twice ('{}' and '{}'): give each key once", key,
-                                                 it->second, name));
+            throw UsageError("--columns", fmt::format("{} is given twice ('{}' and '{}'): give each key once", key,
+                                                      it->second, name));
         for (const auto& k : order) {
             const std::string& other = map[k];
             if (!iequals(other, name)) continue;
             if (other == name)
-                throw Error("--columns", fmt::format("{} and {} both name column '{}': each key needs a column of its "
-                                                     "own",
-                                                     k, key, name));
-            throw Error("--columns", fmt::format("{} ('{}') and {} ('{}') name the same column (column names are "
-                                                 "matched ignoring case): each key needs a column of its own",
-                                                 k, other, key, name));
+                throw UsageError("--columns", fmt::format("{} and {} both name column '{}': each key needs a column "
+                                                          "of its own",
+                                                          k, key, name));
+            throw UsageError("--columns", fmt::format("{} ('{}') and {} ('{}') name the same column (column names are "
+                                                      "matched ignoring case): each key needs a column of its own",
+                                                      k, other, key, name));
         }
         order.push_back(key);
         map[key] = std::move(name);
     }
     for (const char* k : {"acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"})
-        if (!map.count(k)) throw Error("--columns", fmt::format("no mapping for {}", k));
+        if (!map.count(k)) throw UsageError("--columns", fmt::format("no mapping for {}", k));
     return map;
 }
 
@@ -452,7 +452,7 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
         const std::string tu = lower(trim(o.time_unit));
         const auto it = std::find_if(kTimeUnits.begin(), kTimeUnits.end(), [&](const TimeUnit& u) { return tu == u.option; });
         if (it != kTimeUnits.end()) time_unit = &*it;
-        else if (!tu.empty()) throw Error("--time-unit", fmt::format("unknown unit '{}': s, ms or us", tu));
+        else if (!tu.empty()) throw UsageError("--time-unit", fmt::format("unknown unit '{}': s, ms or us", tu));
     }
     const double ts = time_unit->seconds;
     const std::string data = read_whole_file(path, "a CSV file");

@@ -142,7 +142,7 @@ bool looks_like_xsens_text(std::string_view line) {
 // A range check naming the option (issue 18: every numeric option has a documented range).
 void check_range(const char* option, double v, double lo, double hi, const char* unit) {
     if (!(v >= lo && v <= hi))
-        throw Error(option, fmt::format("{} {} is outside the plausible range [{:g}, {:g}] {}", v, unit, lo, hi, unit));
+        throw UsageError(option, fmt::format("{} {} is outside the plausible range [{:g}, {:g}] {}", v, unit, lo, hi, unit));
 }
 
 void append_events(std::string& out, const std::vector<GaitEvent>& events) {
@@ -159,8 +159,8 @@ StreamOptions resolve_stream_options(const StreamRunOptions& a, const std::optio
     StreamOptions so;
     so.rate_hz = a.rate_hz > 0 ? a.rate_hz : (cal ? cal->rate_hz : 0.0);
     if (!(so.rate_hz > 0)) {
-        throw Error("--rate", cal ? "the calibration does not state its rate: give --rate"
-                                  : "--rate is needed with --calibrate-seconds");
+        if (!cal) throw UsageError("--rate", "--rate is needed with --calibrate-seconds");
+        throw Error("--rate", "the calibration does not state its rate: give --rate");
     }
     // The calibration's own rate is used as the stream's: in the stream's range (a rate_hz of
     // 1e9 would make every lost sample millions of bridged ones).
@@ -375,13 +375,14 @@ private:
 
 }  // namespace
 
+// Command-line errors (UsageError, exit 2), before anything is read.
 void check_stream_options(const StreamRunOptions& a) {
     if (a.format != "xsens-interleaved" && a.format != "csv")
-        throw Error("--format", fmt::format("unknown format '{}' (csv | xsens-interleaved)", a.format));
+        throw UsageError("--format", fmt::format("unknown format '{}' (csv | xsens-interleaved)", a.format));
     if (a.columns != "basic" && a.columns != "full")
-        throw Error("--columns", fmt::format("unknown value '{}' (basic | full)", a.columns));
+        throw UsageError("--columns", fmt::format("unknown value '{}' (basic | full)", a.columns));
     if (a.calibration_path.empty() == (a.calibrate_s <= 0))
-        throw Error("stream", "give either --calibration FILE or --calibrate-seconds N");
+        throw UsageError("stream", "give either --calibration FILE or --calibrate-seconds N");
     // Every numeric option in its documented range (docs/stream.md), before anything is read.
     if (a.rate_hz != 0) check_range("--rate", a.rate_hz, kStreamMinRateHz, kStreamMaxRateHz, "Hz");
     if (a.calibrate_s != 0)
@@ -389,13 +390,13 @@ void check_stream_options(const StreamRunOptions& a) {
     check_range("--max-gap", a.max_gap_s, 0.0, kStreamMaxGapS, "s");
     check_range("--time-constant", a.params.fusion_time_constant_s, 0.0, 100.0, "s");
     if (a.reorder_window < 1 || a.reorder_window > 1024)
-        throw Error("--window",
-                    fmt::format("{} packets is outside the plausible range [1, 1024] packets", a.reorder_window));
+        throw UsageError("--window",
+                         fmt::format("{} packets is outside the plausible range [1, 1024] packets", a.reorder_window));
     if (!a.save_calibration_path.empty() && a.calibrate_s <= 0)
-        throw Error("--save-calibration", "is only for --calibrate-seconds");
+        throw UsageError("--save-calibration", "is only for --calibrate-seconds");
     if (!a.output_path.empty() && std::filesystem::path(a.output_path).extension() == ".json")
-        throw Error(a.output_path, "-o is the angle output (CSV lines); write the calibration made by "
-                                   "--calibrate-seconds with --save-calibration FILE");
+        throw UsageError(a.output_path, "-o is the angle output (CSV lines); write the calibration made by "
+                                        "--calibrate-seconds with --save-calibration FILE");
 }
 
 void run_stream(const StreamRunOptions& a) {

@@ -71,20 +71,21 @@ void StreamAngleWriter::carried(double time_s, std::uint8_t flags) {
 StreamCalibrator::StreamCalibrator(double seconds, double rate_hz, const CalibrationOptions& copt,
                                    const KneeAngleParams& params, std::string& out, StreamColumns columns)
     : rate_hz_(rate_hz), copt_(copt), params_(params), out_(&out), columns_(columns) {
+    // The settings are the command line's (--calibrate-seconds, --rate): its errors.
     if (!(seconds >= kStreamMinCalibrateS && seconds <= kStreamMaxCalibrateS)) {
-        throw Error("--calibrate-seconds", fmt::format("{} s is outside [{:g}, {:g}] s (a calibration needs a still "
-                                                       "start and some motion: 20 s is typical)",
-                                                       seconds, kStreamMinCalibrateS, kStreamMaxCalibrateS));
+        throw UsageError("--calibrate-seconds", fmt::format("{} s is outside [{:g}, {:g}] s (a calibration needs a "
+                                                            "still start and some motion: 20 s is typical)",
+                                                            seconds, kStreamMinCalibrateS, kStreamMaxCalibrateS));
     }
     if (!(rate_hz >= kStreamMinRateHz && rate_hz <= kStreamMaxRateHz)) {
-        throw Error("--rate", fmt::format("sample rate {} Hz is outside [{:g}, {:g}] Hz", rate_hz, kStreamMinRateHz,
-                                          kStreamMaxRateHz));
+        throw UsageError("--rate", fmt::format("sample rate {} Hz is outside [{:g}, {:g}] Hz", rate_hz,
+                                               kStreamMinRateHz, kStreamMaxRateHz));
     }
     const double n = std::round(seconds * rate_hz);
     if (n > static_cast<double>(kStreamMaxCalibrateSamples)) {
-        throw Error("--calibrate-seconds", fmt::format("{:g} s at {:g} Hz are {:g} samples; at most {} are buffered "
-                                                       "for the calibration: give fewer seconds",
-                                                       seconds, rate_hz, n, kStreamMaxCalibrateSamples));
+        throw UsageError("--calibrate-seconds", fmt::format("{:g} s at {:g} Hz are {:g} samples; at most {} are "
+                                                            "buffered for the calibration: give fewer seconds",
+                                                            seconds, rate_hz, n, kStreamMaxCalibrateSamples));
     }
     n_ = std::max<std::size_t>(2, static_cast<std::size_t>(n));
     buf_.reserve(n_ + 256);
