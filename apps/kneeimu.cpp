@@ -41,11 +41,13 @@ std::vector<std::string> command_names(const CLI::App& app) {
     return names;
 }
 
+// CLI11's and the system's messages (they quote arguments and paths): line breaks as spaces, other
+// control bytes escaped as in kneeimu::Error.
 std::string one_line(std::string s) {
     for (auto& c : s)
         if (c == '\n' || c == '\r') c = ' ';
     while (!s.empty() && s.back() == ' ') s.pop_back();
-    return s;
+    return kneeimu::printable(s);
 }
 
 std::string with_suggestion(const std::string& what, const std::string& word, const std::vector<std::string>& names) {

@@ -238,6 +238,28 @@ TEST_F(BadInput, MappingFiles) {
     }
 }
 
+// Control bytes a file puts into a message are shown escaped (\x00, \t, ...): a NUL had ended the
+// message there ("cannot read '9.797"), an ESC or CR would act on the terminal. (A NUL in the
+// first 4096 bytes makes the file binary: nul_bytes.txt; here the bad row comes later.)
+TEST_F(BadInput, ControlBytesOfAFileAreShownEscapedInTheMessage) {
+    auto export_with = [&](const std::string& name, const std::string& bad_field) {
+        std::string t = "PacketCounter\tAcc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\tGyr_Z\n";
+        for (int i = 1; i <= 400; ++i) t += std::to_string(i) + "\t9.81\t0\t0.3\t0\t0.1\t-0.2\n";
+        t += "401\t" + bad_field + "\t0\t0.3\t0\t0.1\t-0.2\n";
+        const fs::path f = dir / name;
+        std::ofstream(f, std::ios::binary) << t;
+        return f.string();
+    };
+    const std::string nul = export_with("nul_00B42D4B.txt", std::string("9.797\0\0\0\0" "74", 11));
+    CliRun r = cli("info --rate 100 " + q(nul), dir);
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.err, "kneeimu: error: " + nul + ":402: column Acc_X: cannot read '9.797\\x00\\x00\\x00\\x0074' as a number\n");
+    const std::string esc = export_with("esc_00B42D4B.txt", "9.8\x1b[2J\x7f\r!");
+    r = cli("info --rate 100 " + q(esc), dir);
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.err, "kneeimu: error: " + esc + ":402: column Acc_X: cannot read '9.8\\x1b[2J\\x7f\\r!' as a number\n");
+}
+
 TEST_F(BadInput, DirectoryGivenAsFile) {
     make_good();
     fs::create_directories(dir / "a_dir.txt");

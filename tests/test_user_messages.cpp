@@ -40,6 +40,26 @@ class Messages : public kneeimu::test::TempDirTest {};
 
 std::size_t count_lines(const std::string& s) { return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')); }
 
+// A message is one line whatever text it quotes: every control byte of the place or the reason is
+// shown escaped (\t \n \r by name, the others as \xNN), so what() neither ends at a NUL nor
+// breaks the line; other bytes (UTF-8) are kept.
+TEST(ErrorText, ControlBytesAreShownEscaped) {
+    using namespace std::string_literals;
+    const Error e("a\nb.txt:3"s, "cannot read '1\0\x01\x1f\x7f\t\r' (\xC3\xA9)"s);
+    EXPECT_EQ(std::string(e.what()), "a\\nb.txt:3: cannot read '1\\x00\\x01\\x1f\\x7f\\t\\r' (\xC3\xA9)");
+    EXPECT_EQ(e.where(), "a\\nb.txt:3");
+    EXPECT_EQ(e.reason(), "cannot read '1\\x00\\x01\\x1f\\x7f\\t\\r' (\xC3\xA9)");
+    // Escaping twice changes nothing (an Error made from another's text).
+    EXPECT_EQ(std::string(Error(e.where(), e.reason()).what()), e.what());
+    // The parser's messages and the system's quote arguments and paths: escaped the same way.
+    auto r = run_cli("angle --side \"$(printf 'le\\033ft')\" --calibration c --thigh a --shank b -o x.csv");
+    EXPECT_EQ(r.status, 2);
+    EXPECT_EQ(r.out, "kneeimu: error: --side: 'le\\x1bft' is not allowed: use one of left, right\n");
+    r = run_cli("info \"$(printf '/no\\007such')\"");
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.out, "kneeimu: error: /no\\x07such: no such file\n");
+}
+
 TEST_F(Messages, AFileThatCannotBeOpenedSaysWhy) {
     // No such file, and a reason only the system knows (a symbolic link to itself).
     fs::create_symlink(p("loop.json"), p("loop.json"));
