@@ -113,7 +113,7 @@ void register_batch(CLI::App& app) {
                   "Skip trials whose outputs are complete and were made from the same manifest row, settings and "
                   "input files (after an interrupted run)");
     cmd->add_option("--rate", s.read.rate_hz, "Sample rate [Hz] for files that do not state it")
-        ->check(in_range(0.0, 100000.0, "Hz"));
+        ->check(rate_option());
     cmd->add_option("--max-gap", s.align.max_gap_s, "Longest run of lost/bad samples to interpolate [s]")
         ->capture_default_str()->check(in_range(0.0, 60.0, "s"));
     cmd->add_flag("--split", s.align.split, "Split at longer gaps instead of failing the trial");
@@ -129,9 +129,9 @@ void register_batch(CLI::App& app) {
         ->capture_default_str()->check(in_range(0.0, 60.0, "s"));
     cmd->callback([o] {
         if (int(o->summarize) + int(o->p.only_row > 0) + int(o->count) > 1)
-            throw Error("", "give at most one of --summarize, --only-row and --count");
+            throw UsageError("", "give at most one of --summarize, --only-row and --count");
         if (o->p.resume && (o->summarize || o->count))
-            throw Error("", "--resume processes trials: not with --summarize or --count");
+            throw UsageError("", "--resume processes trials: not with --summarize or --count");
         o->p.settings.calibration.axis_method = axis_method_of(o->method);
         run(*o);
     });

@@ -2,6 +2,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #ifdef __GLIBC__
 #include <malloc.h>
@@ -29,7 +30,7 @@ std::optional<std::pair<double, double>> parse_zero(const std::string& s) {
         if (!(a >= 0 && b > a && b <= 86400.0)) throw std::invalid_argument("range");
         return std::make_pair(a, b);
     } catch (const std::exception&) {
-        throw Error("--zero", fmt::format("'{}' is not START:END in seconds with 0 <= START < END <= 86400 (e.g. 0.5:2.5)", s));
+        throw UsageError("--zero", fmt::format("'{}' is not START:END in seconds with 0 <= START < END <= 86400 (e.g. 0.5:2.5)", s));
     }
 }
 
@@ -73,9 +74,11 @@ void register_calibrate(CLI::App& app) {
         o->p.side = knee_side_from_string(o->side);
         TerminalProgress progress("calibrate");  // stderr on a terminal only
         o->p.progress = [&progress](const std::string& doing) { progress.set(doing); };
-        const Calibration cal = run_calibrate(o->p);
+        std::vector<Notice> notices;
+        const Calibration cal = run_calibrate(o->p, &notices);
         progress.stop();
         o->p.progress = nullptr;  // it points at `progress`
+        print_notices(notices);
         fmt::print("calibration written to {}\n{}", o->p.calibration_path, calibration_text(cal));
     });
 }

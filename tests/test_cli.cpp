@@ -158,4 +158,137 @@ TEST_F(Cli, UsageErrorsAreOneLineWithExitStatus2) {
     EXPECT_NE(slurp(p("a.mot")).find("knee_angle_l"), std::string::npos);
 }
 
+// Option values and combinations the commands check after CLI11 has parsed (--zero, --min-stride
+// against --max-stride, simulate's sample count, batch's exclusive flags, angle's .mot with
+// --report): the same one line and exit 2 as CLI11's own usage errors (they were exit 1, the status
+// of a problem with the data).
+TEST_F(Cli, OptionErrorsFoundAfterParsingExitWith2) {
+    const std::string out = " -o " + p("c.json");
+    std::ofstream(p("m.csv")) << "patient,visit,thigh,shank\n";
+    struct Case {
+        std::string args, expect;
+    };
+    const std::vector<Case> cases = {
+        {"calibrate --zero 5:1 --thigh a --shank b" + out, "--zero: '5:1' is not START:END"},
+        {"calibrate --zero abc --thigh a --shank b" + out, "--zero: 'abc' is not START:END"},
+        {"calibrate --zero 0:1e6 --thigh a --shank b" + out, "--zero: '0:1e6' is not START:END"},
+        {"gait --min-stride 2 --max-stride 1 --angles a -o " + p("g.json"), "--min-stride: 2 s is not below --max-stride 1 s"},
+        {"simulate --duration 86400 --rate 2000 -o " + p("s"), "--duration: 86400 s at 2000 Hz"},
+        {"batch " + p("m.csv") + " --summarize --count", "give at most one of --summarize, --only-row and --count"},
+        {"batch " + p("m.csv") + " --resume --count", "--resume processes trials"},
+        {"angle --calibration c --thigh a --shank b -o " + p("a.mot") + " --report " + p("r.html"),
+         "--report needs an angles.csv output"},
+    };
+    for (const auto& c : cases) {
+        const auto r = run(c.args);
+        SCOPED_TRACE("kneeimu " + c.args);
+        EXPECT_EQ(r.status, 2) << r.out;
+        EXPECT_EQ(r.out.rfind("kneeimu: error: ", 0), 0u) << r.out;
+        EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+        EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
+    }
+    EXPECT_FALSE(fs::exists(p("c.json")));
+    EXPECT_FALSE(fs::exists(p("s_thigh.txt")));
+}
+
+// The same for the options the library checks (UsageError): the input options that do not go
+// together or are missing, --columns, and (test_stream) stream's options. A problem of the data or
+// a file they name stays exit 1.
+TEST_F(Cli, InputAndColumnOptionErrorsExitWith2) {
+    const std::string out = " -o " + p("c.json");
+    std::ofstream(p("g.csv")) << "t,ax,ay,az,gx,gy,gz\n0,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n";
+    std::ofstream(p("map.txt")) << "thigh=A\nshank=B\nrecording=r\n";
+    struct Case {
+        std::string args, expect;
+    };
+    const std::vector<Case> cases = {
+        {"calibrate" + out, "no input: give --thigh FILE --shank FILE"},
+        {"calibrate --thigh a" + out, "--shank is missing"},
+        {"calibrate --shank b" + out, "--thigh is missing"},
+        {"calibrate --thigh a --shank b --recording r" + out, "not both"},
+        {"calibrate --recording r --thigh-id A" + out, "--recording: --shank-id is missing"},
+        {"calibrate --recording r --thigh-id A --shank-id a" + out, "--recording: thigh and shank are the same device"},
+        {"calibrate --mapping " + p("map.txt") + " --thigh-id A" + out, "either in the mapping file or with --thigh-id"},
+        {"info " + p("g.csv") + " --columns time=t,acc_x=ax", "--columns: no mapping for"},
+        {"info " + p("g.csv") + " --columns time", "--columns: 'time' is not key=column"},
+        {"info " + p("g.csv") + " --columns t=t,acc_x=ax", "--columns: unknown key 't'"},
+    };
+    for (const auto& c : cases) {
+        const auto r = run(c.args);
+        SCOPED_TRACE("kneeimu " + c.args);
+        EXPECT_EQ(r.status, 2) << r.out;
+        EXPECT_EQ(r.out.rfind("kneeimu: error: ", 0), 0u) << r.out;
+        EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+        EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
+    }
+    // The same device named twice in a mapping file is the file's problem.
+    std::ofstream(p("same.txt")) << "thigh=A\nshank=a\nrecording=r\n";
+    const auto r = run("calibrate --mapping " + p("same.txt") + out);
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("same.txt: thigh and shank are the same device"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(p("c.json")));
+}
+
+// --rate on the command line has the readers' range (kMinSampleRateHz..kMaxSampleRateHz), or 0
+// for the file's rate: up to 100 kHz had passed the command line, to be refused by the reader as
+// a data error (exit 1), and 0.5 Hz likewise.
+TEST_F(Cli, RateOptionHasTheReadersRange) {
+    std::ofstream(p("m.csv")) << "patient,visit,thigh,shank\n";
+    const std::string in = " --thigh a --shank b -o " + p("c.json");
+    for (const std::string& rate : {"50000", "10000.5", "0.5", "-1"}) {
+        for (const std::string& cmd :
+             std::vector<std::string>{"calibrate" + in, "angle --calibration c" + in, "info a.txt", "batch " + p("m.csv")}) {
+            const auto r = run(cmd + " --rate " + rate);
+            SCOPED_TRACE(cmd + " --rate " + rate);
+            EXPECT_EQ(r.status, 2) << r.out;
+            EXPECT_EQ(r.out, "kneeimu: error: --rate: " + rate + " is outside the plausible range 1..10000 Hz (0: the file's rate)\n");
+        }
+    }
+    // The bounds and 0 pass the command line (then: no such file a, exit 1).
+    for (const std::string& rate : {"0", "1", "10000"}) {
+        const auto r = run("calibrate" + in + " --rate " + rate);
+        EXPECT_EQ(r.status, 1) << rate << ": " << r.out;
+        EXPECT_EQ(r.out.find("--rate"), std::string::npos) << rate << ": " << r.out;
+    }
+}
+
+// Recordings that only partly overlap are trimmed to the common part, as before, but no longer
+// silently: calibrate and angle say which file lost how much at which end (time 0 is the later
+// start), and still succeed. Recordings with the same counters say nothing.
+TEST_F(Cli, PartialOverlapIsANote) {
+    ASSERT_EQ(run("simulate --motion calibration --duration 15 --mounting random --mounting-seed 4 -o " + p("w")).status, 0);
+    auto r = kneeimu::test::run_cli_split("calibrate --thigh " + p("w_thigh.txt") + " --shank " + p("w_shank.txt") +
+                                          " -o " + p("c.json"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, "");
+    auto cut = [&](const std::string& from, const std::string& to, std::size_t drop_first, std::size_t drop_last) {
+        std::ifstream in(from);
+        std::vector<std::string> lines;
+        for (std::string l; std::getline(in, l);) lines.push_back(l);
+        std::ofstream out(to);
+        const std::size_t header = 5;  // 4 comment lines and the column line
+        for (std::size_t i = 0; i < lines.size(); ++i)
+            if (i < header || (i >= header + drop_first && i + drop_last < lines.size())) out << lines[i] << "\n";
+    };
+    cut(p("w_thigh.txt"), p("t.txt"), 50, 0);   // the thigh starts 0.5 s after the shank
+    cut(p("w_shank.txt"), p("s.txt"), 0, 100);  // the shank ends 1 s before the thigh
+    const std::string in = " --thigh " + p("t.txt") + " --shank " + p("s.txt");
+    const std::string note = "kneeimu: note: the first 0.50 s (50 packets) of " + p("s.txt") + " (before " + p("t.txt") +
+                             " starts) and the last 1.00 s (100 packets) of " + p("t.txt") + " (after " + p("s.txt") +
+                             " ends) are not in both recordings and were left out; time 0 is the first sample of both\n";
+    r = kneeimu::test::run_cli_split("calibrate --force" + in + " -o " + p("cut.json"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, note);
+    r = kneeimu::test::run_cli_split("angle --calibration " + p("c.json") + in + " -o " + p("a.csv"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, note);
+    const std::string a = slurp(p("a.csv"));
+    EXPECT_EQ(a.substr(a.find('\n') + 1, 7), "0.0000,");  // time 0: the first sample of both
+    // The whole recordings: no note.
+    r = kneeimu::test::run_cli_split("angle --calibration " + p("c.json") + " --thigh " + p("w_thigh.txt") + " --shank " +
+                                     p("w_shank.txt") + " -o " + p("b.csv"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, "");
+}
+
 }  // namespace

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "support/command.hpp"
@@ -378,6 +379,36 @@ TEST_F(Tmp, ApdmCsvUnitsRowIsHonoured) {
     EXPECT_EQ(r.counter, (std::vector<std::int64_t>{0, 1, 3}));  // gap from the time column
 }
 
+// A 'Sample Rate:' line that contradicts the Time column (128 Hz stated, rows 10 ms apart) had been
+// believed: counters from the time column at 128 Hz, so about every fourth packet invented as lost.
+// Refused beyond 2 %, as the Xsens reader refuses an '// Update Rate' line against SampleTimeFine;
+// a lost packet, clock drift and times rounded to milliseconds (7 and 8 ms steps at 128 Hz) still
+// pass, with the stated rate.
+TEST_F(Tmp, ApdmCsvSampleRateContradictingTheTimeColumnIsAnError) {
+    auto apdm = [&](const std::string& name, const char* stated, double step_s, int decimals = 6) {
+        std::string t = std::string("Test Name:,t\nSample Rate:,") + stated +
+                        ",Hz\nTime,A/Acceleration/X,A/Acceleration/Y,A/Acceleration/Z,A/Angular Velocity/X,"
+                        "A/Angular Velocity/Y,A/Angular Velocity/Z\ns,m/s^2,m/s^2,m/s^2,rad/s,rad/s,rad/s\n";
+        for (int i = 0; i < 300; ++i) {
+            if (i == 150) continue;  // one lost packet
+            t += fmt::format("{:.{}f},9.81,0.5,-0.25,0.125,-1.5,2\n", 3.5 + i * step_s, decimals);
+        }
+        return file(name, t);
+    };
+    const std::string bad = apdm("r128.csv", "128", 0.01);
+    const std::string msg = error_of([&] { read_imu(bad); });
+    EXPECT_EQ(msg.rfind(bad + ":2: ", 0), 0u) << msg;
+    EXPECT_NE(msg.find("the 'Sample Rate:' line states 128 Hz but the Time column advances at 100 Hz"), std::string::npos)
+        << msg;
+    EXPECT_NE(error_of([&] { read_imu(apdm("r50.csv", "50", 0.01)); }).find("states 50 Hz"), std::string::npos);
+    EXPECT_EQ(read_imu(apdm("r100.csv", "100", 0.01)).rate_hz, 100.0);
+    EXPECT_EQ(read_imu(apdm("drift.csv", "100", 1 / 100.05)).rate_hz, 100.0);  // the stated rate
+    EXPECT_EQ(read_imu(apdm("ms.csv", "128", 1 / 128.0, 3)).rate_hz, 128.0);
+    const ImuRecording lost = read_imu(apdm("lost.csv", "100", 0.01));
+    EXPECT_EQ(lost.size(), 299u);
+    EXPECT_EQ(lost.counter.back(), 299);
+}
+
 // ---- generic CSV -----------------------------------------------------------------------
 TEST_F(Tmp, GenericCsvWithMappingAndUnits) {
     const std::string p = file("g.csv", "t;ax;ay;az;gx;gy;gz;extra\n0;0;0;1;90;0;0;x\n0,02;0;0;1;0;45;0;x\n0,04;0;0;NaN;0;0;-90;x\n");
@@ -451,10 +482,10 @@ TEST_F(Tmp, CliRecordingAndMappingErrors) {
     EXPECT_NE(r.out.find("00B4FFFF"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("00B421AF, 00B42263, 00B42268, 00B42279, 00B4227B"), std::string::npos) << r.out;
     r = run("calibrate --recording " + prefix + " --thigh x.txt --thigh-id 00B4227B --shank-id 00B421AF -o " + out);
-    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.status, 2);  // options that do not go together: a command-line error
     EXPECT_NE(r.out.find("not both"), std::string::npos) << r.out;
     r = run("calibrate -o " + out);
-    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.status, 2);
     EXPECT_NE(r.out.find("no input"), std::string::npos) << r.out;
     const std::string map = file("map.txt", "# trial031\nthigh=00B4227B\nshank = 00B4FFFE\n");
     r = run("calibrate --recording " + prefix + " --mapping " + map + " -o " + out);
