@@ -34,8 +34,12 @@ struct Notice {
     std::string text;
 };
 const char* to_string(Notice::Level level);  ///< "note", "warning"
+/// Ends left out shorter than this get no note: sensors of one recording start and stop a few
+/// packets apart (real Awinda pairs in ../shared: 0-1 packets), and a note on every trial would
+/// teach users to skip notes [s].
+inline constexpr double kPartialOverlapNoteMin_s = 0.5;
 /// The note when the two recordings only partly overlap (AlignTrim: what of which file was left out
-/// at which end); nullopt when nothing was.
+/// at which end, each part of at least kPartialOverlapNoteMin_s); nullopt when nothing was.
 std::optional<Notice> partial_overlap_notice(const AlignTrim& trimmed, const std::string& thigh_file,
                                              const std::string& shank_file);
 

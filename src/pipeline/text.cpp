@@ -102,7 +102,7 @@ std::optional<Notice> partial_overlap_notice(const AlignTrim& t, const std::stri
     // "the first 0.50 s (50 packets) of S.txt (before T.txt starts)"
     auto part = [&](std::int64_t packets, const char* which, const std::string& file, const char* when,
                     const std::string& other, const char* does) {
-        if (packets <= 0) return;
+        if (packets <= 0 || static_cast<double>(packets) / t.rate_hz < kPartialOverlapNoteMin_s) return;
         parts.push_back(fmt::format("the {} {:.2f} s ({} packet{}) of {} ({} {} {})", which,
                                     static_cast<double>(packets) / t.rate_hz, packets, packets == 1 ? "" : "s", file,
                                     when, other, does));
@@ -111,6 +111,7 @@ std::optional<Notice> partial_overlap_notice(const AlignTrim& t, const std::stri
     part(t.shank_start_packets, "first", shank_file, "before", thigh_file, "starts");
     part(t.thigh_end_packets, "last", thigh_file, "after", shank_file, "ends");
     part(t.shank_end_packets, "last", shank_file, "after", thigh_file, "ends");
+    if (parts.empty()) return std::nullopt;
     std::string list;
     for (std::size_t i = 0; i < parts.size(); ++i)
         list += (i == 0 ? "" : i + 1 == parts.size() ? " and " : ", ") + parts[i];
