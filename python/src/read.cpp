@@ -38,7 +38,9 @@ std::shared_ptr<ImuRecording> make_recording(py::handle acc, py::handle gyr, dou
     r->gyr_rad_s = to_vec3s(gyr, "gyr_rad_s");
     if (r->gyr_rad_s.size() != r->acc_m_s2.size())
         throw Error("gyr_rad_s", fmt::format("{} rows, acc_m_s2 has {}", r->gyr_rad_s.size(), r->acc_m_s2.size()));
-    if (!(rate_hz > 0 && rate_hz <= 100000)) throw Error("rate_hz", fmt::format("{} Hz is not in 0..100000", rate_hz));
+    if (!readable_rate(rate_hz))
+        throw Error("rate_hz", fmt::format("{} Hz is outside {:g}..{:g} Hz, the rates kneeimu reads", rate_hz,
+                                           kMinSampleRateHz, kMaxSampleRateHz));
     r->rate_hz = rate_hz;
     r->device_id = device_id;
     r->source = source;
@@ -75,7 +77,9 @@ std::shared_ptr<AlignedSegment> make_segment(py::handle ta, py::handle tg, py::h
     const std::size_t n = s->thigh_acc_m_s2.size();
     for (const auto* v : {&s->thigh_gyr_rad_s, &s->shank_acc_m_s2, &s->shank_gyr_rad_s})
         if (v->size() != n) throw Error("segment", fmt::format("arrays of {} and {} rows", n, v->size()));
-    if (!(rate_hz > 0 && rate_hz <= 100000)) throw Error("rate_hz", fmt::format("{} Hz is not in 0..100000", rate_hz));
+    if (!readable_rate(rate_hz))
+        throw Error("rate_hz", fmt::format("{} Hz is outside {:g}..{:g} Hz, the rates kneeimu reads", rate_hz,
+                                           kMinSampleRateHz, kMaxSampleRateHz));
     s->rate_hz = rate_hz;
     s->t0_s = t0_s;
     s->flags = to_flags(flags, n, "flags");

@@ -43,6 +43,13 @@ def test_recording_from_arrays_marks_impossible_values_bad():
     np.testing.assert_array_equal(rec.counter, np.arange(10))
 
 
+@pytest.mark.parametrize("rate_hz", [0.5, 20000.0, float("nan")])
+def test_recording_refuses_a_rate_the_readers_refuse(rate_hz):
+    # The readers' range (1..10000 Hz), not the 0..100000 Hz this once took.
+    with pytest.raises(kneeimu.Error, match="rate_hz"):
+        kneeimu.Recording(np.zeros((10, 3)), np.zeros((10, 3)), rate_hz)
+
+
 @pytest.mark.parametrize("bad", [np.zeros((10, 2)), np.zeros(10), "text"])
 def test_recording_refuses_arrays_of_the_wrong_shape(bad):
     with pytest.raises(kneeimu.Error, match="acc_m_s2"):
