@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "kneeimu/error.hpp"
 
 namespace kneeimu::cli {
 
@@ -101,7 +102,7 @@ AxisMethod axis_method_of(const std::string& name) {
 }
 
 void print_notices(const std::vector<Notice>& notices) {
-    for (const auto& n : notices) fmt::print(stderr, "kneeimu: {}: {}\n", to_string(n.level), n.text);
+    for (const auto& n : notices) fmt::print(stderr, "kneeimu: {}: {}\n", to_string(n.level), printable(n.text));
 }
 
 }  // namespace kneeimu::cli

@@ -260,6 +260,20 @@ TEST_F(BadInput, ControlBytesOfAFileAreShownEscapedInTheMessage) {
     EXPECT_EQ(r.err, "kneeimu: error: " + esc + ":402: column Acc_X: cannot read '9.8\\x1b[2J\\x7f\\r!' as a number\n");
 }
 
+// The same for what `info` prints of a readable file: a header's device id or column name holding
+// a terminal escape reaches the terminal escaped (it had been printed as it was).
+TEST_F(BadInput, InfoShowsControlBytesOfAHeaderEscaped) {
+    std::string t = "// DeviceId: 00B4\x1b[2J\nPacketCounter\tAcc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\tGyr_Z\tEvil\x1b[31m\n";
+    for (int i = 1; i <= 50; ++i) t += std::to_string(i) + "\t9.81\t0\t0.3\t0\t0.1\t-0.2\t1\n";
+    const fs::path f = dir / "esc_header.txt";
+    std::ofstream(f, std::ios::binary) << t;
+    const CliRun r = cli("info --rate 100 " + q(f.string()), dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.out.find('\x1b'), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("device 00B4\\x1b[2J"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("channel: Evil\\x1b[31m"), std::string::npos) << r.out;
+}
+
 TEST_F(BadInput, DirectoryGivenAsFile) {
     make_good();
     fs::create_directories(dir / "a_dir.txt");

@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include "kneeimu/error.hpp"
 #include "kneeimu/pipeline.hpp"
 
 namespace kneeimu {
@@ -167,18 +168,20 @@ std::string file_summary_json(const FileSummary& s) {
 }
 
 std::string file_summary_text(const FileSummary& s) {
-    std::string t = fmt::format("{}: {}, {} device(s)\n", s.path, format_name(s.format), s.devices.size());
-    for (const auto& n : s.notes) t += fmt::format("  {}\n", n);
+    // Every text from the file printable(): a header holding terminal escapes does not reach the terminal.
+    const auto& P = printable;
+    std::string t = fmt::format("{}: {}, {} device(s)\n", P(s.path), format_name(s.format), s.devices.size());
+    for (const auto& n : s.notes) t += fmt::format("  {}\n", P(n));
     for (const auto& d : s.devices) {
-        t += fmt::format("  device {}{}: {:g} Hz{}\n", d.device_id.empty() ? "(no id)" : d.device_id,
-                         d.label.empty() || d.label == d.device_id ? "" : " \"" + d.label + "\"", d.rate_hz,
-                         d.rate_origin.empty() ? "" : " (from " + d.rate_origin + ")");
-        for (const auto& c : d.channels) t += fmt::format("    channel: {}\n", c);
+        t += fmt::format("  device {}{}: {:g} Hz{}\n", d.device_id.empty() ? "(no id)" : P(d.device_id),
+                         d.label.empty() || d.label == d.device_id ? "" : " \"" + P(d.label) + "\"", d.rate_hz,
+                         d.rate_origin.empty() ? "" : " (from " + P(d.rate_origin) + ")");
+        for (const auto& c : d.channels) t += fmt::format("    channel: {}\n", P(c));
         t += fmt::format("    samples: {}, counters {}..{}, time span {:.3f} s\n", d.samples, d.first_counter,
                          d.last_counter, d.duration_s);
         t += fmt::format("    lost packets: {}, bad values (NaN/Inf): {}\n", d.lost_packets, d.bad_values);
         if (!d.readable) t += "    NOT readable for angles\n";
-        if (!d.note.empty()) t += fmt::format("    note: {}\n", d.note);
+        if (!d.note.empty()) t += fmt::format("    note: {}\n", P(d.note));
     }
     return t;
 }
