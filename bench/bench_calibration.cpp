@@ -225,11 +225,21 @@ void role_grid(int cases) {
         int refused = 0;
     };
     std::map<std::string, Cls> by;
-    auto ratio_of = [](const AlignedSegment& seg, const Calibration& cal) {
-        RoleCheck r(cal, seg.rate_hz);
-        r.add(seg, false);
-        const auto m = r.medians();
-        return m[0] / m[1];
+    // The trial as calibrated and with its files exchanged, into the classes `name` + ", as
+    // calibrated" / ", exchanged"; a wrong verdict is printed with `which` (the case).
+    auto judge = [&](const std::string& name, const std::string& which, const AlignedSegment& seg,
+                     const Calibration& cal) {
+        for (const bool exchanged : {false, true}) {
+            RoleCheck check(cal, seg.rate_hz);
+            check.add(exchanged ? swapped(seg) : seg, false);
+            const auto m = check.medians();
+            const double r = m[0] / m[1];
+            Cls& k = by[name + (exchanged ? ", exchanged" : ", as calibrated")];
+            k.ratio.push_back(r);
+            k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
+            if (exchanged == (r < kRoleCheckLimits.max_ratio))
+                fmt::print("wrong: {} {} {}: ratio {:.2f}\n", name, which, exchanged ? "exchanged" : "as calibrated", r);
+        }
     };
     const SimMounting mounts[] = {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random};
     const SimMotion motions[] = {SimMotion::Walking, SimMotion::Stairs, SimMotion::SitToStand};
@@ -256,17 +266,8 @@ void role_grid(int cases) {
                 c.motion = m;
                 c.duration_s = 30;
                 const SimResult ts = simulate(c);
-                const auto seg = align(ts.thigh, ts.shank).front();
-                for (const bool exchanged : {false, true}) {
-                    const double r = ratio_of(exchanged ? swapped(seg) : seg, cal);
-                    Cls& k = by[fmt::format("{}{}", exchanged ? "exchanged" : "as calibrated",
-                                            realistic ? ", realistic" : "")];
-                    k.ratio.push_back(r);
-                    k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
-                    if (exchanged == (r < kRoleCheckLimits.max_ratio))
-                        fmt::print("wrong: case {} motion {} {} ratio {:.2f}\n", i, static_cast<int>(m),
-                                   exchanged ? "exchanged" : "as calibrated", r);
-                }
+                judge(realistic ? "simulated, realistic" : "simulated",
+                      fmt::format("case {} motion {}", i, static_cast<int>(m)), align(ts.thigh, ts.shank).front(), cal);
             }
         }
     }
@@ -275,13 +276,7 @@ void role_grid(int cases) {
         const auto f = [&](const char* id) { return (shared / fmt::format("S02-Trial-Walk-1-000_{}.txt", id)).string(); };
         for (const char* shank : {"00B40C44", "00B40BA5"}) {
             const auto seg = align(read_imu(f("00B40C45")), read_imu(f(shank))).front();
-            const Calibration cal = calibrate(seg);
-            for (const bool exchanged : {false, true}) {
-                const double r = ratio_of(exchanged ? swapped(seg) : seg, cal);
-                Cls& k = by[exchanged ? "real walk, exchanged" : "real walk, as calibrated"];
-                k.ratio.push_back(r);
-                k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
-            }
+            judge("real walk", shank, seg, calibrate(seg));
             // Calibrated on the start (standing, then the first 5-9 s of walking), judged on the
             // rest only: the calibration did not see the samples it is judged on.
             for (const double cut_s : {16.0, 18.0, 20.0}) {
@@ -298,15 +293,8 @@ void role_grid(int cases) {
                 // harder test of the files as calibrated.
                 CalibrationOptions forced;
                 forced.force = true;
-                const Calibration first = calibrate(part(0, cut), forced);
-                const AlignedSegment rest = part(cut, seg.size());
-                for (const bool exchanged : {false, true}) {
-                    const double r = ratio_of(exchanged ? swapped(rest) : rest, first);
-                    Cls& k = by[exchanged ? "real walk, calibrated on its start, exchanged"
-                                          : "real walk, calibrated on its start, as calibrated"];
-                    k.ratio.push_back(r);
-                    k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
-                }
+                judge("real walk, calibrated on its start", fmt::format("{} cut at {} s", shank, cut_s),
+                      part(cut, seg.size()), calibrate(part(0, cut), forced));
             }
         }
     }

@@ -25,6 +25,22 @@ kneeimu::test::CommandResult run(const std::string& args) { return kneeimu::test
 
 class Cli : public kneeimu::test::TempDirTest {};
 
+// A command line and a phrase its error must hold.
+struct UsageCase {
+    std::string args, expect;
+};
+// Each is a usage error: exit 2, one line "kneeimu: error: ...", holding its phrase.
+void expect_usage_errors(const std::vector<UsageCase>& cases) {
+    for (const auto& c : cases) {
+        const auto r = run(c.args);
+        SCOPED_TRACE("kneeimu " + c.args);
+        EXPECT_EQ(r.status, 2) << r.out;
+        EXPECT_EQ(r.out.rfind("kneeimu: error: ", 0), 0u) << r.out;
+        EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+        EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
+    }
+}
+
 TEST_F(Cli, SimulateCalibrateAngle) {
     ASSERT_EQ(run("simulate --motion calibration --duration 15 --mounting random --mounting-seed 4 -o " + p("cal")).status, 0);
     ASSERT_EQ(run("simulate --motion walking --duration 10 --mounting random --mounting-seed 4 --noise-seed 2 "
@@ -97,10 +113,7 @@ TEST_F(Cli, DemoRunsAndReportsItsError) {
 // Issue 15.1 / 18.7: every command-line error is one line "kneeimu: error: ...", exit 2, naming
 // the option; an unknown option or command names the closest one.
 TEST_F(Cli, UsageErrorsAreOneLineWithExitStatus2) {
-    struct Case {
-        std::string args, expect;
-    };
-    const std::vector<Case> cases = {
+    const std::vector<UsageCase> cases = {
         // every subcommand with an unknown option
         {"simulate --bogus 1 -o x", "unknown option --bogus for simulate"},
         {"calibrate --bogus --thigh a --shank b -o c", "unknown option --bogus for calibrate"},
@@ -137,14 +150,7 @@ TEST_F(Cli, UsageErrorsAreOneLineWithExitStatus2) {
         {"angle --thigh a --shank b -o x.csv", "missing --calibration"},
         {"", "no command given"},
     };
-    for (const auto& c : cases) {
-        const auto r = run(c.args);
-        SCOPED_TRACE("kneeimu " + c.args);
-        EXPECT_EQ(r.status, 2) << r.out;
-        EXPECT_EQ(r.out.rfind("kneeimu: error: ", 0), 0u) << r.out;
-        EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
-        EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
-    }
+    expect_usage_errors(cases);
     // Help and version stay exit 0.
     EXPECT_EQ(run("--help").status, 0);
     EXPECT_EQ(run("angle --help").status, 0);
@@ -165,10 +171,7 @@ TEST_F(Cli, UsageErrorsAreOneLineWithExitStatus2) {
 TEST_F(Cli, OptionErrorsFoundAfterParsingExitWith2) {
     const std::string out = " -o " + p("c.json");
     std::ofstream(p("m.csv")) << "patient,visit,thigh,shank\n";
-    struct Case {
-        std::string args, expect;
-    };
-    const std::vector<Case> cases = {
+    const std::vector<UsageCase> cases = {
         {"calibrate --zero 5:1 --thigh a --shank b" + out, "--zero: '5:1' is not START:END"},
         {"calibrate --zero abc --thigh a --shank b" + out, "--zero: 'abc' is not START:END"},
         {"calibrate --zero 0:1e6 --thigh a --shank b" + out, "--zero: '0:1e6' is not START:END"},
@@ -179,14 +182,7 @@ TEST_F(Cli, OptionErrorsFoundAfterParsingExitWith2) {
         {"angle --calibration c --thigh a --shank b -o " + p("a.mot") + " --report " + p("r.html"),
          "--report needs an angles.csv output"},
     };
-    for (const auto& c : cases) {
-        const auto r = run(c.args);
-        SCOPED_TRACE("kneeimu " + c.args);
-        EXPECT_EQ(r.status, 2) << r.out;
-        EXPECT_EQ(r.out.rfind("kneeimu: error: ", 0), 0u) << r.out;
-        EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
-        EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
-    }
+    expect_usage_errors(cases);
     EXPECT_FALSE(fs::exists(p("c.json")));
     EXPECT_FALSE(fs::exists(p("s_thigh.txt")));
 }
@@ -198,10 +194,7 @@ TEST_F(Cli, InputAndColumnOptionErrorsExitWith2) {
     const std::string out = " -o " + p("c.json");
     std::ofstream(p("g.csv")) << "t,ax,ay,az,gx,gy,gz\n0,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n";
     std::ofstream(p("map.txt")) << "thigh=A\nshank=B\nrecording=r\n";
-    struct Case {
-        std::string args, expect;
-    };
-    const std::vector<Case> cases = {
+    const std::vector<UsageCase> cases = {
         {"calibrate" + out, "no input: give --thigh FILE --shank FILE"},
         {"calibrate --thigh a" + out, "--shank is missing"},
         {"calibrate --shank b" + out, "--thigh is missing"},
@@ -213,14 +206,7 @@ TEST_F(Cli, InputAndColumnOptionErrorsExitWith2) {
         {"info " + p("g.csv") + " --columns time", "--columns: 'time' is not key=column"},
         {"info " + p("g.csv") + " --columns t=t,acc_x=ax", "--columns: unknown key 't'"},
     };
-    for (const auto& c : cases) {
-        const auto r = run(c.args);
-        SCOPED_TRACE("kneeimu " + c.args);
-        EXPECT_EQ(r.status, 2) << r.out;
-        EXPECT_EQ(r.out.rfind("kneeimu: error: ", 0), 0u) << r.out;
-        EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
-        EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
-    }
+    expect_usage_errors(cases);
     // The same device named twice in a mapping file is the file's problem.
     std::ofstream(p("same.txt")) << "thigh=A\nshank=a\nrecording=r\n";
     const auto r = run("calibrate --mapping " + p("same.txt") + out);

@@ -19,6 +19,8 @@ enum SampleFlag : std::uint8_t {
     kFlagBadValue = 2,      ///< a NaN/Inf/blank value of either sensor was bridged by interpolation
     kFlagAccUndefined = 4,  ///< accelerometer angle undefined here: the gyroscope alone carried it
 };
+/// Either repair: the sample's values are interpolated, not measured.
+inline constexpr std::uint8_t kFlagsRepaired = kFlagLostPacket | kFlagBadValue;
 
 /// Xsens PacketCounter: a uint16, wrapping 65535 -> 0.
 inline constexpr std::int64_t kCounterWrap = 65536;

@@ -286,6 +286,9 @@ double wrap_pi(double a_rad);
 /// and rates are not (a calibration serves many trials).
 std::vector<std::string> calibration_mismatch(const Calibration& c, const SensorSource& thigh,
                                               const SensorSource& shank);
+/// Whether the device ids of calibration and trial show the roles are the calibration's: both
+/// calibration ids known and the trial's the same. Otherwise only RoleCheck (role_check.hpp) can tell.
+bool roles_confirmed_by_device_ids(const Calibration& c, const SensorSource& thigh, const SensorSource& shank);
 /// Throws kneeimu::Error(calibration_path, ...) naming both sides when calibration_mismatch finds
 /// a problem, unless `force`.
 void check_calibration_matches(const Calibration& c, const SensorSource& thigh, const SensorSource& shank,

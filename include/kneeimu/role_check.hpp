@@ -75,8 +75,4 @@ private:
     mutable std::vector<double> scratch_;    // for the medians
 };
 
-/// Whether the device ids of calibration and trial show the roles are the calibration's: both
-/// calibration ids known and the trial's the same. Otherwise RoleCheck is what can tell.
-bool roles_confirmed_by_device_ids(const Calibration& c, const SensorSource& thigh, const SensorSource& shank);
-
 }  // namespace kneeimu

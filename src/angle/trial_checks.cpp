@@ -46,13 +46,14 @@ bool TrialChecks::add(double time_s, const Eigen::Vector3d& thigh_acc_m_s2, cons
 
 void TrialChecks::check() const {
     acc_scale_.check();  // the more specific cause first
+    const std::string where = thigh_file_.empty() ? std::string("angle") : thigh_file_;
     const double low = lowest_rad_ * kDegPerRad, high = highest_rad_ * kDegPerRad;
     if (low >= kMinPlausibleFlexion_deg && high <= kMaxPlausibleFlexion_deg) {
-        if (roles_) roles_->check(thigh_file_.empty() ? std::string("angle") : thigh_file_);
+        if (roles_) roles_->check(where);
         return;
     }
     const bool over = high > kMaxPlausibleFlexion_deg;
-    throw Error(thigh_file_.empty() ? std::string("angle") : thigh_file_,
+    throw Error(where,
                 fmt::format("the knee flexion reaches {:.0f} deg at {:.2f} s, where no knee goes ({:g} to {:g} deg): "
                             "the data does not fit the calibration (a gyroscope in deg/s read as rad/s, a time "
                             "column in ms read as s, thigh and shank exchanged, or other sensors than the "

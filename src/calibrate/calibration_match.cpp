@@ -28,6 +28,12 @@ std::vector<std::string> calibration_mismatch(const Calibration& c, const Sensor
     return p;
 }
 
+bool roles_confirmed_by_device_ids(const Calibration& c, const SensorSource& thigh, const SensorSource& shank) {
+    const auto& ct = c.thigh_sensor.device_id;
+    const auto& cs = c.shank_sensor.device_id;
+    return !ct.empty() && !cs.empty() && ct == thigh.device_id && cs == shank.device_id;
+}
+
 void check_calibration_matches(const Calibration& c, const SensorSource& thigh, const SensorSource& shank,
                                const std::string& calibration_path, bool force) {
     const auto p = calibration_mismatch(c, thigh, shank);

@@ -56,7 +56,7 @@ void RoleCheck::add(const Vector3d& g1, const Vector3d& g2, const Vector3d& a1, 
     if (full()) return;
     if (restart) filled_ = 0;
     std::rotate(window_.begin(), window_.begin() + 1, window_.end());
-    window_.back() = {g1, g2, a1, a2, (flags & (kFlagLostPacket | kFlagBadValue)) != 0};
+    window_.back() = {g1, g2, a1, a2, (flags & kFlagsRepaired) != 0};
     filled_ = std::min<std::size_t>(filled_ + 1, window_.size());
     if (filled_ == window_.size()) judge();
 }
@@ -92,12 +92,6 @@ void RoleCheck::check(const std::string& where) const {
                             "m/s^2 over {:.0f} s of motion; no device ids confirm the roles): exchange --thigh "
                             "and --shank (--force keeps them as given)",
                             given / exchanged, given, exchanged, static_cast<double>(given_.size()) / rate_hz_));
-}
-
-bool roles_confirmed_by_device_ids(const Calibration& c, const SensorSource& thigh, const SensorSource& shank) {
-    const auto& ct = c.thigh_sensor.device_id;
-    const auto& cs = c.shank_sensor.device_id;
-    return !ct.empty() && !cs.empty() && ct == thigh.device_id && cs == shank.device_id;
 }
 
 }  // namespace kneeimu

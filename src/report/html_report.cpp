@@ -49,7 +49,7 @@ void angle_section(std::string& o, const detail::AngleData& a, const std::string
         bad += (f & kFlagBadValue) ? 1 : 0;
         gyro += (f & kFlagAccUndefined) ? 1 : 0;
     }
-    const auto rep = detail::flagged_stretches(a, kFlagLostPacket | kFlagBadValue);
+    const auto rep = detail::flagged_stretches(a, kFlagsRepaired);
     const auto gyr = detail::flagged_stretches(a, kFlagAccUndefined);
     html_to(o, R"HTML(<section id="angle"><h2>Knee flexion over time</h2>
 <p>Knee flexion in degrees (flexion positive, 0 = the calibration's straight leg) over {} s ({} samples, {:.1f} Hz).
@@ -104,7 +104,7 @@ json chart_data(const detail::AngleData& a, const std::vector<detail::SideView>&
         for (const auto& x : detail::flagged_stretches(a, mask)) s.push_back(series({x.start_s - half, x.end_s + half}, 4));
         return s;
     };
-    d["flags"] = {{"repaired", stretches(kFlagLostPacket | kFlagBadValue)}, {"gyro_only", stretches(kFlagAccUndefined)}};
+    d["flags"] = {{"repaired", stretches(kFlagsRepaired)}, {"gyro_only", stretches(kFlagAccUndefined)}};
     json sts = json::array();
     for (const auto& s : sides) {
         for (const auto& r : s.side->sit_to_stand.repetitions) {
