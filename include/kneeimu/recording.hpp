@@ -64,6 +64,10 @@ struct ImuRecording {
     std::vector<Eigen::Vector3d> acc_m_s2;   ///< specific force incl. gravity, sensor frame [m/s^2]
     std::vector<Eigen::Vector3d> gyr_rad_s;  ///< angular rate, sensor frame [rad/s]
     std::vector<std::size_t> line;           ///< 1-based line number of each row in `source`
+    /// Time of the first row on the file's clock (its time column), where the counters were made
+    /// from that column [s]: two such files are aligned on their clocks, not from their first
+    /// rows. NaN when the counters are the file's own (PacketCounter) or its row numbers.
+    double clock_start_s = std::numeric_limits<double>::quiet_NaN();
 
     std::size_t size() const { return counter.size(); }
 };
@@ -95,6 +99,8 @@ public:
     virtual const std::string& device_id() const = 0;
     /// Sample rate [Hz]; known before the first row.
     virtual double rate_hz() const = 0;
+    /// ImuRecording::clock_start_s of the rows; known before the first row.
+    virtual double clock_start_s() const { return std::numeric_limits<double>::quiet_NaN(); }
 };
 
 /// The rows of a recording in memory, without copying it (the recording must outlive the view).
@@ -113,6 +119,7 @@ public:
     const std::string& source() const override { return rec_.source; }
     const std::string& device_id() const override { return rec_.device_id; }
     double rate_hz() const override { return rec_.rate_hz; }
+    double clock_start_s() const override { return rec_.clock_start_s; }
 
 private:
     const ImuRecording& rec_;
@@ -129,6 +136,7 @@ public:
     const std::string& source() const override { return rec_.source; }
     const std::string& device_id() const override { return rec_.device_id; }
     double rate_hz() const override { return rec_.rate_hz; }
+    double clock_start_s() const override { return rec_.clock_start_s; }
 
 private:
     ImuRecording rec_;  // before view_: initialised first

@@ -104,6 +104,8 @@ void init_read(py::module_& m) {
         .def_readonly("source", &ImuRecording::source)
         .def_readonly("device_id", &ImuRecording::device_id)
         .def_readonly("rate_hz", &ImuRecording::rate_hz)
+        .def_readonly("clock_start_s", &ImuRecording::clock_start_s,
+                      "time of the first row on the file's clock [s] (counters from a time column); NaN otherwise")
         .def_property_readonly("counter", [](py::object self) { return view1(self.cast<ImuRecording&>().counter, self); })
         .def_property_readonly("acc_m_s2", [](py::object self) { return view3(self.cast<ImuRecording&>().acc_m_s2, self); })
         .def_property_readonly("gyr_rad_s", [](py::object self) { return view3(self.cast<ImuRecording&>().gyr_rad_s, self); })

@@ -38,6 +38,7 @@ struct AlignStream::Impl final : BridgeSink {
 
     bool started = false, done = false;
     std::int64_t shift = 0;  // shank counter + shift = thigh counter
+    bool by_clock = false;   // shift from the two files' time columns (ImuRowSource::clock_start_s)
     std::int64_t lo = 0;     // first common counter (thigh scale): slot 0, time 0
     const ImuRow* row[2] = {nullptr, nullptr};  // the next row of each sensor, not yet fed
     // Each source's rows at hand (next_rows): row[k] is the one before at[k]; valid until the next
@@ -100,6 +101,19 @@ struct AlignStream::Impl final : BridgeSink {
             }
         const int late = to_thigh(1, first_counter[1]) > last_counter[0] ? 1 : 0;
         const int other = 1 - late;
+        if (by_clock) {
+            const int later = src[1]->clock_start_s() > src[0]->clock_start_s() ? 1 : 0, earlier = 1 - later;
+            auto span = [&](int k) {  // on the file's clock [s]
+                const double t0 = src[k]->clock_start_s();
+                return fmt::format("{:.3f}..{:.3f} s", t0,
+                                   t0 + static_cast<double>(last_counter[k] - first_counter[k]) / rate_hz);
+            };
+            throw Error(sensor[later].file,
+                        fmt::format("no common time with {}: time {} here, {} there; this {} recording starts after "
+                                    "the {} recording ends: the files are not from the same recording, or their "
+                                    "time columns are not on one clock",
+                                    sensor[earlier].file, span(later), span(earlier), role[later], role[earlier]));
+        }
         const std::int64_t f = first_counter[late], l = last_counter[late];
         const std::int64_t of = first_counter[other], ol = last_counter[other];
         throw Error(sensor[late].file,
@@ -114,10 +128,20 @@ struct AlignStream::Impl final : BridgeSink {
         started = true;
         for (int k = 0; k < 2; ++k)
             if (!read(k)) throw Error(sensor[k].file, fmt::format("{} recording has no samples", role[k]));
-        // Counters restart from the file's first uint16 value when read, so two sensors that
-        // started on different sides of a 65535 -> 0 wrap differ by a multiple of 65536: undo that.
-        const double d = static_cast<double>(row[0]->counter - row[1]->counter);
-        shift = static_cast<std::int64_t>(std::llround(d / kCounterWrap)) * kCounterWrap;
+        const double clock_s[2] = {src[0]->clock_start_s(), src[1]->clock_start_s()};
+        by_clock = std::isfinite(clock_s[0]) && std::isfinite(clock_s[1]);
+        if (by_clock) {
+            // Counters from two time columns start at each file's first row: the clocks say how
+            // the two starts lie (a file that starts later is not paired from its first row).
+            const double d = (clock_s[1] - clock_s[0]) * rate_hz;
+            if (!(std::abs(d) < 1e15)) no_common_packets();
+            shift = std::llround(d);
+        } else {
+            // Counters restart from the file's first uint16 value when read, so two sensors that
+            // started on different sides of a 65535 -> 0 wrap differ by a multiple of 65536: undo that.
+            const double d = static_cast<double>(row[0]->counter - row[1]->counter);
+            shift = static_cast<std::int64_t>(std::llround(d / kCounterWrap)) * kCounterWrap;
+        }
         lo = std::max(row[0]->counter, row[1]->counter + shift);
         for (int k = 0; k < 2; ++k)  // the rows before the common start are never used
             while (to_thigh(k, row[k]->counter) < lo)

@@ -14,7 +14,8 @@ namespace {
 class ReadAhead final : public ImuRowSource {
 public:
     explicit ReadAhead(std::unique_ptr<ImuRowSource> rows)
-        : src_(std::move(rows)), source_(src_->source()), device_id_(src_->device_id()), rate_hz_(src_->rate_hz()) {
+        : src_(std::move(rows)), source_(src_->source()), device_id_(src_->device_id()), rate_hz_(src_->rate_hz()),
+          clock_start_s_(src_->clock_start_s()) {
         for (auto& b : blocks_) b.rows.resize(kReadAheadRows);
         for (std::size_t i = 1; i < kBlocks; ++i) free_.push_back(&blocks_[i]);
         cur_ = &blocks_[0];  // empty: the first next() takes a filled block
@@ -46,6 +47,7 @@ public:
     const std::string& source() const override { return source_; }
     const std::string& device_id() const override { return device_id_; }
     double rate_hz() const override { return rate_hz_; }
+    double clock_start_s() const override { return clock_start_s_; }
 
 private:
     struct Block {
@@ -103,6 +105,7 @@ private:
     std::unique_ptr<ImuRowSource> src_;  // used by the thread only, after the constructor
     std::string source_, device_id_;
     double rate_hz_;
+    double clock_start_s_;
     Block blocks_[kBlocks];
     std::mutex m_;
     std::condition_variable cv_;

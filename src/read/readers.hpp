@@ -79,7 +79,8 @@ void check_stated_rate(const std::string& where, double stated_hz, std::string_v
 double resolve_rate(const std::string& path, double file_rate, const char* origin, double option_rate,
                     std::string_view hint = {});
 
-/// Counters from timestamps [s]: round((t - t0) * rate); NaN times are an error naming the line.
+/// Counters from timestamps [s]: round((t - t0) * rate), and t0 as rec.clock_start_s (the align
+/// stage pairs two such files on their clocks); NaN times are an error naming the line.
 void counters_from_time(ImuRecording& rec, const std::vector<double>& t_s);
 
 }  // namespace kneeimu::detail

@@ -1,0 +1,127 @@
+// Two files whose counters come from time columns (generic CSV, APDM) are paired on their clocks:
+// a shank file that starts 1.5 s after the thigh's used to be paired from its first row with the
+// thigh's first row, 1.5 s apart, and `angle` printed a knee angle 33 deg RMS from the truth
+// (-22..53 deg instead of 0..70) without a word, while its note said the thigh's *last* 1.5 s
+// were left out.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "kneeimu/align.hpp"
+#include "kneeimu/angles_csv.hpp"
+#include "kneeimu/error.hpp"
+#include "kneeimu/read.hpp"
+#include "kneeimu/simulate.hpp"
+#include "kneeimu/units.hpp"
+#include "support/command.hpp"
+#include "support/sim_cases.hpp"
+#include "support/temp_dir.hpp"
+
+using namespace kneeimu;
+
+namespace {
+
+constexpr const char* kColumns = "time=t,acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=gz";
+constexpr double kRate_hz = 100.0;
+
+class TimeColumns : public test::TempDirTest {
+protected:
+    /// Rows [from, rec.size()) of `rec` as a generic CSV whose time column reads clock_s at row 0.
+    std::string csv(const std::string& name, const ImuRecording& rec, std::size_t from, double clock_s) const {
+        std::string s = "t,ax,ay,az,gx,gy,gz\n";
+        for (std::size_t i = from; i < rec.size(); ++i) {
+            const auto& a = rec.acc_m_s2[i];
+            const auto& g = rec.gyr_rad_s[i];
+            s += fmt::format("{:.4f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n",
+                             clock_s + static_cast<double>(i) / kRate_hz, a[0], a[1], a[2], g[0], g[1], g[2]);
+        }
+        std::ofstream(p(name), std::ios::binary) << s;
+        return p(name);
+    }
+    static ReadOptions generic() {
+        ReadOptions o;
+        o.columns = kColumns;
+        return o;
+    }
+    static test::CommandResult cli(const std::string& args) {
+        return test::run_cli_split(args, {.stdin_data = {}, .timeout_s = 120.0});
+    }
+};
+
+}  // namespace
+
+TEST_F(TimeColumns, AShankThatStartsLaterIsPairedOnTheClock) {
+    const SimResult sim = simulate(test::sim_config(SimMotion::Walking, 20.0, SimMounting::Upright, 2, 3));
+    const std::size_t late = 150;  // the shank's file starts 1.5 s after the thigh's
+    const ImuRecording thigh = read_imu(csv("thigh.csv", sim.thigh, 0, 100.0), generic());
+    const ImuRecording shank = read_imu(csv("shank.csv", sim.shank, late, 100.0), generic());
+    ASSERT_DOUBLE_EQ(thigh.clock_start_s, 100.0);
+    ASSERT_DOUBLE_EQ(shank.clock_start_s, 101.5);
+
+    AlignTrim trim;
+    const auto segs = align(thigh, shank, {}, &trim);
+    ASSERT_EQ(segs.size(), 1u);
+    const AlignedSegment& s = segs.front();
+    ASSERT_EQ(s.size(), sim.thigh.size() - late);
+    for (std::size_t k : {std::size_t{0}, std::size_t{700}, s.size() - 1}) {
+        EXPECT_LT((s.thigh_gyr_rad_s[k] - sim.thigh.gyr_rad_s[k + late]).norm(), 1e-6) << k;
+        EXPECT_LT((s.shank_gyr_rad_s[k] - sim.shank.gyr_rad_s[k + late]).norm(), 1e-6) << k;
+    }
+    EXPECT_EQ(trim.thigh_start_packets, static_cast<std::int64_t>(late));
+    EXPECT_EQ(trim.thigh_end_packets + trim.shank_start_packets + trim.shank_end_packets, 0);
+}
+
+TEST_F(TimeColumns, ClockOffsetsOfLessThanASampleAreRounded) {
+    const SimResult sim = simulate(test::sim_config(SimMotion::Walking, 5.0, SimMounting::Upright, 2, 3));
+    // The shank's clock reads 4 ms more at the same instant: the nearest sample, not a shift.
+    const ImuRecording thigh = read_imu(csv("thigh.csv", sim.thigh, 0, 7.0), generic());
+    const ImuRecording shank = read_imu(csv("shank.csv", sim.shank, 0, 7.004), generic());
+    const auto segs = align(thigh, shank);
+    ASSERT_EQ(segs.size(), 1u);
+    EXPECT_EQ(segs.front().size(), sim.thigh.size());
+    EXPECT_LT((segs.front().shank_gyr_rad_s[300] - sim.shank.gyr_rad_s[300]).norm(), 1e-6);
+}
+
+TEST_F(TimeColumns, DisjointClocksAreRefusedNamingTheLaterFile) {
+    const SimResult sim = simulate(test::sim_config(SimMotion::Walking, 5.0, SimMounting::Upright, 2, 3));
+    const ImuRecording thigh = read_imu(csv("thigh.csv", sim.thigh, 0, 5000.0), generic());
+    const ImuRecording shank = read_imu(csv("shank.csv", sim.shank, 0, 12.0), generic());
+    try {
+        align(thigh, shank);
+        FAIL() << "aligned files whose times do not overlap";
+    } catch (const Error& e) {
+        const std::string m = e.what();
+        EXPECT_EQ(m.rfind(p("thigh.csv") + ": no common time with " + p("shank.csv"), 0), 0u) << m;
+        EXPECT_NE(m.find("5000.000..5004.990 s here, 12.000..16.990 s there"), std::string::npos) << m;
+        EXPECT_NE(m.find("not on one clock"), std::string::npos) << m;
+    }
+}
+
+// End to end: the knee angle from the offset files is the truth's, from the common start on.
+TEST_F(TimeColumns, AngleOfOffsetFilesFollowsTheTruth) {
+    const SimResult cal = simulate(test::sim_config(SimMotion::Calibration, 40.0, SimMounting::Upright, 2, 3));
+    const SimResult walk = simulate(test::sim_config(SimMotion::Walking, 30.0, SimMounting::Upright, 2, 3));
+    const std::size_t late = 150;
+    const std::string c = fmt::format("--columns {} --gyr-unit rad/s --acc-unit m/s^2", kColumns);
+    const auto calr = cli(fmt::format("calibrate --thigh {} --shank {} {} -o {}", csv("ct.csv", cal.thigh, 0, 0.0),
+                                      csv("cs.csv", cal.shank, 0, 0.0), c, p("cal.json")));
+    ASSERT_EQ(calr.status, 0) << calr.err;
+    const auto r = cli(fmt::format("angle --thigh {} --shank {} {} --calibration {} -o {}",
+                                   csv("wt.csv", walk.thigh, 0, 30.0), csv("ws.csv", walk.shank, late, 30.0), c,
+                                   p("cal.json"), p("angles.csv")));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("the first 1.50 s (150 packets) of " + p("wt.csv")), std::string::npos) << r.err;
+    const AnglesCsv angles = load_angles_csv(p("angles.csv"));
+    ASSERT_EQ(angles.size(), walk.thigh.size() - late);
+    double se = 0.0;
+    for (std::size_t k = 0; k < angles.size(); ++k) {
+        const double e = angles.knee_flexion_deg[k] - walk.truth.knee_flexion_rad[k + late] * kDegPerRad;
+        se += e * e;
+    }
+    EXPECT_LT(std::sqrt(se / static_cast<double>(angles.size())), 3.0);  // paired by row: 33 deg
+}
