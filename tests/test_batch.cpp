@@ -502,3 +502,38 @@ TEST_F(Batch, ReportOfAnEarlierRunGoesWithItsOutputs) {
 }
 
 }  // namespace
+
+// What `angle` notes on its terminal goes into the row: no one reads a study's terminal lines. A
+// shank file that starts 1 s after the thigh's (its first 100 rows cut) leaves out the thigh's
+// first second, on both paths (calibrated from the trial, and from a calibration file, streamed).
+TEST_F(Batch, NotesOfATrialAreInItsRow) {
+    ASSERT_NO_FATAL_FAILURE(two_visits_of_one_walk(25));
+    {
+        std::ifstream in(dir / "data" / "w_shank.txt");
+        std::ofstream out(dir / "data" / "late_shank.txt");
+        std::string line;
+        int data_rows = 0;
+        while (std::getline(in, line))
+            if (line.rfind("//", 0) == 0 || line.rfind("PacketCounter", 0) == 0 || ++data_rows > 100) out << line << '\n';
+    }
+    ASSERT_EQ(run("calibrate --thigh " + p("data/w_thigh.txt") + " --shank " + p("data/w_shank.txt") + " -o " +
+                  p("cal/c.json"))
+                  .status,
+              0);
+    std::ofstream(p("study.csv")) << "patient,visit,thigh,shank,calibration\n"
+                                     "P1,V1,data/w_thigh.txt,data/w_shank.txt,\n"
+                                     "P1,V2,data/w_thigh.txt,data/late_shank.txt,\n"
+                                     "P1,V3,data/w_thigh.txt,data/late_shank.txt,cal/c.json\n";
+    const auto r = run("batch " + p("study.csv") + " -o " + p("out") + " --jobs 1");
+    ASSERT_EQ(r.status, 0) << r.out;
+    const auto rows = read_summary(dir / "out" / "summary.csv");
+    ASSERT_EQ(rows.size(), 3u);
+    EXPECT_EQ(rows[0].at("notes"), "");
+    for (std::size_t i : {1u, 2u}) {
+        EXPECT_EQ(rows[i].at("status"), "ok") << rows[i].at("error");
+        EXPECT_NE(rows[i].at("notes").find("the first 1.00 s (100 packets) of data/w_thigh.txt (before "
+                                           "data/late_shank.txt starts)"),
+                  std::string::npos)
+            << rows[i].at("notes");
+    }
+}

@@ -186,10 +186,11 @@ TEST(Manifest, ErrorsNameFileAndLine) {
 
 TEST(Summary, RowsInColumnOrder) {
     const auto& cols = summary_columns();
-    ASSERT_EQ(cols.size(), 45u);
+    ASSERT_EQ(cols.size(), 46u);
     EXPECT_EQ(cols.front(), "row");
     EXPECT_EQ(cols[3], "side");
     EXPECT_EQ(cols[5], "status");
+    EXPECT_EQ(cols[7], "notes");
     EXPECT_EQ(cols.back(), "sit_to_stand_count");
     SummaryRow a{{"row", "1"}, {"trial", "P1_V1"}, {"status", "failed"}, {"error", "x.txt:3: bad, \"very\""}};
     const std::string csv = summary_csv({a, {{"row", "2"}, {"status", "ok"}, {"stride_count", "7"}}});

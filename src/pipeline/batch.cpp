@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <future>
@@ -283,9 +284,17 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         PairSources src;
         std::optional<AlignStream> stream;
         double rate_hz = 0.0;
+        // What `angle` would say beside the numbers: no one reads a study's terminal lines, so the
+        // row's notes column holds it.
+        std::vector<std::string> notes;
+        auto note_trim = [&](const AlignTrim& trim) {
+            if (auto n = partial_overlap_notice(trim, t.thigh, t.shank)) notes.push_back(detail::one_line(n->text));
+        };
         if (t.calibration.empty() && t.cal_thigh.empty()) {
             // From the trial itself: calibrate() needs its whole motion in memory anyway.
-            auto segs = read_aligned(input);
+            AlignTrim trim;
+            auto segs = read_aligned(input, resolve_inputs(input), &trim);
+            note_trim(trim);
             TrialCounter counted;
             for (const auto& seg : segs) counted.add(seg, false);
             fill_recording_before_angles(row, counted.stats);
@@ -330,6 +339,10 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
             }
         });
         detail::fill_recording(row, angles.stats());
+        if (stream) note_trim(stream->trimmed());
+        if (cal.rate_hz > 0 && std::abs(rate_hz - cal.rate_hz) > 0.01 * cal.rate_hz)
+            notes.push_back(fmt::format("trial at {:.1f} Hz, calibration recorded at {:.1f} Hz", rate_hz, cal.rate_hz));
+        for (const auto& n : notes) row["notes"] += (row["notes"].empty() ? "" : "; ") + n;
         ctx.stop_point();
         GaitSide side = analyse_gait(load_gait_inputs(angles_tmp), s.gait, s.sts);
         side.source = "angles.csv";  // beside gait.json: the folder can be moved or copied

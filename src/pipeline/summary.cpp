@@ -30,8 +30,9 @@ struct Column {
 std::string count(std::size_t n) { return std::to_string(n); }
 
 // Written by base_row and by the trial's outcome (status, error).
+// "notes": what `angle` says on its terminal beside the numbers (ends left out, rates), joined by "; ".
 const char* const kTrialColumns[] = {"row",   "patient", "visit", "side",  "trial",           "status",
-                                     "error", "thigh",   "shank", "calibration_from"};
+                                     "error", "notes",   "thigh", "shank", "calibration_from"};
 
 const Column<Calibration> kCalibrationColumns[] = {
     {"calibration_verdict", [](const Calibration& c) { return std::string(to_string(c.quality.verdict)); }},
