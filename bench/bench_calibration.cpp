@@ -8,7 +8,7 @@
 // reasons) at full precision; --compare FILE sets them against such a dump (a change to the fits
 // must keep the answers: issue 16.3). --time N: calibrate() on 60 s at 100 Hz, N times, median.
 // --roles N: RoleCheck's ratio over N grid cases (2 sensor models x 3 motions each), as calibrated
-// and exchanged.
+// and exchanged. --timing N: TimingCheck's ratio over the same trials, as recorded and offset.
 #include <algorithm>
 #include <chrono>
 #include <ctime>
@@ -29,6 +29,7 @@
 #include "kneeimu/read.hpp"
 #include "kneeimu/role_check.hpp"
 #include "kneeimu/simulate.hpp"
+#include "kneeimu/timing_check.hpp"
 #include "kneeimu/units.hpp"
 #include "support/sim_cases.hpp"
 
@@ -215,32 +216,26 @@ void time_calibration(int n) {
                seg.size(), n, wall[wall.size() / 2], wall.front(), cpu[cpu.size() / 2], cpu.front());
 }
 
-// RoleCheck (thigh and shank exchanged at angle time): the ratio of the given roles' median
-// joint-centre residual to the exchanged roles', for trials as calibrated and with their files
-// exchanged, over motions, mountings, legs, rates and sensor models; each trial calibrated from
-// its own mounting's calibration recording. Refused at kRoleCheckLimits.max_ratio and above.
-void role_grid(int cases) {
-    struct Cls {
-        std::vector<double> ratio;
-        int refused = 0;
-    };
-    std::map<std::string, Cls> by;
-    // The trial as calibrated and with its files exchanged, into the classes `name` + ", as
-    // calibrated" / ", exchanged"; a wrong verdict is printed with `which` (the case).
-    auto judge = [&](const std::string& name, const std::string& which, const AlignedSegment& seg,
-                     const Calibration& cal) {
-        for (const bool exchanged : {false, true}) {
-            RoleCheck check(cal, seg.rate_hz);
-            check.add(exchanged ? swapped(seg) : seg, false);
-            const auto m = check.medians();
-            const double r = m[0] / m[1];
-            Cls& k = by[name + (exchanged ? ", exchanged" : ", as calibrated")];
-            k.ratio.push_back(r);
-            k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
-            if (exchanged == (r < kRoleCheckLimits.max_ratio))
-                fmt::print("wrong: {} {} {}: ratio {:.2f}\n", name, which, exchanged ? "exchanged" : "as calibrated", r);
-        }
-    };
+// The thigh's samples [a, b) of seg, each with the shank's sample `shift` later (shift > 0: as
+// index pairing gives it when the shank's file starts that many samples after the thigh's).
+AlignedSegment part(const AlignedSegment& seg, std::size_t a, std::size_t b, long shift = 0) {
+    AlignedSegment p = seg;
+    const auto lo = static_cast<long>(a), hi = static_cast<long>(b);
+    auto cut = [](auto& v, const auto& from, long l, long h) { v.assign(from.begin() + l, from.begin() + h); };
+    cut(p.thigh_acc_m_s2, seg.thigh_acc_m_s2, lo, hi);
+    cut(p.thigh_gyr_rad_s, seg.thigh_gyr_rad_s, lo, hi);
+    cut(p.flags, seg.flags, lo, hi);
+    cut(p.shank_acc_m_s2, seg.shank_acc_m_s2, lo + shift, hi + shift);
+    cut(p.shank_gyr_rad_s, seg.shank_gyr_rad_s, lo + shift, hi + shift);
+    return p;
+}
+
+// The trials RoleCheck and TimingCheck are judged on: walking, stairs and sit-to-stand over
+// mountings, legs, rates and sensor models, each calibrated from its own mounting's calibration
+// recording; and both pairs of ../shared's real walk, calibrated from the walk and from its start
+// only. judge(class, case, segment, calibration).
+template <class Judge>
+void check_grid_trials(int cases, Judge&& judge) {
     const SimMounting mounts[] = {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random};
     const SimMotion motions[] = {SimMotion::Walking, SimMotion::Stairs, SimMotion::SitToStand};
     const double rates[] = {60.0, 100.0, 200.0};
@@ -266,44 +261,138 @@ void role_grid(int cases) {
                 c.motion = m;
                 c.duration_s = 30;
                 const SimResult ts = simulate(c);
-                judge(realistic ? "simulated, realistic" : "simulated",
+                judge(std::string(realistic ? "simulated, realistic" : "simulated"),
                       fmt::format("case {} motion {}", i, static_cast<int>(m)), align(ts.thigh, ts.shank).front(), cal);
             }
         }
     }
     const std::filesystem::path shared = KNEEIMU_SHARED_DIR "/data/neura-walk-left";
-    if (std::filesystem::exists(shared)) {
-        const auto f = [&](const char* id) { return (shared / fmt::format("S02-Trial-Walk-1-000_{}.txt", id)).string(); };
-        for (const char* shank : {"00B40C44", "00B40BA5"}) {
-            const auto seg = align(read_imu(f("00B40C45")), read_imu(f(shank))).front();
-            judge("real walk", shank, seg, calibrate(seg));
-            // Calibrated on the start (standing, then the first 5-9 s of walking), judged on the
-            // rest only: the calibration did not see the samples it is judged on.
-            for (const double cut_s : {16.0, 18.0, 20.0}) {
-                const auto cut = static_cast<std::size_t>(cut_s * seg.rate_hz);
-                auto part = [&](std::size_t a, std::size_t b) {
-                    AlignedSegment p = seg;
-                    for (auto* v : {&p.thigh_acc_m_s2, &p.thigh_gyr_rad_s, &p.shank_acc_m_s2, &p.shank_gyr_rad_s})
-                        *v = std::vector<Eigen::Vector3d>(v->begin() + static_cast<long>(a), v->begin() + static_cast<long>(b));
-                    p.flags = std::vector<std::uint8_t>(seg.flags.begin() + static_cast<long>(a),
-                                                        seg.flags.begin() + static_cast<long>(b));
-                    return p;
-                };
-                // Kept with force where refused (its halves disagree): a poorer calibration, a
-                // harder test of the files as calibrated.
-                CalibrationOptions forced;
-                forced.force = true;
-                judge("real walk, calibrated on its start", fmt::format("{} cut at {} s", shank, cut_s),
-                      part(cut, seg.size()), calibrate(part(0, cut), forced));
-            }
+    if (!std::filesystem::exists(shared)) return;
+    const auto f = [&](const char* id) { return (shared / fmt::format("S02-Trial-Walk-1-000_{}.txt", id)).string(); };
+    for (const char* shank : {"00B40C44", "00B40BA5"}) {
+        const auto seg = align(read_imu(f("00B40C45")), read_imu(f(shank))).front();
+        judge(std::string("real walk"), std::string(shank), seg, calibrate(seg));
+        // Calibrated on the start (standing, then the first 5-9 s of walking), judged on the
+        // rest only: the calibration did not see the samples it is judged on.
+        for (const double cut_s : {16.0, 18.0, 20.0}) {
+            const auto cut = static_cast<std::size_t>(cut_s * seg.rate_hz);
+            // Kept with force where refused (its halves disagree): a poorer calibration, a
+            // harder test of the files as calibrated.
+            CalibrationOptions forced;
+            forced.force = true;
+            judge(std::string("real walk, calibrated on its start"), fmt::format("{} cut at {} s", shank, cut_s),
+                  part(seg, cut, seg.size()), calibrate(part(seg, 0, cut), forced));
         }
     }
+}
+
+// RoleCheck (thigh and shank exchanged at angle time): the ratio of the given roles' median
+// joint-centre residual to the exchanged roles', for the grid's trials as calibrated and with
+// their files exchanged. Refused at kRoleCheckLimits.max_ratio and above.
+void role_grid(int cases) {
+    struct Cls {
+        std::vector<double> ratio;
+        int refused = 0;
+    };
+    std::map<std::string, Cls> by;
+    check_grid_trials(cases, [&](const std::string& name, const std::string& which, const AlignedSegment& seg,
+                                 const Calibration& cal) {
+        for (const bool exchanged : {false, true}) {
+            RoleCheck check(cal, seg.rate_hz);
+            check.add(exchanged ? swapped(seg) : seg, false);
+            const auto m = check.medians();
+            const double r = m[0] / m[1];
+            Cls& k = by[name + (exchanged ? ", exchanged" : ", as calibrated")];
+            k.ratio.push_back(r);
+            k.refused += r >= kRoleCheckLimits.max_ratio ? 1 : 0;
+            if (exchanged == (r < kRoleCheckLimits.max_ratio))
+                fmt::print("wrong: {} {} {}: ratio {:.2f}\n", name, which, exchanged ? "exchanged" : "as calibrated", r);
+        }
+    });
     fmt::print("| trials | n | refused (ratio >= {:.1f}) | given / exchanged median residual: median / p05 / p95 / min / max |\n"
                "|---|---|---|---|\n",
                kRoleCheckLimits.max_ratio);
     for (const auto& [name, k] : by)
         fmt::print("| {} | {} | {} | {:.2f} / {:.2f} / {:.2f} / {:.2f} / {:.2f} |\n", name, k.ratio.size(), k.refused,
                    pct(k.ratio, 0.5), pct(k.ratio, 0.05), pct(k.ratio, 0.95), pct(k.ratio, 0.0), pct(k.ratio, 1.0));
+}
+
+// TimingCheck (thigh and shank paired at different instants): the grid's trials as recorded and
+// with one file started later than the other (the pair cut as index pairing of such files gives
+// it), judged by the ratio of the median residual as paired to the best other pairing's.
+// Refused at kTimingCheckLimits.max_ratio and above; the offset found is printed where it is not
+// the one made.
+void timing_grid(int cases, double seconds) {
+    struct Cls {
+        std::vector<double> ratio, lag_error_s, exchanged_ratio;
+        int refused = 0, roles_named = 0, exchanged_named_timing = 0;
+    };
+    std::map<std::string, Cls> by;
+    double worst_s = 0.0;
+    check_grid_trials(cases, [&](const std::string& name, const std::string& which, const AlignedSegment& seg,
+                                 const Calibration& cal) {
+        // offset > 0: the shank's file starts that much after the thigh's (its first samples lost).
+        const AlignedSegment whole = seg;
+        const AlignedSegment& s0 = seconds > 0.0 && seconds * seg.rate_hz < static_cast<double>(seg.size())
+                                       ? part(whole, 0, static_cast<std::size_t>(seconds * seg.rate_hz))
+                                       : whole;
+        for (const double offset_s : {0.0, 0.1, -0.1, 0.5, -1.5}) {
+            const AlignedSegment& seg = s0;
+            const auto k = static_cast<std::size_t>(std::lround(std::abs(offset_s) * seg.rate_hz));
+            const auto sk = static_cast<long>(k);
+            const AlignedSegment paired = offset_s > 0 ? part(seg, 0, seg.size() - k, sk) : part(seg, k, seg.size(), -sk);
+            const auto t0 = std::chrono::steady_clock::now();
+            TimingCheck check(cal, seg.rate_hz);
+            check.add(paired, false);
+            const auto r = check.judge();
+            worst_s = std::max(worst_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            const std::string cls = fmt::format("{}, {}", name, offset_s == 0.0 ? std::string("as recorded")
+                                                                                : fmt::format("offset {:+.1f} s", offset_s));
+            Cls& c = by[cls];
+            if (!r) {
+                fmt::print("not judged: {} {}\n", cls, which);
+                continue;
+            }
+            // Which cause TrialChecks names (the lower residual of the two better fits speaks
+            // first): here RoleCheck's where it refuses and the roles exchanged fit better.
+            RoleCheck roles(cal, seg.rate_hz);
+            roles.add(paired, false);
+            const auto rm = roles.medians();
+            c.roles_named += rm[0] >= kRoleCheckLimits.max_ratio * rm[1] && !(r && r->best_m_s2 < rm[1]) ? 1 : 0;
+            // And the other way: the files exchanged, where this check would be named.
+            TimingCheck on_exchanged(cal, seg.rate_hz);
+            const AlignedSegment x = swapped(paired);
+            on_exchanged.add(x, false);
+            RoleCheck roles_x(cal, seg.rate_hz);
+            roles_x.add(x, false);
+            const auto xm = roles_x.medians();
+            if (const auto xr = on_exchanged.judge()) {
+                c.exchanged_ratio.push_back(xr->ratio());
+                const bool roles_refuse = xm[0] >= kRoleCheckLimits.max_ratio * xm[1];
+                c.exchanged_named_timing +=
+                    xr->ratio() >= kTimingCheckLimits.max_ratio && (xr->best_m_s2 < xm[1] || !roles_refuse) ? 1 : 0;
+            }
+            const bool refused = r->ratio() >= kTimingCheckLimits.max_ratio;
+            c.ratio.push_back(r->ratio());
+            c.refused += refused ? 1 : 0;
+            // Thigh sample i fits shank sample i + lag: a shank started offset_s late gives -offset_s.
+            if (offset_s != 0.0) c.lag_error_s.push_back(std::abs(r->best_lag_s + offset_s));
+            if (refused == (offset_s == 0.0))
+                fmt::print("wrong: {} {}: ratio {:.2f}, best offset {:+.2f} s\n", cls, which, r->ratio(), r->best_lag_s);
+        }
+    });
+    fmt::print("| trials | n | refused (ratio >= {:.1f}) | as paired / best other pairing: median / p05 / p95 / min / max | "
+               "offset found - made: median / max [s] | named as exchanged | this check's ratio on the files exchanged: median / max; named as offset |\n"
+               "|---|---|---|---|---|---|---|\n",
+               kTimingCheckLimits.max_ratio);
+    for (const auto& [name, k] : by)
+        fmt::print("| {} | {} | {} | {:.2f} / {:.2f} / {:.2f} / {:.2f} / {:.2f} | {} | {} | {:.2f} / {:.2f}; {} |\n", name,
+                   k.ratio.size(), k.refused, pct(k.ratio, 0.5), pct(k.ratio, 0.05), pct(k.ratio, 0.95),
+                   pct(k.ratio, 0.0), pct(k.ratio, 1.0),
+                   k.lag_error_s.empty() ? std::string("-")
+                                         : fmt::format("{:.3f} / {:.3f}", pct(k.lag_error_s, 0.5), pct(k.lag_error_s, 1.0)),
+                   k.roles_named, pct(k.exchanged_ratio, 0.5), pct(k.exchanged_ratio, 1.0), k.exchanged_named_timing);
+    fmt::print("slowest judgement (add + judge): {:.1f} ms\n", worst_s * 1e3);
 }
 
 }  // namespace
@@ -318,6 +407,14 @@ int main(int argc, char** argv) {
         if (a == "--compare") compare_to = argv[i + 1];
         if (a == "--roles") {
             role_grid(std::stoi(argv[i + 1]));
+            return 0;
+        }
+        if (a == "--timing") {
+            // --seconds S: each trial's first S seconds only (a live stream's early judgements).
+            double seconds = 0.0;
+            for (int j = 1; j + 1 < argc; ++j)
+                if (std::string(argv[j]) == "--seconds") seconds = std::stod(argv[j + 1]);
+            timing_grid(std::stoi(argv[i + 1]), seconds);
             return 0;
         }
         if (a == "--time") {

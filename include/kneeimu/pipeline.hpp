@@ -133,12 +133,13 @@ TrialStats count_aligned(const ChunkSource& source);
 class TrialAngles {
 public:
     /// check_roles: judge thigh and shank against the calibration's joint centre (RoleCheck); off
-    /// where device ids already confirm them, or with --force.
+    /// where device ids already confirm them, or with --force. check_timing: judge the instants
+    /// they are paired at (TimingCheck); off with --force.
     TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz, const KneeAngleParams& params,
-                bool check_roles = true);
+                bool check_roles = true, bool check_timing = true);
     /// One step of the source; false at the end. Throws what the source throws, and at the end
     /// TrialChecks' Error (accelerometer scale, a flexion no knee reaches, thigh and shank
-    /// exchanged), before the caller commits anything.
+    /// paired at different instants or exchanged), before the caller commits anything.
     bool next(const AngleSink& sink);
     const TrialStats& stats() const { return counter_.stats; }
 

@@ -24,6 +24,7 @@
 
 #include "kneeimu/align.hpp"
 #include "kneeimu/calibration.hpp"
+#include "kneeimu/joint_centre.hpp"
 
 namespace kneeimu {
 
@@ -60,17 +61,12 @@ public:
     bool full() const { return given_.size() >= max_samples_; }
 
 private:
-    struct Sample {
-        Eigen::Vector3d g1, g2, a1, a2;
-        bool repaired;
-    };
     void judge();
     Eigen::Vector3d o_thigh_m_, o_shank_m_;
     RoleCheckLimits limits_;
     double rate_hz_;
     std::size_t max_samples_;
-    std::array<Sample, 5> window_{};  // the last five samples, oldest first
-    std::size_t filled_ = 0;
+    FivePointWindow window_;
     std::vector<double> given_, exchanged_;  // |residual| per judged sample [m/s^2]
     mutable std::vector<double> scratch_;    // for the medians
 };

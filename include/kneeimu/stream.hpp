@@ -284,8 +284,9 @@ using StreamSampleHook = std::function<void(const GridSample&, const KneeAngleSa
 /// string the caller drains (clear()) whenever it likes; reserve() it once at start-up.
 /// The trial's physics (TrialChecks) are judged every kLiveCheckInterval_s and at the end, and at
 /// once, before its line, on a flexion no knee reaches; they throw kneeimu::Error naming <stdin>.
-/// check_roles: thigh and shank against the calibration's joint centre (RoleCheck), where no
-/// device ids tell them apart.
+/// check_roles: thigh and shank against the calibration's joint centre (RoleCheck, and the
+/// instants they are paired at: TimingCheck), where no device ids tell them apart (a CSV line
+/// holds both sensors as its producer paired them).
 class StreamAngleWriter : public StreamSink {
 public:
     StreamAngleWriter(const Calibration& calibration, double rate_hz, const KneeAngleParams& params,

@@ -1,7 +1,8 @@
 // Angle stage: a trial's physics, judged as its samples and angles pass, offline (TrialAngles:
-// angle, batch) and live (the stream's angle writer). Three checks, each needing no threshold
+// angle, batch) and live (the stream's angle writer). Four checks, each needing no threshold
 // fitted to data: the accelerometers' scale against gravity (AccScaleCheck), a flexion no knee
-// reaches, and thigh and shank exchanged (RoleCheck, where device ids do not confirm the roles).
+// reaches, thigh and shank paired at different instants (TimingCheck), and thigh and shank
+// exchanged (RoleCheck, where device ids do not confirm the roles).
 #pragma once
 
 #include <cstddef>
@@ -17,6 +18,7 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
 #include "kneeimu/role_check.hpp"
+#include "kneeimu/timing_check.hpp"
 
 namespace kneeimu {
 
@@ -30,8 +32,9 @@ inline constexpr double kLiveCheckInterval_s = 10.0;
 
 class TrialChecks {
 public:
-    /// check_roles: judge thigh and shank against the calibration's joint centre (RoleCheck).
-    TrialChecks(const Calibration& calibration, double rate_hz, bool check_roles);
+    /// check_roles: judge thigh and shank against the calibration's joint centre (RoleCheck);
+    /// check_timing: judge the instants they are paired at the same way (TimingCheck).
+    TrialChecks(const Calibration& calibration, double rate_hz, bool check_roles, bool check_timing);
     /// One segment (offline: a chunk) and its angles; continues: AlignedChunk::continues.
     void add(const AlignedSegment& segment, bool continues, std::span<const KneeAngleSample> angles);
     /// One live sample and its angle; true when the checks should be judged now (a flexion beyond
@@ -42,14 +45,18 @@ public:
     /// The names in messages (a live stream has no files); add(segment) takes them from it.
     void sources(const SensorSource& thigh, const SensorSource& shank);
     /// Throws the first Error of: accelerometer scale, flexion beyond the bounds (naming the
-    /// thigh's file, the value and its time), thigh and shank exchanged (only on angles a knee
-    /// can make: data beyond them fits no roles).
+    /// thigh's file, the value and its time), then thigh and shank exchanged or paired at
+    /// different instants (only on angles a knee can make: data beyond them fits no pairing),
+    /// the one whose better fit has the lower residual first.
     void check() const;
 
 private:
     void extremes(double fused_rad, double time_s);
+    /// The best shifted pairing fits better than the roles exchanged (both judged).
+    bool instants_explain_better() const;
     AccScaleCheck acc_scale_;
     std::optional<RoleCheck> roles_;
+    std::optional<TimingCheck> timing_;
     double rate_hz_;
     double lowest_rad_ = 0.0, highest_rad_ = 0.0, lowest_t_s_ = 0.0, highest_t_s_ = 0.0;  // fused flexion
     std::string thigh_file_;

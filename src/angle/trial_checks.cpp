@@ -8,8 +8,10 @@
 
 namespace kneeimu {
 
-TrialChecks::TrialChecks(const Calibration& calibration, double rate_hz, bool check_roles) : rate_hz_(rate_hz) {
+TrialChecks::TrialChecks(const Calibration& calibration, double rate_hz, bool check_roles, bool check_timing)
+    : rate_hz_(rate_hz) {
     if (check_roles) roles_.emplace(calibration, rate_hz);
+    if (check_timing) timing_.emplace(calibration, rate_hz);
 }
 
 void TrialChecks::extremes(double fused_rad, double time_s) {
@@ -25,6 +27,7 @@ void TrialChecks::sources(const SensorSource& thigh, const SensorSource& shank) 
 void TrialChecks::add(const AlignedSegment& seg, bool continues, std::span<const KneeAngleSample> angles) {
     acc_scale_.add(seg);
     if (roles_) roles_->add(seg, continues);
+    if (timing_) timing_->add(seg, continues);
     for (std::size_t k = 0; k < angles.size(); ++k) extremes(angles[k].fused_rad, seg.time_s(k));
     if (thigh_file_.empty()) thigh_file_ = seg.thigh_sensor.file;
 }
@@ -34,6 +37,7 @@ bool TrialChecks::add(double time_s, const Eigen::Vector3d& thigh_acc_m_s2, cons
                       std::uint8_t flags, bool restart, const KneeAngleSample& angle) {
     acc_scale_.add(thigh_acc_m_s2, shank_acc_m_s2);
     if (roles_) roles_->add(thigh_gyr_rad_s, shank_gyr_rad_s, thigh_acc_m_s2, shank_acc_m_s2, flags, restart);
+    if (timing_) timing_->add(thigh_gyr_rad_s, shank_gyr_rad_s, thigh_acc_m_s2, shank_acc_m_s2, flags, restart);
     extremes(angle.fused_rad, time_s);
     const double deg = angle.fused_rad * kDegPerRad;
     if (static_cast<double>(++since_judged_) >= kLiveCheckInterval_s * rate_hz_ || deg < kMinPlausibleFlexion_deg ||
@@ -44,12 +48,22 @@ bool TrialChecks::add(double time_s, const Eigen::Vector3d& thigh_acc_m_s2, cons
     return false;
 }
 
+bool TrialChecks::instants_explain_better() const {
+    if (!timing_ || !roles_) return false;
+    const auto t = timing_->judge();
+    return t && t->best_m_s2 < roles_->medians()[1];
+}
+
 void TrialChecks::check() const {
     acc_scale_.check();  // the more specific cause first
     const std::string where = thigh_file_.empty() ? std::string("angle") : thigh_file_;
     const double low = lowest_rad_ * kDegPerRad, high = highest_rad_ * kDegPerRad;
     if (low >= kMinPlausibleFlexion_deg && high <= kMaxPlausibleFlexion_deg) {
+        // Exchanged files fit a shifted pairing better too, and offset files can fit the roles
+        // exchanged better: the explanation whose residual is lower speaks first.
+        if (instants_explain_better()) timing_->check(where);
         if (roles_) roles_->check(where);
+        if (timing_) timing_->check(where);
         return;
     }
     const bool over = high > kMaxPlausibleFlexion_deg;

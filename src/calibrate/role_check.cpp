@@ -25,12 +25,6 @@ double median(const std::vector<double>& v, std::vector<double>& scratch) {
     return *mid;
 }
 
-// |a - Gamma(g, dg) o|: the sensor's acceleration less the rotation's share at o, which is the
-// joint centre's acceleration when o is right.
-double joint_centre_acc(const Vector3d& a, const Vector3d& g, const Vector3d& dg, const Vector3d& o) {
-    return (a - (g.cross(g.cross(o)) + dg.cross(o))).norm();
-}
-
 }  // namespace
 
 RoleCheck::RoleCheck(const Calibration& c, double rate_hz, const RoleCheckLimits& limits)
@@ -38,7 +32,8 @@ RoleCheck::RoleCheck(const Calibration& c, double rate_hz, const RoleCheckLimits
       o_shank_m_(c.o_shank_m),
       limits_(limits),
       rate_hz_(rate_hz),
-      max_samples_(static_cast<std::size_t>(std::max(0.0, limits.max_seconds * rate_hz))) {
+      max_samples_(static_cast<std::size_t>(std::max(0.0, limits.max_seconds * rate_hz))),
+      window_(rate_hz) {
     // All memory up front: no allocation per sample (the stream's rule).
     given_.reserve(max_samples_);
     exchanged_.reserve(max_samples_);
@@ -54,21 +49,15 @@ void RoleCheck::add(const AlignedSegment& seg, bool continues) {
 void RoleCheck::add(const Vector3d& g1, const Vector3d& g2, const Vector3d& a1, const Vector3d& a2,
                     std::uint8_t flags, bool restart) {
     if (full()) return;
-    if (restart) filled_ = 0;
-    std::rotate(window_.begin(), window_.begin() + 1, window_.end());
-    window_.back() = {g1, g2, a1, a2, (flags & kFlagsRepaired) != 0};
-    filled_ = std::min<std::size_t>(filled_ + 1, window_.size());
-    if (filled_ == window_.size()) judge();
+    if (window_.push(g1, g2, a1, a2, flags, restart)) judge();
 }
 
 // The centre of the window, with its five-point derivative; interpolated samples are no evidence.
 void RoleCheck::judge() {
-    if (std::any_of(window_.begin(), window_.end(), [](const Sample& s) { return s.repaired; })) return;
-    const Sample& c = window_[2];
+    if (window_.any_repaired()) return;
+    const auto& c = window_.centre();
     if (std::max(c.g1.norm(), c.g2.norm()) <= limits_.min_rate_rad_s) return;
-    const double k = rate_hz_ / 12.0;
-    const Vector3d dg1 = k * (window_[0].g1 - 8.0 * window_[1].g1 + 8.0 * window_[3].g1 - window_[4].g1);
-    const Vector3d dg2 = k * (window_[0].g2 - 8.0 * window_[1].g2 + 8.0 * window_[3].g2 - window_[4].g2);
+    const Vector3d dg1 = window_.dg1(), dg2 = window_.dg2();
     const double given = joint_centre_acc(c.a1, c.g1, dg1, o_thigh_m_) - joint_centre_acc(c.a2, c.g2, dg2, o_shank_m_);
     const double exchanged =
         joint_centre_acc(c.a2, c.g2, dg2, o_thigh_m_) - joint_centre_acc(c.a1, c.g1, dg1, o_shank_m_);

@@ -326,7 +326,9 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         const bool self_calibrated = t.calibration.empty() && t.cal_thigh.empty();
         const bool check_roles = !self_calibrated && !s.calibration.force &&
                                  !roles_confirmed_by_device_ids(cal, src.thigh_source(), src.shank_source());
-        TrialAngles angles(std::move(chunks), cal, rate_hz, s.angle, check_roles);
+        // Its calibration's fit was made on its own pairing too.
+        TrialAngles angles(std::move(chunks), cal, rate_hz, s.angle, check_roles,
+                           !self_calibrated && !s.calibration.force);
         const std::string angles_tmp = staged.stage(out("angles.csv"), [&](std::ostream& o) {
             o << kAnglesCsvHeader;
             std::string rows;

@@ -45,8 +45,10 @@ std::optional<Notice> overlap_notice(const AlignTrim& t, const SensorSource& thi
 }  // namespace
 
 TrialAngles::TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz,
-                         const KneeAngleParams& params, bool check_roles)
-    : source_(std::move(source)), estimator_(calibration, rate_hz, params), checks_(calibration, rate_hz, check_roles) {}
+                         const KneeAngleParams& params, bool check_roles, bool check_timing)
+    : source_(std::move(source)),
+      estimator_(calibration, rate_hz, params),
+      checks_(calibration, rate_hz, check_roles, check_timing) {}
 
 void TrialCounter::add(const AlignedSegment& seg, bool continues) {
     if (!continues) {
@@ -173,7 +175,8 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
     check_calibration_matches(cal, src.thigh_source(), src.shank_source(), p.calibration_path, p.force);
     AlignStream stream(*src.thigh, *src.shank, src.align, kAngleChunkSamples);
     TrialAngles run([&stream](std::vector<AlignedChunk>& c) { return stream.next(c); }, cal, stream.rate_hz(),
-                    p.angle, !p.force && !roles_confirmed_by_device_ids(cal, src.thigh_source(), src.shank_source()));
+                    p.angle, !p.force && !roles_confirmed_by_device_ids(cal, src.thigh_source(), src.shank_source()),
+                    !p.force);
     AngleResult res;
     res.calibration = cal;
     res.side = p.side ? p.side : cal.side;

@@ -47,7 +47,7 @@ void append_stream_full_line(std::string& out, double time_s, const KneeAngleSam
 
 StreamAngleWriter::StreamAngleWriter(const Calibration& calibration, double rate_hz, const KneeAngleParams& params,
                                      std::string& out, StreamColumns columns, bool check_roles)
-    : est_(calibration, rate_hz, params), checks_(calibration, rate_hz, check_roles), out_(&out), columns_(columns) {
+    : est_(calibration, rate_hz, params), checks_(calibration, rate_hz, check_roles, check_roles), out_(&out), columns_(columns) {
     checks_.sources({"<stdin>", "", rate_hz}, {"<stdin>", "", rate_hz});
 }
 
