@@ -3,6 +3,8 @@
 #include "kneeimu/timing_check.hpp"
 
 #include <algorithm>
+#include <array>
+#include <utility>
 #include <cmath>
 #include <limits>
 
@@ -19,8 +21,11 @@ namespace {
 // Judged samples at most: evenly spaced over the judged ones, so a search costs the same at any
 // rate (the median of 2000 differences per pairing).
 constexpr std::size_t kMaxJudged = 2000;
-// Pairings tried on the first pass at most; the best one is then refined sample by sample.
+// Pairings tried on the first pass at most, on every kCoarseEvery-th judged sample; the best
+// kRefined of them are then refined sample by sample on all judged samples.
 constexpr std::int64_t kCoarseLags = 500;
+constexpr std::size_t kCoarseEvery = 4;
+constexpr std::size_t kRefined = 6;
 
 }  // namespace
 
@@ -51,6 +56,7 @@ void TimingCheck::add(const Vector3d& g1, const Vector3d& g2, const Vector3d& a1
     // Pairings are searched within one run of samples: what is held ends at a new segment.
     if (restart && started_) {
         done_ = true;
+        judge();
         return;
     }
     started_ = true;
@@ -60,6 +66,9 @@ void TimingCheck::add(const Vector3d& g1, const Vector3d& g2, const Vector3d& a1
     const double x2 = joint_centre_acc(c.a2, c.g2, window_.dg2(), o_shank_m_);
     hold(x1, x2, !window_.any_repaired() && std::isfinite(x1) && std::isfinite(x2),
          std::max(c.g1.norm(), c.g2.norm()) > limits_.min_rate_rad_s);
+    // Judged once, as soon as nothing more is held: while the files are still being read, not
+    // after the last sample (where it would add to the wall time).
+    if (full()) judge();
 }
 
 void TimingCheck::hold(double x1, double x2, bool usable, bool fast) {
@@ -89,32 +98,45 @@ std::optional<TimingCheck::Result> TimingCheck::judge() const {
         judged.resize(kMaxJudged);
     }
 
-    // Median |x1[i] - x2[i + lag]| over the judged samples whose partner is usable.
-    auto median_at = [&](std::int64_t lag) {
+    // Median |x1[i] - x2[i + lag]| over every `every`-th judged sample whose partner is usable.
+    auto median_at = [&](std::int64_t lag, std::size_t every) {
         scratch_.clear();
-        for (const std::int64_t i : judged) {
+        std::size_t tried = 0;
+        for (std::size_t k = 0; k < judged.size(); k += every, ++tried) {
+            const std::int64_t i = judged[k];
             const auto j = static_cast<std::size_t>(i + lag);
             if (usable_[j]) scratch_.push_back(std::abs(x1_[static_cast<std::size_t>(i)] - x2_[j]));
         }
-        if (scratch_.size() * 2 < judged.size()) return std::numeric_limits<double>::infinity();
+        if (scratch_.size() * 2 < tried) return std::numeric_limits<double>::infinity();
         const auto mid = scratch_.begin() + static_cast<std::ptrdiff_t>(scratch_.size() / 2);
         std::nth_element(scratch_.begin(), mid, scratch_.end());
         return *mid;
     };
+    // Coarse: every `step`-th pairing on a quarter of the samples; then the best few of those,
+    // each refined sample by sample on all of them (a quarter of the time of a full search).
+    const std::int64_t step = std::max<std::int64_t>(1, (2 * max_lag + kCoarseLags - 1) / kCoarseLags);
+    std::array<std::pair<double, std::int64_t>, kRefined> top;
+    top.fill({std::numeric_limits<double>::infinity(), 0});
+    for (std::int64_t lag = -max_lag; lag <= max_lag; lag += step) {
+        if (std::abs(lag) < min_lag && std::abs(lag) + step <= min_lag) continue;  // its refinement too
+        const double m = median_at(lag, kCoarseEvery);
+        if (m < top.back().first) {
+            top.back() = {m, lag};
+            std::sort(top.begin(), top.end());
+        }
+    }
     double best = std::numeric_limits<double>::infinity();
     std::int64_t best_lag = 0;
-    auto consider = [&](std::int64_t lag) {
-        if (std::abs(lag) < min_lag || std::abs(lag) > max_lag) return;
-        const double m = median_at(lag);
-        if (m < best) best = m, best_lag = lag;
-    };
-    const std::int64_t step = std::max<std::int64_t>(1, (2 * max_lag + kCoarseLags - 1) / kCoarseLags);
-    for (std::int64_t lag = -max_lag; lag <= max_lag; lag += step) consider(lag);
-    const std::int64_t coarse = best_lag;
-    for (std::int64_t lag = coarse - step + 1; lag < coarse + step; ++lag)
-        if (lag != coarse) consider(lag);
+    for (const auto& [m, coarse] : top) {
+        if (!std::isfinite(m)) continue;
+        for (std::int64_t lag = coarse - step + 1; lag < coarse + step; ++lag) {
+            if (std::abs(lag) < min_lag || std::abs(lag) > max_lag) continue;
+            const double full_m = median_at(lag, 1);
+            if (full_m < best) best = full_m, best_lag = lag;
+        }
+    }
     if (!std::isfinite(best)) return std::nullopt;
-    const Result r{median_at(0), best, static_cast<double>(best_lag) / rate_hz_, judged_s};
+    const Result r{median_at(0, 1), best, static_cast<double>(best_lag) / rate_hz_, judged_s};
     if (full()) result_ = r;
     return r;
 }
