@@ -22,6 +22,13 @@ enum SampleFlag : std::uint8_t {
 /// Either repair: the sample's values are interpolated, not measured.
 inline constexpr std::uint8_t kFlagsRepaired = kFlagLostPacket | kFlagBadValue;
 
+/// A sensor's row that repeats its previous row exactly, all six values, while its gyroscope reads
+/// more than this and the other sensor's row does not repeat, is a held value (a logger or app
+/// repeating its last sample for a lost one), not a measurement: a bad value, repaired as such. No
+/// sensor in motion repeats six noisy values; both repeating is a still or rigidly turning leg (a
+/// noise-free simulation), which is kept [rad/s].
+inline constexpr double kHeldValueMinRate_rad_s = 0.1;
+
 /// Xsens PacketCounter: a uint16, wrapping 65535 -> 0.
 inline constexpr std::int64_t kCounterWrap = 65536;
 
@@ -75,7 +82,8 @@ struct AlignTrim {
 ///   closest to the thigh's (two files unwrapped from first values on either side of a
 ///   65535 -> 0 wrap); first_counter is on the thigh's counter scale.
 /// - Repair (GapBridge, the same for the live stream): a missing counter of one sensor is a lost
-///   packet (kFlagLostPacket), a non-finite acc/gyr component a bad value (kFlagBadValue). Each
+///   packet (kFlagLostPacket), a non-finite acc/gyr component a bad value (kFlagBadValue), and so
+///   is every component of a held row (kHeldValueMinRate_rad_s). Each
 ///   component is interpolated linearly between the nearest finite values of that component of
 ///   that sensor; the finite components of a bad row are kept (they are measurements). Every
 ///   segment starts and ends on a sample where both sensors are fully finite.
@@ -172,6 +180,8 @@ private:
     void close_run(int sensor);
     void interpolate_waiting(const Waiting& next);
     void emit(const Waiting& e, bool repaired, bool starts);
+    /// r repeats sensor k's previous reading while turning (kHeldValueMinRate_rad_s); remembers r.
+    bool repeats(int k, const SensorReading& r);
     std::int64_t max_gap_;
     BridgeSink* sink_;
     bool started_ = false, cutting_ = false, forced_ = false;
@@ -184,6 +194,8 @@ private:
     HoleRun run_[2];                 // each sensor's current run (empty: last < first)
     bool have_long_[2] = {false, false};
     HoleRun long_[2];                // each sensor's first long run since last_
+    double previous_[2][6] = {};     // each sensor's last reading as pushed (acc, gyr)
+    bool have_previous_[2] = {false, false};
 };
 
 /// A part of the aligned recording handed out by AlignStream.

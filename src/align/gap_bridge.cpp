@@ -1,6 +1,8 @@
 // Align stage: the one gap-bridging mechanism, fed slot by slot (align(), AlignStream and both
 // live stream assemblers hand their samples to it).
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <stdexcept>
 
 #include "kneeimu/align.hpp"
@@ -80,10 +82,15 @@ void GapBridge::push(std::int64_t slot, const SensorReading* thigh, const Sensor
     Waiting w;
     w.slot = slot;
     w.time_s = time_s;
-    bool valid[2];
+    bool valid[2], held[2];
+    for (int k = 0; k < 2; ++k) held[k] = r[k] && repeats(k, *r[k]);
     for (int k = 0; k < 2; ++k) {
         store(w.v[k], r[k]);
         valid[k] = r[k] && r[k]->valid();
+        if (held[k] && !held[1 - k]) {  // one sensor repeating while the other is not: not measured
+            for (double& x : w.v[k]) x = kNaN;
+            valid[k] = false;
+        }
         if (!r[k]) w.flags |= kFlagLostPacket;
         else if (!valid[k]) w.flags |= kFlagBadValue;
         if (valid[k]) {
@@ -135,6 +142,16 @@ void GapBridge::push(std::int64_t slot, const SensorReading* thigh, const Sensor
         line_at_last_[k] = last_line_[k];
         have_long_[k] = false;
     }
+}
+
+bool GapBridge::repeats(int k, const SensorReading& r) {
+    double v[6];
+    store(v, &r);
+    bool same = have_previous_[k];
+    for (int d = 0; d < 6 && same; ++d) same = v[d] == previous_[k][d];
+    std::copy(std::begin(v), std::end(v), previous_[k]);
+    have_previous_[k] = true;
+    return same && r.gyr_rad_s.norm() > kHeldValueMinRate_rad_s;
 }
 
 // Each component of each sensor (and the time), linearly between its nearest finite values:
