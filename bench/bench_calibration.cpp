@@ -324,7 +324,7 @@ void role_grid(int cases) {
 // the one made.
 void timing_grid(int cases, double seconds) {
     struct Cls {
-        std::vector<double> ratio, lag_error_s, exchanged_ratio;
+        std::vector<double> ratio, lag_error_s, exchanged_ratio, as_paired, judged_s, halves;
         int refused = 0, roles_named = 0, exchanged_named_timing = 0;
     };
     std::map<std::string, Cls> by;
@@ -369,11 +369,13 @@ void timing_grid(int cases, double seconds) {
             if (const auto xr = on_exchanged.judge()) {
                 c.exchanged_ratio.push_back(xr->ratio());
                 const bool roles_refuse = xm[0] >= kRoleCheckLimits.max_ratio * xm[1];
-                c.exchanged_named_timing +=
-                    xr->ratio() >= kTimingCheckLimits.max_ratio && (xr->best_m_s2 < xm[1] || !roles_refuse) ? 1 : 0;
+                c.exchanged_named_timing += on_exchanged.refuses(*xr) && (xr->best_m_s2 < xm[1] || !roles_refuse) ? 1 : 0;
             }
-            const bool refused = r->ratio() >= kTimingCheckLimits.max_ratio;
+            const bool refused = check.refuses(*r);
             c.ratio.push_back(r->ratio());
+            c.as_paired.push_back(r->as_paired_m_s2);
+            c.judged_s.push_back(r->judged_s);
+            c.halves.push_back(r->halves_ratio);
             c.refused += refused ? 1 : 0;
             // Thigh sample i fits shank sample i + lag: a shank started offset_s late gives -offset_s.
             if (offset_s != 0.0) c.lag_error_s.push_back(std::abs(r->best_lag_s + offset_s));
@@ -381,10 +383,10 @@ void timing_grid(int cases, double seconds) {
                 fmt::print("wrong: {} {}: ratio {:.2f}, best offset {:+.2f} s\n", cls, which, r->ratio(), r->best_lag_s);
         }
     });
-    fmt::print("| trials | n | refused (ratio >= {:.1f}) | as paired / best other pairing: median / p05 / p95 / min / max | "
+    fmt::print("| trials | n | refused (ratio >= {:.1f}, as paired >= {:.1f} m/s^2) | as paired / best other pairing: median / p05 / p95 / min / max | "
                "offset found - made: median / max [s] | named as exchanged | this check's ratio on the files exchanged: median / max; named as offset |\n"
                "|---|---|---|---|---|---|---|\n",
-               kTimingCheckLimits.max_ratio);
+               kTimingCheckLimits.max_ratio, kTimingCheckLimits.min_residual_m_s2);
     for (const auto& [name, k] : by)
         fmt::print("| {} | {} | {} | {:.2f} / {:.2f} / {:.2f} / {:.2f} / {:.2f} | {} | {} | {:.2f} / {:.2f}; {} |\n", name,
                    k.ratio.size(), k.refused, pct(k.ratio, 0.5), pct(k.ratio, 0.05), pct(k.ratio, 0.95),
@@ -392,6 +394,12 @@ void timing_grid(int cases, double seconds) {
                    k.lag_error_s.empty() ? std::string("-")
                                          : fmt::format("{:.3f} / {:.3f}", pct(k.lag_error_s, 0.5), pct(k.lag_error_s, 1.0)),
                    k.roles_named, pct(k.exchanged_ratio, 0.5), pct(k.exchanged_ratio, 1.0), k.exchanged_named_timing);
+    fmt::print("\n| trials | as paired median residual [m/s^2]: min / p05 / median / max | judged [s]: min / median | halves' ratio: min / p05 / median / max |\n|---|---|---|---|\n");
+    for (const auto& [name, k] : by)
+        fmt::print("| {} | {:.3f} / {:.3f} / {:.3f} / {:.3f} | {:.1f} / {:.1f} | {:.2f} / {:.2f} / {:.2f} / {:.2f} |\n",
+                   name, pct(k.as_paired, 0.0), pct(k.as_paired, 0.05), pct(k.as_paired, 0.5), pct(k.as_paired, 1.0),
+                   pct(k.judged_s, 0.0), pct(k.judged_s, 0.5), pct(k.halves, 0.0), pct(k.halves, 0.05),
+                   pct(k.halves, 0.5), pct(k.halves, 1.0));
     fmt::print("slowest judgement (add + judge): {:.1f} ms\n", worst_s * 1e3);
 }
 

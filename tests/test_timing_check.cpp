@@ -43,8 +43,10 @@ TimingCheck::Result judged(const AlignedSegment& seg, const Calibration& cal) {
     check.add(seg, false);
     const auto r = check.judge();
     EXPECT_TRUE(r.has_value()) << "not judged";
-    return r.value_or(TimingCheck::Result{NAN, NAN, NAN, 0.0});
+    return r.value_or(TimingCheck::Result{NAN, NAN, NAN, 0.0, NAN});
 }
+
+bool refused(const TimingCheck::Result& r) { return TimingCheck(Calibration{}, 100.0).refuses(r); }
 
 // The whole trial through TrialAngles: the error's text, or "" when none.
 std::string trial_error(const AlignedSegment& seg, const Calibration& cal, bool check_timing = true) {
@@ -69,11 +71,11 @@ TEST(TimingCheck, SimulatedTrialsAsRecordedPassAndOffsetOnesAreRefusedWithTheirO
             const Calibration cal = calibrate(test::aligned(simulate(config(SimMotion::Calibration, 20.0))));
             const AlignedSegment walk = test::aligned(simulate(config(SimMotion::Walking, 30.0)));
             const std::string what = fmt::format("mounting {} realistic {}", static_cast<int>(m), realistic);
-            EXPECT_LT(judged(walk, cal).ratio(), kTimingCheckLimits.max_ratio) << what;
+            EXPECT_FALSE(refused(judged(walk, cal))) << what;
             EXPECT_EQ(trial_error(walk, cal), "") << what;
             for (const long shift : {20L, -50L}) {  // 0.2 s, -0.5 s at 100 Hz
                 const auto r = judged(offset(walk, shift), cal);
-                EXPECT_GE(r.ratio(), kTimingCheckLimits.max_ratio) << what << " shift " << shift;
+                EXPECT_TRUE(refused(r)) << what << " shift " << shift << ": ratio " << r.ratio();
                 // A walk repeats every stride: a stride off is as good a fit (the plain simulator's
                 // are exactly periodic), so only the found offset modulo the stride is checked.
                 const double stride_s = 1.1, miss = std::remainder(r.best_lag_s + shift / 100.0, stride_s);
@@ -81,6 +83,25 @@ TEST(TimingCheck, SimulatedTrialsAsRecordedPassAndOffsetOnesAreRefusedWithTheirO
             }
         }
     }
+}
+
+// A slow trial whose joint-centre accelerations agree to within noise as paired is not refused,
+// whatever a shift gives: this realistic sit-to-stand (kneeimu simulate --motion sit-to-stand
+// --realistic --mounting upside-down --mounting-seed 1 --noise-seed 71 --side right, calibrated
+// from --motion calibration --noise-seed 51) fits 2.1x better 2.4 s off at 0.18 m/s^2 as paired,
+// and was refused before the residual floor; its angle is 0.3 deg RMS from the truth.
+TEST(TimingCheck, ASlowTrialThatFitsAsPairedIsNotRefused) {
+    auto config = [](SimMotion m, std::uint64_t noise_seed) {
+        SimConfig c = test::realistic_sim_config(m, 30.0, SimMounting::UpsideDown, 1, noise_seed, SimSide::Right);
+        return c;
+    };
+    const Calibration cal = calibrate(test::aligned(simulate(config(SimMotion::Calibration, 51))));
+    const AlignedSegment trial = test::aligned(simulate(config(SimMotion::SitToStand, 71)));
+    const auto r = judged(trial, cal);
+    EXPECT_GE(r.ratio(), kTimingCheckLimits.max_ratio) << "no longer the case a shift fits better";
+    EXPECT_LT(r.as_paired_m_s2, kTimingCheckLimits.min_residual_m_s2);
+    EXPECT_FALSE(refused(r)) << "ratio " << r.ratio();
+    EXPECT_EQ(trial_error(trial, cal), "");
 }
 
 TEST(TimingCheck, TheErrorSaysWhichFileStartsFirstAndForceKeepsThePairing) {
@@ -107,7 +128,7 @@ TEST(TimingCheck, RealWalkAsRecordedPassesAndOffsetByHalfASecondIsRefused) {
         EXPECT_LT(judged(walk, cal).ratio(), 1.2) << shank;
         EXPECT_EQ(trial_error(walk, cal), "") << shank;
         const auto r = judged(offset(walk, 50), cal);
-        EXPECT_GE(r.ratio(), kTimingCheckLimits.max_ratio) << shank;
+        EXPECT_TRUE(refused(r)) << shank << ": ratio " << r.ratio();
         EXPECT_NEAR(r.best_lag_s, -0.5, 0.05) << shank;
     }
 }

@@ -142,6 +142,8 @@ public:
     /// paired at different instants or exchanged), before the caller commits anything.
     bool next(const AngleSink& sink);
     const TrialStats& stats() const { return counter_.stats; }
+    /// TrialChecks' warnings once the trial is done (next() returned false): said, not refused.
+    std::vector<std::string> warnings() const { return checks_.warnings(); }
 
 private:
     ChunkSource source_;

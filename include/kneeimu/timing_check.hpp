@@ -41,6 +41,12 @@ struct TimingCheckLimits {
     /// Refused when the median residual as paired is at least this many times the best other
     /// pairing's (measured: as recorded <= 1.06, offset by 0.1 s or more >= 1.6) [-].
     double max_ratio = 1.5;
+    /// Not refused when the median residual as paired is below this: the joint-centre
+    /// accelerations then agree to within what slow motion (mostly gravity, the same magnitude at
+    /// any instant) and noise leave, and no shift can be told from that. Measured: simulated trials
+    /// as recorded <= 0.22; a realistic sit-to-stand as recorded 0.175, fitted 2.1x better 2.4 s
+    /// off; the real walk as recorded 0.73-0.87, offset 1.2-2.0 [m/s^2].
+    double min_residual_m_s2 = 0.3;
 };
 inline constexpr TimingCheckLimits kTimingCheckLimits{};
 
@@ -60,11 +66,18 @@ public:
         double best_m_s2;       ///< the least median residual at least min_lag_s off [m/s^2]
         double best_lag_s;      ///< there: thigh sample n with shank sample n + best_lag_s * rate [s]
         double judged_s;        ///< judged samples [s]
+        /// The smaller of the as-paired / best-pairing ratios of each half of the judged samples [-].
+        double halves_ratio;
         double ratio() const { return as_paired_m_s2 / best_m_s2; }
     };
     /// nullopt when fewer than min_seconds of fast samples are held.
     std::optional<Result> judge() const;
-    /// Error naming `where` (the thigh's file) when another pairing fits by max_ratio or more.
+    /// Whether the pairing as given is refused (a Result at or above max_ratio, and a residual as
+    /// paired of at least min_residual_m_s2).
+    bool refuses(const Result& r) const {
+        return r.as_paired_m_s2 >= limits_.min_residual_m_s2 && r.as_paired_m_s2 >= limits_.max_ratio * r.best_m_s2;
+    }
+    /// Error naming `where` (the thigh's file) when refuses(judge()).
     void check(const std::string& where) const;
     /// Nothing more is held: later samples change nothing.
     bool full() const { return done_ || x1_.size() >= max_held_; }

@@ -5,11 +5,13 @@
 // exchanged (RoleCheck, where device ids do not confirm the roles).
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -27,6 +29,11 @@ namespace kneeimu {
 /// angle of the trial is suspect. Wide on purpose: hyperextension stops near -20 deg and deep
 /// flexion near 160 deg, so a strap that slipped or a knock does not reach them.
 inline constexpr double kMinPlausibleFlexion_deg = -60.0, kMaxPlausibleFlexion_deg = 200.0;
+/// Beyond straight for more than 2 % of a trial (its 2nd percentile below this, as the calibration's
+/// own limit, CalibrationOptions::max_hyperextension_deg) is a warning, not an error: a knee can
+/// hyperextend, but a sensor turned on its segment since the calibration (re-strapped, slipped)
+/// shifts every angle by the turn, and reads so (15 deg about the knee axis: -15 deg standing) [deg].
+inline constexpr double kTrialHyperextensionWarning_deg = -10.0;
 /// Live: the checks are judged this often (and at once on a flexion beyond the bounds) [s].
 inline constexpr double kLiveCheckInterval_s = 10.0;
 
@@ -49,6 +56,9 @@ public:
     /// different instants (only on angles a knee can make: data beyond them fits no pairing),
     /// the one whose better fit has the lower residual first.
     void check() const;
+    /// What the angles suggest but do not prove (a knee beyond straight for more than 2 % of the
+    /// trial): one line each, for the caller to say beside the numbers.
+    std::vector<std::string> warnings() const;
 
 private:
     void extremes(double fused_rad, double time_s);
@@ -60,6 +70,12 @@ private:
     double rate_hz_;
     double lowest_rad_ = 0.0, highest_rad_ = 0.0, lowest_t_s_ = 0.0, highest_t_s_ = 0.0;  // fused flexion
     std::string thigh_file_;
+    // Fused flexion in kHistogramStep_deg bins over the plausible range, for its percentiles.
+    static constexpr double kHistogramStep_deg = 0.5;
+    static constexpr std::size_t kHistogramBins =
+        static_cast<std::size_t>((kMaxPlausibleFlexion_deg - kMinPlausibleFlexion_deg) / kHistogramStep_deg) + 1;
+    std::array<std::uint32_t, kHistogramBins> histogram_{};
+    std::size_t histogram_samples_ = 0;
     std::size_t since_judged_ = 0;  // live samples since the last judgement
 };
 

@@ -1,6 +1,8 @@
 // Angle stage: a trial's physics as its angles pass (trial_checks.hpp).
 #include "kneeimu/trial_checks.hpp"
 
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include "kneeimu/error.hpp"
@@ -17,6 +19,30 @@ TrialChecks::TrialChecks(const Calibration& calibration, double rate_hz, bool ch
 void TrialChecks::extremes(double fused_rad, double time_s) {
     if (fused_rad < lowest_rad_) lowest_rad_ = fused_rad, lowest_t_s_ = time_s;
     if (fused_rad > highest_rad_) highest_rad_ = fused_rad, highest_t_s_ = time_s;
+    const double bin = std::floor((fused_rad * kDegPerRad - kMinPlausibleFlexion_deg) / kHistogramStep_deg);
+    if (bin >= 0.0 && bin < static_cast<double>(kHistogramBins)) {
+        ++histogram_[static_cast<std::size_t>(bin)];
+        ++histogram_samples_;
+    }
+}
+
+std::vector<std::string> TrialChecks::warnings() const {
+    std::vector<std::string> out;
+    if (histogram_samples_ == 0) return out;
+    // The 2nd percentile, to a bin's upper edge: the flexion 2 % of the samples are below.
+    const auto below = static_cast<std::uint64_t>(std::ceil(0.02 * static_cast<double>(histogram_samples_)));
+    std::uint64_t seen = 0;
+    std::size_t bin = 0;
+    while (bin + 1 < kHistogramBins && (seen += histogram_[bin]) < below) ++bin;
+    const double p02_deg = kMinPlausibleFlexion_deg + static_cast<double>(bin + 1) * kHistogramStep_deg;
+    if (p02_deg < kTrialHyperextensionWarning_deg)
+        out.push_back(fmt::format("{}: the knee reads beyond straight for more than 2 % of the trial (2nd percentile "
+                                  "{:.1f} deg, lowest {:.1f} deg at {:.2f} s): a sensor turned on its segment since "
+                                  "the calibration (re-strapped, slipped) shifts every angle so; if the knee does "
+                                  "not hyperextend that far, calibrate again with the sensors as they are",
+                                  thigh_file_.empty() ? std::string("angle") : thigh_file_, p02_deg,
+                                  lowest_rad_ * kDegPerRad, lowest_t_s_));
+    return out;
 }
 
 void TrialChecks::sources(const SensorSource& thigh, const SensorSource& shank) {

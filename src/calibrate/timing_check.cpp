@@ -98,11 +98,12 @@ std::optional<TimingCheck::Result> TimingCheck::judge() const {
         judged.resize(kMaxJudged);
     }
 
-    // Median |x1[i] - x2[i + lag]| over every `every`-th judged sample whose partner is usable.
-    auto median_at = [&](std::int64_t lag, std::size_t every) {
+    // Median |x1[i] - x2[i + lag]| over every `every`-th judged sample in [from, to) whose
+    // partner is usable.
+    auto median_in = [&](std::int64_t lag, std::size_t every, std::size_t from, std::size_t to) {
         scratch_.clear();
         std::size_t tried = 0;
-        for (std::size_t k = 0; k < judged.size(); k += every, ++tried) {
+        for (std::size_t k = from; k < to; k += every, ++tried) {
             const std::int64_t i = judged[k];
             const auto j = static_cast<std::size_t>(i + lag);
             if (usable_[j]) scratch_.push_back(std::abs(x1_[static_cast<std::size_t>(i)] - x2_[j]));
@@ -112,6 +113,7 @@ std::optional<TimingCheck::Result> TimingCheck::judge() const {
         std::nth_element(scratch_.begin(), mid, scratch_.end());
         return *mid;
     };
+    auto median_at = [&](std::int64_t lag, std::size_t every) { return median_in(lag, every, 0, judged.size()); };
     // Coarse: every `step`-th pairing on a quarter of the samples; then the best few of those,
     // each refined sample by sample on all of them (a quarter of the time of a full search).
     const std::int64_t step = std::max<std::int64_t>(1, (2 * max_lag + kCoarseLags - 1) / kCoarseLags);
@@ -136,25 +138,39 @@ std::optional<TimingCheck::Result> TimingCheck::judge() const {
         }
     }
     if (!std::isfinite(best)) return std::nullopt;
-    const Result r{median_at(0, 1), best, static_cast<double>(best_lag) / rate_hz_, judged_s};
+    // Each half of the judged samples on its own: an offset holds throughout a trial, a chance fit
+    // of a few seconds of motion does not.
+    const std::size_t half = judged.size() / 2;
+    const double halves = std::min(median_in(0, 1, 0, half) / median_in(best_lag, 1, 0, half),
+                                   median_in(0, 1, half, judged.size()) / median_in(best_lag, 1, half, judged.size()));
+    const Result r{median_at(0, 1), best, static_cast<double>(best_lag) / rate_hz_, judged_s, halves};
     if (full()) result_ = r;
     return r;
 }
 
 void TimingCheck::check(const std::string& where) const {
     const auto r = judge();
-    if (!r || !(r->as_paired_m_s2 >= limits_.max_ratio * r->best_m_s2)) return;
+    if (!r || !refuses(*r)) return;
     // Thigh sample i fits shank sample i + lag: for lag < 0 the thigh's file started earlier.
     const bool thigh_first = r->best_lag_s < 0.0;
+    // A sensor turned on its segment since the calibration moves o in its frame, and a shift of a
+    // few hundredths of a second then fits better too (15 deg about the knee axis, simulated:
+    // 1.9x at 0.03 s): below this offset that cause is named first.
+    constexpr double kSmallOffset_s = 0.1;
+    const bool small = std::abs(r->best_lag_s) < kSmallOffset_s;
     throw Error(where,
-                fmt::format("thigh and shank appear paired at different instants: the calibration's joint centre fits "
-                            "this trial {:.1f}x better with the {}'s file starting {:.2f} s before the {}'s (median "
-                            "residual {:.2f} against {:.2f} m/s^2 over {:.0f} s of motion); files without packet "
-                            "counters are paired from their first rows and files with time columns by their clocks: "
-                            "check that the two recordings started together and that their clocks agree (--force "
-                            "keeps them as paired)",
+                fmt::format("thigh and shank {}: the calibration's joint centre fits this trial {:.1f}x better with "
+                            "the {}'s file starting {:.2f} s before the {}'s (median residual {:.2f} against {:.2f} "
+                            "m/s^2 over {:.0f} s of motion); {} (--force keeps them as paired)",
+                            small ? "do not fit the calibration as paired" : "appear paired at different instants",
                             r->ratio(), thigh_first ? "thigh" : "shank", std::abs(r->best_lag_s),
-                            thigh_first ? "shank" : "thigh", r->as_paired_m_s2, r->best_m_s2, r->judged_s));
+                            thigh_first ? "shank" : "thigh", r->as_paired_m_s2, r->best_m_s2, r->judged_s,
+                            small ? "a sensor re-strapped or slipped since the calibration gives that: calibrate again "
+                                    "with the sensors as they are; or the files are paired a little apart (without "
+                                    "packet counters from their first rows, with time columns by their clocks)"
+                                  : "files without packet counters are paired from their first rows and files with "
+                                    "time columns by their clocks: check that the two recordings started together "
+                                    "and that their clocks agree"));
 }
 
 }  // namespace kneeimu

@@ -341,6 +341,7 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
             }
         });
         detail::fill_recording(row, angles.stats());
+        for (const auto& w : angles.warnings()) notes.push_back(detail::one_line(w));
         if (stream) note_trim(stream->trimmed());
         if (cal.rate_hz > 0 && std::abs(rate_hz - cal.rate_hz) > 0.01 * cal.rate_hz)
             notes.push_back(fmt::format("trial at {:.1f} Hz, calibration recorded at {:.1f} Hz", rate_hz, cal.rate_hz));

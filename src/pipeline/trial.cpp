@@ -207,6 +207,7 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
     for (std::size_t i = 0; i < res.segments.size(); ++i) res.tracks.push_back({&res.segments[i], std::move(kept[i])});
     if (mot) write_angles_mot(out, res.tracks, res.side.value_or(KneeSide::right));  // OpenSim, flexion negative
     res.stats = run.stats();
+    for (auto& w : run.warnings()) res.notices.push_back({Notice::Level::warning, std::move(w)});
     if (auto n = overlap_notice(stream.trimmed(), src.thigh_source(), src.shank_source()))
         res.notices.push_back(std::move(*n));
     // After the output is written: a file that turns out bad halfway gives its one error line only.
