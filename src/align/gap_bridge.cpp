@@ -1,8 +1,6 @@
 // Align stage: the one gap-bridging mechanism, fed slot by slot (align(), AlignStream and both
 // live stream assemblers hand their samples to it).
-#include <algorithm>
 #include <cmath>
-#include <iterator>
 #include <stdexcept>
 
 #include "kneeimu/align.hpp"
@@ -145,13 +143,17 @@ void GapBridge::push(std::int64_t slot, const SensorReading* thigh, const Sensor
 }
 
 bool GapBridge::repeats(int k, const SensorReading& r) {
-    double v[6];
-    store(v, &r);
-    bool same = have_previous_[k];
-    for (int d = 0; d < 6 && same; ++d) same = v[d] == previous_[k][d];
-    std::copy(std::begin(v), std::end(v), previous_[k]);
-    have_previous_[k] = true;
-    return same && r.gyr_rad_s.norm() > kHeldValueMinRate_rad_s;
+    double* p = previous_[k];
+    const Eigen::Vector3d &a = r.acc_m_s2, &g = r.gyr_rad_s;
+    // The first comparison nearly always differs: one compare and six stores per reading.
+    const bool same = have_previous_[k] && a[0] == p[0] && a[1] == p[1] && a[2] == p[2] && g[0] == p[3] &&
+                      g[1] == p[4] && g[2] == p[5];
+    if (!same) {
+        p[0] = a[0], p[1] = a[1], p[2] = a[2], p[3] = g[0], p[4] = g[1], p[5] = g[2];
+        have_previous_[k] = true;
+        return false;
+    }
+    return g.squaredNorm() > kHeldValueMinRate_rad_s * kHeldValueMinRate_rad_s;
 }
 
 // Each component of each sensor (and the time), linearly between its nearest finite values:
