@@ -8,10 +8,12 @@
 
 #include <cmath>
 #include <cstddef>
+#include <string>
 
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
+#include "kneeimu/error.hpp"
 #include "kneeimu/simulate.hpp"
 #include "kneeimu/units.hpp"
 #include "support/sim_cases.hpp"
@@ -103,4 +105,22 @@ TEST(HeldValues, AStillLegAndBothSensorsRepeatingAreKept) {
     segs = align(walk.thigh, shank);
     ASSERT_EQ(segs.size(), 1u);
     for (std::size_t k = still + 1; k < still + 5; ++k) EXPECT_EQ(segs.front().flags[k], 0) << k;
+}
+
+// Held longer than --max-gap: the trial's error says the rows were held, not NaN/Inf (the file
+// holds none: `kneeimu info` says 0 bad values).
+TEST(HeldValues, AHoldLongerThanTheGapLimitIsNamedAsHeld) {
+    const SimResult walk = simulate(test::realistic_sim_config(SimMotion::Walking, 20.0, SimMounting::Upright, 4, 8));
+    ImuRecording shank = walk.shank;
+    const std::size_t from = swinging(shank, 1000);
+    hold(shank, from, from + 40);  // 0.4 s > the default 0.25 s
+    try {
+        align(walk.thigh, shank);
+        FAIL() << "a 0.4 s hold was bridged";
+    } catch (const Error& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("40 bad values (NaN/Inf, or held: rows repeating the previous row exactly while turning)"),
+                  std::string::npos)
+            << m;
+    }
 }

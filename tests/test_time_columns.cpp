@@ -76,6 +76,35 @@ TEST_F(TimeColumns, AShankThatStartsLaterIsPairedOnTheClock) {
     EXPECT_EQ(trim.thigh_end_packets + trim.shank_start_packets + trim.shank_end_packets, 0);
 }
 
+// The same for APDM CSV (older layout, Time in seconds): its counters come from the time column too.
+TEST_F(TimeColumns, ApdmFilesArePairedOnTheirClocks) {
+    const SimResult sim = simulate(test::sim_config(SimMotion::Walking, 10.0, SimMounting::Upright, 2, 3));
+    auto apdm = [&](const std::string& name, const ImuRecording& rec, std::size_t from) {
+        const std::string n = name.substr(0, 1);  // the sensor's label
+        std::string s = fmt::format("Test Name:,t\nSample Rate:,100,Hz\nTime,{0}/Acceleration/X,{0}/Acceleration/Y,"
+                                    "{0}/Acceleration/Z,{0}/Angular Velocity/X,{0}/Angular Velocity/Y,"
+                                    "{0}/Angular Velocity/Z\n",
+                                    n);
+        for (std::size_t i = from; i < rec.size(); ++i) {
+            const auto& a = rec.acc_m_s2[i];
+            const auto& g = rec.gyr_rad_s[i];
+            s += fmt::format("{:.4f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", 1000.0 + static_cast<double>(i) / kRate_hz,
+                             a[0], a[1], a[2], g[0], g[1], g[2]);
+        }
+        std::ofstream(p(name), std::ios::binary) << s;
+        return p(name);
+    };
+    const ImuRecording thigh = read_imu(apdm("thigh.csv", sim.thigh, 0));
+    const ImuRecording shank = read_imu(apdm("shank.csv", sim.shank, 150));
+    EXPECT_NEAR(thigh.clock_start_s, 1000.0, 1e-9);
+    EXPECT_NEAR(shank.clock_start_s, 1001.5, 1e-9);
+    const auto segs = align(thigh, shank);
+    ASSERT_EQ(segs.size(), 1u);
+    ASSERT_EQ(segs.front().size(), sim.thigh.size() - 150);
+    EXPECT_LT((segs.front().thigh_gyr_rad_s[0] - sim.thigh.gyr_rad_s[150]).norm(), 1e-6);
+    EXPECT_LT((segs.front().shank_gyr_rad_s[0] - sim.shank.gyr_rad_s[150]).norm(), 1e-6);
+}
+
 TEST_F(TimeColumns, ClockOffsetsOfLessThanASampleAreRounded) {
     const SimResult sim = simulate(test::sim_config(SimMotion::Walking, 5.0, SimMounting::Upright, 2, 3));
     // The shank's clock reads 4 ms more at the same instant: the nearest sample, not a shift.

@@ -111,9 +111,9 @@ TEST(TimingCheck, TheErrorSaysWhichFileStartsFirstAndForceKeepsThePairing) {
         test::aligned(simulate(test::realistic_sim_config(SimMotion::Walking, 30.0, SimMounting::Upright, 5, 9)));
     const std::string shank_late = trial_error(offset(walk, 50), cal);
     EXPECT_NE(shank_late.find("thigh and shank appear paired at different instants"), std::string::npos) << shank_late;
-    EXPECT_NE(shank_late.find("with the thigh's file starting 0.50 s before the shank's"), std::string::npos) << shank_late;
+    EXPECT_NE(shank_late.find("with the thigh's recording starting 0.50 s before the shank's"), std::string::npos) << shank_late;
     const std::string thigh_late = trial_error(offset(walk, -30), cal);
-    EXPECT_NE(thigh_late.find("with the shank's file starting 0.30 s before the thigh's"), std::string::npos) << thigh_late;
+    EXPECT_NE(thigh_late.find("with the shank's recording starting 0.30 s before the thigh's"), std::string::npos) << thigh_late;
     EXPECT_EQ(trial_error(offset(walk, 50), cal, false), "") << "--force keeps them as paired";
 }
 
@@ -164,7 +164,7 @@ TEST_F(TimingCheckCli, AngleRefusesFilesThatStartedApartAndWritesNothing) {
     EXPECT_EQ(r.err.rfind("kneeimu: error: " + p("wt.csv") + ": thigh and shank appear paired at different instants", 0),
               0u)
         << r.err;
-    EXPECT_NE(r.err.find("the thigh's file starting 1.00 s before the shank's"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("the thigh's recording starting 1.00 s before the shank's"), std::string::npos) << r.err;
     EXPECT_FALSE(std::filesystem::exists(p("angles.csv")));
     EXPECT_EQ(run(trial + " --force").status, 0);
 }

@@ -121,7 +121,8 @@ struct BridgedSample {
 /// One sensor's run of consecutive slots without a fully finite reading.
 struct HoleRun {
     std::int64_t first = 0, last = -1;  ///< slots
-    bool lost = false, bad = false;     ///< it holds missing readings / readings with NaN/Inf
+    bool lost = false, bad = false;     ///< it holds missing readings / readings with NaN/Inf (or held)
+    bool held = false;                  ///< some of its bad readings are held values (kHeldValueMinRate_rad_s)
     std::size_t line_before = 0;        ///< line of this sensor's valid reading just before it
     std::size_t first_bad_line = 0, last_bad_line = 0;
     std::int64_t length() const { return last - first + 1; }
@@ -176,7 +177,7 @@ private:
         double v[2][6];  // per sensor acc xyz, gyr xyz; NaN where missing or bad
         std::uint8_t flags = 0;
     };
-    void extend_run(int sensor, std::int64_t from, std::int64_t to, const SensorReading* r);
+    void extend_run(int sensor, std::int64_t from, std::int64_t to, const SensorReading* r, bool held = false);
     void close_run(int sensor);
     void interpolate_waiting(const Waiting& next);
     void emit(const Waiting& e, bool repaired, bool starts);

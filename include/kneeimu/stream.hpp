@@ -293,7 +293,10 @@ public:
                       std::string& out, StreamColumns columns = StreamColumns::Basic, bool check_roles = true);
     void sample(const GridSample& s) override;
     void carried(double time_s, std::uint8_t flags) override;
-    void finish() override { checks_.check(); }
+    void finish() override {
+        checks_.finish();
+        checks_.check();
+    }
     const KneeAngleSample& last() const { return last_; }
     KneeAngleEstimator& estimator() { return est_; }
     /// Optional; called after the sample's line was appended.

@@ -70,7 +70,11 @@ public:
         double halves_ratio;
         double ratio() const { return as_paired_m_s2 / best_m_s2; }
     };
-    /// nullopt when fewer than min_seconds of fast samples are held.
+    /// The trial has ended: a trial shorter than 4 max_lag_s is judged on the shifts it allows.
+    void finish() { done_ = true; }
+    /// nullopt when fewer than min_seconds of fast samples are held, or while the trial goes on
+    /// (no finish()) and what is held does not allow every shift of +-max_lag_s yet (a live stream's
+    /// first seconds would name the best of the shorter shifts).
     std::optional<Result> judge() const;
     /// Whether the pairing as given is refused (a Result at or above max_ratio, and a residual as
     /// paired of at least min_residual_m_s2).

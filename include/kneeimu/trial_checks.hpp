@@ -51,6 +51,10 @@ public:
              bool restart, const KneeAngleSample& angle);
     /// The names in messages (a live stream has no files); add(segment) takes them from it.
     void sources(const SensorSource& thigh, const SensorSource& shank);
+    /// The trial has ended: what was seen is all there is (TimingCheck::finish).
+    void finish() {
+        if (timing_) timing_->finish();
+    }
     /// Throws the first Error of: accelerometer scale, flexion beyond the bounds (naming the
     /// thigh's file, the value and its time), then thigh and shank exchanged or paired at
     /// different instants (only on angles a knee can make: data beyond them fits no pairing),

@@ -253,14 +253,16 @@ struct AlignStream::Impl final : BridgeSink {
             throw Error(at_line(file, h.line_before),
                         fmt::format("{} packets lost between PacketCounter {} and {} {}", h.length(), raw(before),
                                     raw(after), tail));
+        // Held values (a row repeating the previous one exactly while turning) are bad values too.
+        const char* what = h.held ? "NaN/Inf, or held: rows repeating the previous row exactly while turning" : "NaN/Inf";
         if (!h.lost)
             throw Error(at_line(file, h.first_bad_line),
-                        fmt::format("{} bad values (NaN/Inf) from line {} to {} {}", h.length(), h.first_bad_line,
+                        fmt::format("{} bad values ({}) from line {} to {} {}", h.length(), what, h.first_bad_line,
                                     h.last_bad_line, tail));
         throw Error(at_line(file, h.line_before),
-                    fmt::format("{} samples lost or bad (NaN/Inf) between PacketCounter {} and {} (bad values on lines "
+                    fmt::format("{} samples lost or bad ({}) between PacketCounter {} and {} (bad values on lines "
                                 "{} to {}) {}",
-                                h.length(), raw(before), raw(after), h.first_bad_line, h.last_bad_line, tail));
+                                h.length(), what, raw(before), raw(after), h.first_bad_line, h.last_bad_line, tail));
     }
 
     // At the end of the common rows: the longer recording read to its end, and what each sensor has

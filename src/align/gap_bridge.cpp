@@ -25,9 +25,10 @@ GapBridge::GapBridge(std::int64_t max_gap_samples, BridgeSink& sink)
     waiting_.reserve(static_cast<std::size_t>(std::min<std::int64_t>(max_gap_ + 2, 1 << 16)));
 }
 
-void GapBridge::extend_run(int k, std::int64_t from, std::int64_t to, const SensorReading* r) {
+void GapBridge::extend_run(int k, std::int64_t from, std::int64_t to, const SensorReading* r, bool held) {
     HoleRun& h = run_[k];
-    if (h.last < h.first) h = HoleRun{from, to, false, false, last_line_[k], 0, 0};
+    if (h.last < h.first) h = HoleRun{from, to, false, false, false, last_line_[k], 0, 0};
+    h.held = h.held || held;
     h.last = to;
     if (!r) {
         h.lost = true;
@@ -95,7 +96,7 @@ void GapBridge::push(std::int64_t slot, const SensorReading* thigh, const Sensor
             close_run(k);
             last_line_[k] = r[k]->line;
         } else {
-            extend_run(k, slot, slot, r[k]);
+            extend_run(k, slot, slot, r[k], held[k] && !held[1 - k]);
         }
     }
     if (!(valid[0] && valid[1])) {

@@ -66,8 +66,9 @@ void TimingCheck::add(const Vector3d& g1, const Vector3d& g2, const Vector3d& a1
     const double x2 = joint_centre_acc(c.a2, c.g2, window_.dg2(), o_shank_m_);
     hold(x1, x2, !window_.any_repaired() && std::isfinite(x1) && std::isfinite(x2),
          std::max(c.g1.norm(), c.g2.norm()) > limits_.min_rate_rad_s);
-    // Judged once, as soon as nothing more is held: while the files are still being read, not
-    // after the last sample (where it would add to the wall time).
+    // Judged as soon as nothing more is held (the result kept): while the files are still being
+    // read, not after the last sample, where it would add to the wall time. A trial shorter than
+    // held_seconds is judged at its end.
     if (full()) judge();
 }
 
@@ -81,7 +82,9 @@ void TimingCheck::hold(double x1, double x2, bool usable, bool fast) {
 std::optional<TimingCheck::Result> TimingCheck::judge() const {
     if (result_) return result_;
     const auto n = static_cast<std::int64_t>(x1_.size());
-    const std::int64_t max_lag = std::min<std::int64_t>(std::llround(limits_.max_lag_s * rate_hz_), n / 4);
+    const std::int64_t wanted_lag = std::llround(limits_.max_lag_s * rate_hz_);
+    if (n / 4 < wanted_lag && !full()) return std::nullopt;  // live: not every shift searchable yet
+    const std::int64_t max_lag = std::min<std::int64_t>(wanted_lag, n / 4);
     const std::int64_t min_lag = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(limits_.min_lag_s * rate_hz_ - 1e-9)));
     if (!(rate_hz_ > 0.0) || max_lag < min_lag) return std::nullopt;
 
@@ -160,7 +163,7 @@ void TimingCheck::check(const std::string& where) const {
     const bool small = std::abs(r->best_lag_s) < kSmallOffset_s;
     throw Error(where,
                 fmt::format("thigh and shank {}: the calibration's joint centre fits this trial {:.1f}x better with "
-                            "the {}'s file starting {:.2f} s before the {}'s (median residual {:.2f} against {:.2f} "
+                            "the {}'s recording starting {:.2f} s before the {}'s (median residual {:.2f} against {:.2f} "
                             "m/s^2 over {:.0f} s of motion); {} (--force keeps them as paired)",
                             small ? "do not fit the calibration as paired" : "appear paired at different instants",
                             r->ratio(), thigh_first ? "thigh" : "shank", std::abs(r->best_lag_s),

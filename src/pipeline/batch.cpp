@@ -128,7 +128,7 @@ TrialInput trial_input(const std::string& thigh, const std::string& shank, const
 /// path, size and modification time. Kept in trial_summary.csv; --resume skips a trial whose
 /// outputs are complete and whose fingerprint is unchanged.
 std::string fingerprint(const BatchTrial& t, const BatchSettings& s) {
-    std::string f = fmt::format("v1;patient={};visit={};rate={};max_gap={};split={};method={};force={};tau={}",
+    std::string f = fmt::format("v2;patient={};visit={};rate={};max_gap={};split={};method={};force={};tau={}",
                                 t.patient, t.visit, s.read.rate_hz, s.align.max_gap_s, s.align.split ? 1 : 0,
                                 static_cast<int>(s.calibration.axis_method), s.calibration.force ? 1 : 0,
                                 s.angle.fusion_time_constant_s);

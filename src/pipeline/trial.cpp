@@ -76,6 +76,7 @@ TrialStats count_aligned(const ChunkSource& source) {
 
 bool TrialAngles::next(const AngleSink& sink) {
     if (!source_(chunks_)) {
+        checks_.finish();
         checks_.check();  // before the caller commits anything
         return false;
     }

@@ -201,6 +201,7 @@ MultiRead read_h5_devices(const std::string& path, const ReadOptions& o) {
         }
         r.rate_hz = resolve_rate(where, file_rate, "its Time dataset", o.rate_hz);
         counters_from_time(r, ts);
+        r.clock_start_s = t.front() * 1e-6;  // ts was offset to its first time: the sensor's clock [s]
         dr.rate_origin = file_rate > 0 ? "Time dataset" : "--rate";
         dr.channels = {"Accelerometer [m/s^2]", "Gyroscope [rad/s]"};
         out.devices.push_back(std::move(dr));

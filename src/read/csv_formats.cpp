@@ -428,6 +428,7 @@ MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o) {
         dr.rec.device_id = sensors[s].id;
         dr.rec.rate_hz = rate;
         counters_from_time(dr.rec, t);
+        dr.rec.clock_start_s = t_first * time_scale;  // t was offset to its first time: the file's clock
         dr.label = sensors[s].label;
         dr.acc_unit = sensors[s].au;
         dr.gyr_unit = sensors[s].gu;
