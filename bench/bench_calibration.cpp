@@ -216,19 +216,8 @@ void time_calibration(int n) {
                seg.size(), n, wall[wall.size() / 2], wall.front(), cpu[cpu.size() / 2], cpu.front());
 }
 
-// The thigh's samples [a, b) of seg, each with the shank's sample `shift` later (shift > 0: as
-// index pairing gives it when the shank's file starts that many samples after the thigh's).
-AlignedSegment part(const AlignedSegment& seg, std::size_t a, std::size_t b, long shift = 0) {
-    AlignedSegment p = seg;
-    const auto lo = static_cast<long>(a), hi = static_cast<long>(b);
-    auto cut = [](auto& v, const auto& from, long l, long h) { v.assign(from.begin() + l, from.begin() + h); };
-    cut(p.thigh_acc_m_s2, seg.thigh_acc_m_s2, lo, hi);
-    cut(p.thigh_gyr_rad_s, seg.thigh_gyr_rad_s, lo, hi);
-    cut(p.flags, seg.flags, lo, hi);
-    cut(p.shank_acc_m_s2, seg.shank_acc_m_s2, lo + shift, hi + shift);
-    cut(p.shank_gyr_rad_s, seg.shank_gyr_rad_s, lo + shift, hi + shift);
-    return p;
-}
+using test::offset;
+using test::part;
 
 // The trials RoleCheck and TimingCheck are judged on: walking, stairs and sit-to-stand over
 // mountings, legs, rates and sensor models, each calibrated from its own mounting's calibration
@@ -324,7 +313,7 @@ void role_grid(int cases) {
 // the one made.
 void timing_grid(int cases, double seconds) {
     struct Cls {
-        std::vector<double> ratio, lag_error_s, exchanged_ratio, as_paired, judged_s, halves;
+        std::vector<double> ratio, lag_error_s, exchanged_ratio, as_paired, judged_s;
         int refused = 0, roles_named = 0, exchanged_named_timing = 0;
     };
     std::map<std::string, Cls> by;
@@ -338,9 +327,7 @@ void timing_grid(int cases, double seconds) {
                                        : whole;
         for (const double offset_s : {0.0, 0.1, -0.1, 0.5, -1.5}) {
             const AlignedSegment& seg = s0;
-            const auto k = static_cast<std::size_t>(std::lround(std::abs(offset_s) * seg.rate_hz));
-            const auto sk = static_cast<long>(k);
-            const AlignedSegment paired = offset_s > 0 ? part(seg, 0, seg.size() - k, sk) : part(seg, k, seg.size(), -sk);
+            const AlignedSegment paired = offset(seg, std::lround(offset_s * seg.rate_hz));
             const auto t0 = std::chrono::steady_clock::now();
             TimingCheck check(cal, seg.rate_hz);
             check.add(paired, false);
@@ -375,7 +362,6 @@ void timing_grid(int cases, double seconds) {
             c.ratio.push_back(r->ratio());
             c.as_paired.push_back(r->as_paired_m_s2);
             c.judged_s.push_back(r->judged_s);
-            c.halves.push_back(r->halves_ratio);
             c.refused += refused ? 1 : 0;
             // Thigh sample i fits shank sample i + lag: a shank started offset_s late gives -offset_s.
             if (offset_s != 0.0) c.lag_error_s.push_back(std::abs(r->best_lag_s + offset_s));
@@ -394,12 +380,11 @@ void timing_grid(int cases, double seconds) {
                    k.lag_error_s.empty() ? std::string("-")
                                          : fmt::format("{:.3f} / {:.3f}", pct(k.lag_error_s, 0.5), pct(k.lag_error_s, 1.0)),
                    k.roles_named, pct(k.exchanged_ratio, 0.5), pct(k.exchanged_ratio, 1.0), k.exchanged_named_timing);
-    fmt::print("\n| trials | as paired median residual [m/s^2]: min / p05 / median / max | judged [s]: min / median | halves' ratio: min / p05 / median / max |\n|---|---|---|---|\n");
+    fmt::print("\n| trials | as paired median residual [m/s^2]: min / p05 / median / max | judged [s]: min / median |\n|---|---|---|\n");
     for (const auto& [name, k] : by)
-        fmt::print("| {} | {:.3f} / {:.3f} / {:.3f} / {:.3f} | {:.1f} / {:.1f} | {:.2f} / {:.2f} / {:.2f} / {:.2f} |\n",
-                   name, pct(k.as_paired, 0.0), pct(k.as_paired, 0.05), pct(k.as_paired, 0.5), pct(k.as_paired, 1.0),
-                   pct(k.judged_s, 0.0), pct(k.judged_s, 0.5), pct(k.halves, 0.0), pct(k.halves, 0.05),
-                   pct(k.halves, 0.5), pct(k.halves, 1.0));
+        fmt::print("| {} | {:.3f} / {:.3f} / {:.3f} / {:.3f} | {:.1f} / {:.1f} |\n", name, pct(k.as_paired, 0.0),
+                   pct(k.as_paired, 0.05), pct(k.as_paired, 0.5), pct(k.as_paired, 1.0), pct(k.judged_s, 0.0),
+                   pct(k.judged_s, 0.5));
     fmt::print("slowest judgement (add + judge): {:.1f} ms\n", worst_s * 1e3);
 }
 

@@ -24,26 +24,14 @@ using namespace kneeimu;
 
 namespace {
 
-// The thigh's samples [a, b) of seg, each with the shank's sample `shift` later: index pairing of
-// a shank file that starts `shift` samples after the thigh's (shift < 0: the thigh's starts later).
-AlignedSegment offset(const AlignedSegment& seg, long shift) {
-    AlignedSegment p = seg;
-    const long n = static_cast<long>(seg.size()), lo = std::max(0L, -shift), hi = n - std::max(0L, shift);
-    auto cut = [](auto& v, const auto& from, long l, long h) { v.assign(from.begin() + l, from.begin() + h); };
-    cut(p.thigh_acc_m_s2, seg.thigh_acc_m_s2, lo, hi);
-    cut(p.thigh_gyr_rad_s, seg.thigh_gyr_rad_s, lo, hi);
-    cut(p.flags, seg.flags, lo, hi);
-    cut(p.shank_acc_m_s2, seg.shank_acc_m_s2, lo + shift, hi + shift);
-    cut(p.shank_gyr_rad_s, seg.shank_gyr_rad_s, lo + shift, hi + shift);
-    return p;
-}
+using test::offset;
 
 TimingCheck::Result judged(const AlignedSegment& seg, const Calibration& cal) {
     TimingCheck check(cal, seg.rate_hz);
     check.add(seg, false);
     const auto r = check.judge();
     EXPECT_TRUE(r.has_value()) << "not judged";
-    return r.value_or(TimingCheck::Result{NAN, NAN, NAN, 0.0, NAN});
+    return r.value_or(TimingCheck::Result{NAN, NAN, NAN, 0.0});
 }
 
 bool refused(const TimingCheck::Result& r) { return TimingCheck(Calibration{}, 100.0).refuses(r); }

@@ -42,6 +42,9 @@ inline constexpr double kPartialOverlapNoteMin_s = 0.5;
 /// at which end, each part of at least kPartialOverlapNoteMin_s); nullopt when nothing was.
 std::optional<Notice> partial_overlap_notice(const AlignTrim& trimmed, const std::string& thigh_file,
                                              const std::string& shank_file);
+/// The note when a trial's rate differs from its calibration's by more than 1 %; nullopt otherwise
+/// (or when the calibration states none).
+std::optional<Notice> rate_mismatch_notice(double trial_rate_hz, const Calibration& calibration);
 
 /// What a long step is doing now, in words ("reading and aligning the recording", "01:00:00 of the
 /// recording"), for a progress line (the command shows it on a terminal only). May be empty.

@@ -66,8 +66,6 @@ public:
         double best_m_s2;       ///< the least median residual at least min_lag_s off [m/s^2]
         double best_lag_s;      ///< there: thigh sample n with shank sample n + best_lag_s * rate [s]
         double judged_s;        ///< judged samples [s]
-        /// The smaller of the as-paired / best-pairing ratios of each half of the judged samples [-].
-        double halves_ratio;
         double ratio() const { return as_paired_m_s2 / best_m_s2; }
     };
     /// The trial has ended: a trial shorter than 4 max_lag_s is judged on the shifts it allows.

@@ -101,12 +101,11 @@ std::optional<TimingCheck::Result> TimingCheck::judge() const {
         judged.resize(kMaxJudged);
     }
 
-    // Median |x1[i] - x2[i + lag]| over every `every`-th judged sample in [from, to) whose
-    // partner is usable.
-    auto median_in = [&](std::int64_t lag, std::size_t every, std::size_t from, std::size_t to) {
+    // Median |x1[i] - x2[i + lag]| over every `every`-th judged sample whose partner is usable.
+    auto median_at = [&](std::int64_t lag, std::size_t every) {
         scratch_.clear();
         std::size_t tried = 0;
-        for (std::size_t k = from; k < to; k += every, ++tried) {
+        for (std::size_t k = 0; k < judged.size(); k += every, ++tried) {
             const std::int64_t i = judged[k];
             const auto j = static_cast<std::size_t>(i + lag);
             if (usable_[j]) scratch_.push_back(std::abs(x1_[static_cast<std::size_t>(i)] - x2_[j]));
@@ -116,7 +115,6 @@ std::optional<TimingCheck::Result> TimingCheck::judge() const {
         std::nth_element(scratch_.begin(), mid, scratch_.end());
         return *mid;
     };
-    auto median_at = [&](std::int64_t lag, std::size_t every) { return median_in(lag, every, 0, judged.size()); };
     // Coarse: every `step`-th pairing on a quarter of the samples; then the best few of those,
     // each refined sample by sample on all of them (a quarter of the time of a full search).
     const std::int64_t step = std::max<std::int64_t>(1, (2 * max_lag + kCoarseLags - 1) / kCoarseLags);
@@ -141,12 +139,7 @@ std::optional<TimingCheck::Result> TimingCheck::judge() const {
         }
     }
     if (!std::isfinite(best)) return std::nullopt;
-    // Each half of the judged samples on its own: an offset holds throughout a trial, a chance fit
-    // of a few seconds of motion does not.
-    const std::size_t half = judged.size() / 2;
-    const double halves = std::min(median_in(0, 1, 0, half) / median_in(best_lag, 1, 0, half),
-                                   median_in(0, 1, half, judged.size()) / median_in(best_lag, 1, half, judged.size()));
-    const Result r{median_at(0, 1), best, static_cast<double>(best_lag) / rate_hz_, judged_s, halves};
+    const Result r{median_at(0, 1), best, static_cast<double>(best_lag) / rate_hz_, judged_s};
     if (full()) result_ = r;
     return r;
 }

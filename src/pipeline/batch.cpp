@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <future>
@@ -343,8 +342,7 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         detail::fill_recording(row, angles.stats());
         for (const auto& w : angles.warnings()) notes.push_back(detail::one_line(w));
         if (stream) note_trim(stream->trimmed());
-        if (cal.rate_hz > 0 && std::abs(rate_hz - cal.rate_hz) > 0.01 * cal.rate_hz)
-            notes.push_back(fmt::format("trial at {:.1f} Hz, calibration recorded at {:.1f} Hz", rate_hz, cal.rate_hz));
+        if (auto n = rate_mismatch_notice(rate_hz, cal)) notes.push_back(n->text);
         for (const auto& n : notes) row["notes"] += (row["notes"].empty() ? "" : "; ") + n;
         ctx.stop_point();
         GaitSide side = analyse_gait(load_gait_inputs(angles_tmp), s.gait, s.sts);

@@ -96,6 +96,12 @@ std::string gait_side_text(const GaitSide& s, const std::string& name) {
     return t;
 }
 
+std::optional<Notice> rate_mismatch_notice(double trial_rate_hz, const Calibration& cal) {
+    if (!(cal.rate_hz > 0) || !(std::abs(trial_rate_hz - cal.rate_hz) > 0.01 * cal.rate_hz)) return std::nullopt;
+    return Notice{Notice::Level::note,
+                  fmt::format("trial at {:.1f} Hz, calibration recorded at {:.1f} Hz", trial_rate_hz, cal.rate_hz)};
+}
+
 std::optional<Notice> partial_overlap_notice(const AlignTrim& t, const std::string& thigh_file,
                                              const std::string& shank_file) {
     if (!t.any() || !(t.rate_hz > 0)) return std::nullopt;

@@ -219,9 +219,7 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
                                fmt::format("{}: the calibration is marked {} (kept with --force): {}", p.calibration_path,
                                            to_string(cal.quality.verdict), why.empty() ? "no reason recorded" : why)});
     }
-    if (cal.rate_hz > 0 && std::abs(stream.rate_hz() - cal.rate_hz) > 0.01 * cal.rate_hz)
-        res.notices.push_back({Notice::Level::note, fmt::format("trial at {:.1f} Hz, calibration recorded at {:.1f} Hz",
-                                                                stream.rate_hz(), cal.rate_hz)});
+    if (auto n = rate_mismatch_notice(stream.rate_hz(), cal)) res.notices.push_back(std::move(*n));
     return res;
 }
 
