@@ -287,9 +287,9 @@ TEST(PartialOverlapNotice, OnlyEndsOfHalfASecondOrMoreAreSaid) {
     kneeimu::AlignTrim t;
     t.rate_hz = 100.0;
     t.thigh_start_packets = 1;  // real pairs start 0-1 packets apart: no note
-    EXPECT_FALSE(kneeimu::partial_overlap_notice(t, "t.txt", "s.txt"));
+    EXPECT_FALSE(kneeimu::pairing_notice(t, "t.txt", "s.txt"));
     t.shank_end_packets = 50;  // 0.5 s: said, and only it
-    const auto n = kneeimu::partial_overlap_notice(t, "t.txt", "s.txt");
+    const auto n = kneeimu::pairing_notice(t, "t.txt", "s.txt");
     ASSERT_TRUE(n);
     EXPECT_NE(n->text.find("the last 0.50 s (50 packets) of s.txt"), std::string::npos) << n->text;
     EXPECT_EQ(n->text.find("t.txt (before"), std::string::npos) << n->text;

@@ -15,6 +15,7 @@
 #include "kneeimu/align.hpp"
 #include "kneeimu/angles_csv.hpp"
 #include "kneeimu/error.hpp"
+#include "kneeimu/pipeline.hpp"
 #include "kneeimu/read.hpp"
 #include "kneeimu/simulate.hpp"
 #include "kneeimu/units.hpp"
@@ -153,4 +154,56 @@ TEST_F(TimeColumns, AngleOfOffsetFilesFollowsTheTruth) {
         se += e * e;
     }
     EXPECT_LT(std::sqrt(se / static_cast<double>(angles.size())), 3.0);  // paired by row: 33 deg
+}
+
+// Counters of different kinds share no time: a PacketCounter that starts at 65000 and a shank file's
+// counters from its time column (or its row order) were compared as one axis, which dropped the
+// thigh's first 5.36 s and paired the rest 5.36 s apart (beyond TimingCheck's +-5 s) without a word.
+// They are paired from their first rows, and the note says so.
+TEST_F(TimeColumns, CountersOfDifferentKindsArePairedFromTheirFirstRowsWithANote) {
+    const SimResult sim = simulate(test::sim_config(SimMotion::Walking, 20.0, SimMounting::Upright, 2, 3));
+    ASSERT_GT(sim.thigh.counter.front(), 60000);  // the simulator starts near the 16-bit wrap
+    write_xsens_text(p("thigh.txt"), sim.thigh);
+    const ImuRecording thigh = read_imu(p("thigh.txt"));
+    ASSERT_EQ(thigh.counter_origin, CounterOrigin::packet_counter);
+
+    auto rows_csv = [&](const std::string& name, const ImuRecording& rec) {  // no counter, no time
+        std::string rows = "ax,ay,az,gx,gy,gz\n";
+        for (std::size_t i = 0; i < rec.size(); ++i) {
+            const auto& a = rec.acc_m_s2[i];
+            const auto& g = rec.gyr_rad_s[i];
+            rows += fmt::format("{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", a[0], a[1], a[2], g[0], g[1], g[2]);
+        }
+        std::ofstream(p(name), std::ios::binary) << rows;
+        return p(name);
+    };
+    rows_csv("shank_rows.csv", sim.shank);
+    ReadOptions by_row;
+    by_row.columns = "acc_x=ax,acc_y=ay,acc_z=az,gyr_x=gx,gyr_y=gy,gyr_z=gz";
+    by_row.rate_hz = kRate_hz;
+    const ImuRecording shank_rows = read_imu(p("shank_rows.csv"), by_row);
+    ASSERT_EQ(shank_rows.counter_origin, CounterOrigin::row_number);
+    const ImuRecording shank_time = read_imu(csv("shank_time.csv", sim.shank, 0, 7.0), generic());
+    ASSERT_EQ(shank_time.counter_origin, CounterOrigin::time_column);
+
+    for (const ImuRecording* shank : {&shank_rows, &shank_time}) {
+        SCOPED_TRACE(shank->source);
+        AlignTrim trim;
+        const auto segs = align(thigh, *shank, {}, &trim);
+        ASSERT_EQ(segs.size(), 1u);
+        const AlignedSegment& s = segs.front();
+        ASSERT_EQ(s.size(), sim.thigh.size());
+        for (std::size_t k : {std::size_t{0}, std::size_t{700}, s.size() - 1})
+            EXPECT_LT((s.shank_gyr_rad_s[k] - sim.shank.gyr_rad_s[k]).norm(), 1e-6) << k;
+        EXPECT_TRUE(trim.paired_from_first_rows);
+        const auto n = pairing_notice(trim, "t.txt", "s.csv");
+        ASSERT_TRUE(n);
+        EXPECT_NE(n->text.find("t.txt has a packet counter and s.csv "), std::string::npos) << n->text;
+        EXPECT_NE(n->text.find("first rows were taken as simultaneous"), std::string::npos) << n->text;
+    }
+    // Two files of row order alone are paired from their first rows as before, without the note.
+    AlignTrim trim;
+    align(read_imu(rows_csv("thigh_rows.csv", sim.thigh), by_row), shank_rows, {}, &trim);
+    EXPECT_FALSE(trim.paired_from_first_rows);
+
 }

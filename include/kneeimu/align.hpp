@@ -68,6 +68,11 @@ struct AlignTrim {
     double rate_hz = 0.0;  ///< the aligned rate: packets / rate_hz is the time left out [s]
     std::int64_t thigh_start_packets = 0, thigh_end_packets = 0;
     std::int64_t shank_start_packets = 0, shank_end_packets = 0;
+    /// The two recordings' counters were of different kinds (ImuRecording::counter_origin: a
+    /// packet counter, a time column, row order), which share no time, so their first rows were
+    /// paired; what each one's counters were.
+    bool paired_from_first_rows = false;
+    CounterOrigin thigh_origin = CounterOrigin::packet_counter, shank_origin = CounterOrigin::packet_counter;
     bool any() const { return thigh_start_packets + thigh_end_packets + shank_start_packets + shank_end_packets > 0; }
 };
 
@@ -78,9 +83,12 @@ struct AlignTrim {
 /// - Thigh and shank must be two sensors: the same device id, or the same file without device
 ///   ids, or identical samples, is an error.
 /// - Rates must agree within 0.5%; the segments get their mean.
-/// - The shank's counters are shifted by the multiple of 65536 that brings its first counter
-///   closest to the thigh's (two files unwrapped from first values on either side of a
-///   65535 -> 0 wrap); first_counter is on the thigh's counter scale.
+/// - Two packet counters: the shank's counters are shifted by the multiple of 65536 that brings its
+///   first counter closest to the thigh's (two files unwrapped from first values on either side of
+///   a 65535 -> 0 wrap); first_counter is on the thigh's counter scale. Two time columns: paired on
+///   their clocks (clock_start_s). Counters of different kinds (CounterOrigin), or two files of
+///   row order alone: paired from their first rows (AlignTrim::paired_from_first_rows says so for
+///   different kinds).
 /// - Repair (GapBridge, the same for the live stream): a missing counter of one sensor is a lost
 ///   packet (kFlagLostPacket), a non-finite acc/gyr component a bad value (kFlagBadValue), and so
 ///   is every component of a held row (kHeldValueMinRate_rad_s). Each

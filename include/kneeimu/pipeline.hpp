@@ -38,10 +38,12 @@ const char* to_string(Notice::Level level);  ///< "note", "warning"
 /// packets apart (real Awinda pairs in ../shared: 0-1 packets), and a note on every trial would
 /// teach users to skip notes [s].
 inline constexpr double kPartialOverlapNoteMin_s = 0.5;
-/// The note when the two recordings only partly overlap (AlignTrim: what of which file was left out
-/// at which end, each part of at least kPartialOverlapNoteMin_s); nullopt when nothing was.
-std::optional<Notice> partial_overlap_notice(const AlignTrim& trimmed, const std::string& thigh_file,
-                                             const std::string& shank_file);
+/// The note on how the two recordings were paired (AlignTrim): that their first rows were taken
+/// as simultaneous because their counters share no time (a packet counter, a time column, row
+/// order), and what of which file was left out at which end where they only partly overlap (each
+/// part of at least kPartialOverlapNoteMin_s); nullopt when neither.
+std::optional<Notice> pairing_notice(const AlignTrim& trimmed, const std::string& thigh_file,
+                                     const std::string& shank_file);
 /// The note when a trial's rate differs from its calibration's by more than 1 %; nullopt otherwise
 /// (or when the calibration states none).
 std::optional<Notice> rate_mismatch_notice(double trial_rate_hz, const Calibration& calibration);

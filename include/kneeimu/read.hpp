@@ -50,6 +50,10 @@ public:
     const std::string& source() const override;
     const std::string& device_id() const override;
     double rate_hz() const override;
+    /// packet_counter with a PacketCounter column; else time_column where the first rows have
+    /// SampleTimeFine (the counters then come from it: a lost packet is a gap), else row_number.
+    CounterOrigin counter_origin() const override;
+    double clock_start_s() const override;
     /// Where rate_hz came from: "the '// Update Rate' line", "the SampleTimeFine column" or "--rate".
     const std::string& rate_origin() const;
     /// Every column of the file's header, as written (Acc_X, ..., and those kneeimu does not use).

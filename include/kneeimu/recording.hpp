@@ -50,6 +50,23 @@ void drop_placeholder_row(V& acc, V& gyr) {
     }
 }
 
+/// What a recording's counters count, which says whether two recordings' counters can be compared
+/// (the align stage pairs on them only when both are of one kind; else from their first rows).
+enum class CounterOrigin : std::uint8_t {
+    packet_counter,  ///< the device's own packet counter (PacketCounter), shared by one system's sensors
+    time_column,     ///< made from a time column or time stamps; ImuRecording::clock_start_s is that clock
+    row_number,      ///< the file's row order: no time of its own
+};
+/// What the counters are, for messages.
+inline const char* counter_origin_name(CounterOrigin o) {
+    switch (o) {
+        case CounterOrigin::packet_counter: return "a packet counter";
+        case CounterOrigin::time_column: return "a time column";
+        case CounterOrigin::row_number: return "only its row order (no counter or time column)";
+    }
+    return "?";
+}
+
 /// The raw samples of one IMU. Rows are in file order; values that were blank, NaN or Inf in the
 /// file, or beyond kMaxAbsAcc_m_s2 / kMaxAbsGyr_rad_s, are stored as NaN (never as zero) so that
 /// the align stage can repair and flag them.
@@ -68,6 +85,8 @@ struct ImuRecording {
     /// from that column [s]: two such files are aligned on their clocks, not from their first
     /// rows. NaN when the counters are the file's own (PacketCounter) or its row numbers.
     double clock_start_s = std::numeric_limits<double>::quiet_NaN();
+    /// What `counter` counts (time_column exactly where clock_start_s is finite).
+    CounterOrigin counter_origin = CounterOrigin::packet_counter;
 
     std::size_t size() const { return counter.size(); }
 };
@@ -101,6 +120,8 @@ public:
     virtual double rate_hz() const = 0;
     /// ImuRecording::clock_start_s of the rows; known before the first row.
     virtual double clock_start_s() const { return std::numeric_limits<double>::quiet_NaN(); }
+    /// ImuRecording::counter_origin of the rows; known before the first row.
+    virtual CounterOrigin counter_origin() const { return CounterOrigin::packet_counter; }
 };
 
 /// The rows of a recording in memory, without copying it (the recording must outlive the view).
@@ -120,6 +141,7 @@ public:
     const std::string& device_id() const override { return rec_.device_id; }
     double rate_hz() const override { return rec_.rate_hz; }
     double clock_start_s() const override { return rec_.clock_start_s; }
+    CounterOrigin counter_origin() const override { return rec_.counter_origin; }
 
 private:
     const ImuRecording& rec_;
@@ -137,6 +159,7 @@ public:
     const std::string& device_id() const override { return rec_.device_id; }
     double rate_hz() const override { return rec_.rate_hz; }
     double clock_start_s() const override { return rec_.clock_start_s; }
+    CounterOrigin counter_origin() const override { return rec_.counter_origin; }
 
 private:
     ImuRecording rec_;  // before view_: initialised first

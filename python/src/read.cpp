@@ -47,6 +47,7 @@ std::shared_ptr<ImuRecording> make_recording(py::handle acc, py::handle gyr, dou
     const std::size_t n = r->acc_m_s2.size();
     if (counter.is_none()) {
         for (std::size_t k = 0; k < n; ++k) r->counter.push_back(static_cast<std::int64_t>(k));
+        r->counter_origin = CounterOrigin::row_number;
     } else {
         const auto c = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(counter);
         if (!c || c.ndim() != 1 || static_cast<std::size_t>(c.shape(0)) != n) {
@@ -106,6 +107,15 @@ void init_read(py::module_& m) {
         .def_readonly("rate_hz", &ImuRecording::rate_hz)
         .def_readonly("clock_start_s", &ImuRecording::clock_start_s,
                       "time of the first row on the file's clock [s] (counters from a time column); NaN otherwise")
+        .def_property_readonly(
+            "counter_origin",
+            [](const ImuRecording& r) {
+                return r.counter_origin == CounterOrigin::packet_counter ? "packet_counter"
+                       : r.counter_origin == CounterOrigin::time_column  ? "time_column"
+                                                                         : "row_number";
+            },
+            "what the counters count: 'packet_counter', 'time_column' or 'row_number' (two recordings are paired "
+            "on their counters only when both are of one kind)")
         .def_property_readonly("counter", [](py::object self) { return view1(self.cast<ImuRecording&>().counter, self); })
         .def_property_readonly("acc_m_s2", [](py::object self) { return view3(self.cast<ImuRecording&>().acc_m_s2, self); })
         .def_property_readonly("gyr_rad_s", [](py::object self) { return view3(self.cast<ImuRecording&>().gyr_rad_s, self); })

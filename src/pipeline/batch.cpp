@@ -287,7 +287,7 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         // row's notes column holds it.
         std::vector<std::string> notes;
         auto note_trim = [&](const AlignTrim& trim) {
-            if (auto n = partial_overlap_notice(trim, t.thigh, t.shank)) notes.push_back(detail::one_line(n->text));
+            if (auto n = pairing_notice(trim, t.thigh, t.shank)) notes.push_back(detail::one_line(n->text));
         };
         if (t.calibration.empty() && t.cal_thigh.empty()) {
             // From the trial itself: calibrate() needs its whole motion in memory anyway.

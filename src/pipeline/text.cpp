@@ -102,9 +102,15 @@ std::optional<Notice> rate_mismatch_notice(double trial_rate_hz, const Calibrati
                   fmt::format("trial at {:.1f} Hz, calibration recorded at {:.1f} Hz", trial_rate_hz, cal.rate_hz)};
 }
 
-std::optional<Notice> partial_overlap_notice(const AlignTrim& t, const std::string& thigh_file,
-                                             const std::string& shank_file) {
-    if (!t.any() || !(t.rate_hz > 0)) return std::nullopt;
+std::optional<Notice> pairing_notice(const AlignTrim& t, const std::string& thigh_file,
+                                     const std::string& shank_file) {
+    std::string first_rows;
+    if (t.paired_from_first_rows)
+        first_rows = fmt::format("{} has {} and {} {}: they share no time, so their first rows were taken as "
+                                 "simultaneous (if one sensor started later, its samples are paired at the wrong "
+                                 "instants)",
+                                 thigh_file, counter_origin_name(t.thigh_origin), shank_file,
+                                 counter_origin_name(t.shank_origin));
     std::vector<std::string> parts;
     // "the first 0.50 s (50 packets) of S.txt (before T.txt starts)"
     auto part = [&](std::int64_t packets, const char* which, const std::string& file, const char* when,
@@ -114,18 +120,23 @@ std::optional<Notice> partial_overlap_notice(const AlignTrim& t, const std::stri
                                     static_cast<double>(packets) / t.rate_hz, packets, packets == 1 ? "" : "s", file,
                                     when, other, does));
     };
-    part(t.thigh_start_packets, "first", thigh_file, "before", shank_file, "starts");
-    part(t.shank_start_packets, "first", shank_file, "before", thigh_file, "starts");
-    part(t.thigh_end_packets, "last", thigh_file, "after", shank_file, "ends");
-    part(t.shank_end_packets, "last", shank_file, "after", thigh_file, "ends");
-    if (parts.empty()) return std::nullopt;
-    std::string list;
-    for (std::size_t i = 0; i < parts.size(); ++i)
-        list += (i == 0 ? "" : i + 1 == parts.size() ? " and " : ", ") + parts[i];
-    const bool one = parts.size() == 1;
-    return Notice{Notice::Level::note,
-                  fmt::format("{} {} not in both recordings and {} left out; time 0 is the first sample of both", list,
-                              one ? "is" : "are", one ? "was" : "were")};
+    if (t.any() && t.rate_hz > 0) {
+        part(t.thigh_start_packets, "first", thigh_file, "before", shank_file, "starts");
+        part(t.shank_start_packets, "first", shank_file, "before", thigh_file, "starts");
+        part(t.thigh_end_packets, "last", thigh_file, "after", shank_file, "ends");
+        part(t.shank_end_packets, "last", shank_file, "after", thigh_file, "ends");
+    }
+    if (parts.empty() && first_rows.empty()) return std::nullopt;
+    std::string text = first_rows;
+    if (!parts.empty()) {
+        std::string list;
+        for (std::size_t i = 0; i < parts.size(); ++i)
+            list += (i == 0 ? "" : i + 1 == parts.size() ? " and " : ", ") + parts[i];
+        const bool one = parts.size() == 1;
+        text += fmt::format("{}{} {} not in both recordings and {} left out; time 0 is the first sample of both",
+                            text.empty() ? "" : "; ", list, one ? "is" : "are", one ? "was" : "were");
+    }
+    return Notice{Notice::Level::note, std::move(text)};
 }
 
 std::string angle_result_text(const std::string& angles_path, const TrialStats& s) {

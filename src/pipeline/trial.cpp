@@ -36,11 +36,11 @@ std::string recording_done_text(const TrialStats& s) {
 const char* to_string(Notice::Level level) { return level == Notice::Level::warning ? "warning" : "note"; }
 
 namespace {
-// The partial-overlap note of a pair, naming the device where both are in one file.
-std::optional<Notice> overlap_notice(const AlignTrim& t, const SensorSource& thigh, const SensorSource& shank) {
-    if (thigh.file != shank.file) return partial_overlap_notice(t, thigh.file, shank.file);
-    return partial_overlap_notice(t, fmt::format("{} (device {})", thigh.file, thigh.device_id),
-                                  fmt::format("{} (device {})", shank.file, shank.device_id));
+// The pairing note of a pair (pairing_notice), naming the device where both are in one file.
+std::optional<Notice> pairing_notice_of(const AlignTrim& t, const SensorSource& thigh, const SensorSource& shank) {
+    if (thigh.file != shank.file) return pairing_notice(t, thigh.file, shank.file);
+    return pairing_notice(t, fmt::format("{} (device {})", thigh.file, thigh.device_id),
+                          fmt::format("{} (device {})", shank.file, shank.device_id));
 }
 }  // namespace
 
@@ -115,7 +115,7 @@ Calibration run_calibrate(const CalibrateParams& p, std::vector<Notice>* notices
     tell(p.progress, "reading and aligning the recording");
     AlignTrim trimmed;
     const auto segs = read_aligned(p.input, files, &trimmed);
-    if (auto n = overlap_notice(trimmed, {files.thigh.path, files.thigh.device, 0.0},
+    if (auto n = pairing_notice_of(trimmed, {files.thigh.path, files.thigh.device, 0.0},
                                 {files.shank.path, files.shank.device, 0.0});
         n && notices)
         notices->push_back(std::move(*n));
@@ -209,7 +209,7 @@ AngleResult run_angle(const AngleParams& p, const Calibration& cal) {
     if (mot) write_angles_mot(out, res.tracks, res.side.value_or(KneeSide::right));  // OpenSim, flexion negative
     res.stats = run.stats();
     for (auto& w : run.warnings()) res.notices.push_back({Notice::Level::warning, std::move(w)});
-    if (auto n = overlap_notice(stream.trimmed(), src.thigh_source(), src.shank_source()))
+    if (auto n = pairing_notice_of(stream.trimmed(), src.thigh_source(), src.shank_source()))
         res.notices.push_back(std::move(*n));
     // After the output is written: a file that turns out bad halfway gives its one error line only.
     if (cal.quality.verdict != CalibrationVerdict::Good) {

@@ -542,6 +542,7 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
             counters_from_time(rec, t);
         } else {
             for (std::size_t i = 0; i < rec.acc_m_s2.size(); ++i) rec.counter.push_back(std::int64_t(i));
+            rec.counter_origin = CounterOrigin::row_number;
         }
     }
     dr.acc_unit = o.acc_unit.empty() ? "m/s^2" : o.acc_unit;

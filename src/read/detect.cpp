@@ -87,6 +87,7 @@ void counters_from_time(ImuRecording& rec, const std::vector<double>& t) {
     if (t.empty()) return;
     const double t0 = t.front();
     rec.clock_start_s = t0;
+    rec.counter_origin = CounterOrigin::time_column;
     for (std::size_t i = 0; i < t.size(); ++i) {
         if (!std::isfinite(t[i]))
             throw Error(fmt::format("{}:{}", rec.source, i < rec.line.size() ? rec.line[i] : i + 1), "time is NaN");

@@ -279,6 +279,7 @@ DeviceRead to_device(const std::string& path, const Parsed& P, const DevData& d,
     rec.source = path;
     rec.device_id = d.id;
     const bool have_counter = std::any_of(d.counter.begin(), d.counter.end(), [](auto& c) { return c.has_value(); });
+    if (!have_counter) rec.counter_origin = CounterOrigin::row_number;
     std::int64_t c = 0;
     std::optional<std::uint16_t> prev;
     for (std::size_t i = 0; i < d.counter.size(); ++i) {

@@ -15,7 +15,7 @@ class ReadAhead final : public ImuRowSource {
 public:
     explicit ReadAhead(std::unique_ptr<ImuRowSource> rows)
         : src_(std::move(rows)), source_(src_->source()), device_id_(src_->device_id()), rate_hz_(src_->rate_hz()),
-          clock_start_s_(src_->clock_start_s()) {
+          clock_start_s_(src_->clock_start_s()), counter_origin_(src_->counter_origin()) {
         for (auto& b : blocks_) b.rows.resize(kReadAheadRows);
         for (std::size_t i = 1; i < kBlocks; ++i) free_.push_back(&blocks_[i]);
         cur_ = &blocks_[0];  // empty: the first next() takes a filled block
@@ -48,6 +48,7 @@ public:
     const std::string& device_id() const override { return device_id_; }
     double rate_hz() const override { return rate_hz_; }
     double clock_start_s() const override { return clock_start_s_; }
+    CounterOrigin counter_origin() const override { return counter_origin_; }
 
 private:
     struct Block {
@@ -106,6 +107,7 @@ private:
     std::string source_, device_id_;
     double rate_hz_;
     double clock_start_s_;
+    CounterOrigin counter_origin_;
     Block blocks_[kBlocks];
     std::mutex m_;
     std::condition_variable cv_;

@@ -101,7 +101,18 @@ struct XsensTextReader::Impl {
         std::int64_t counter = 0;
         std::uint32_t prev_raw_counter = 0;
         std::size_t prev_counter_line = 0;
+        // Counting by SampleTimeFine (counts_by_stf): the last stamped row's ticks and counter.
+        bool have_stf = false;
+        std::uint32_t prev_stf = 0;
+        std::int64_t stf_counter = 0;
+        std::size_t prev_stf_line = 0;
     } state;
+    // No PacketCounter but SampleTimeFine on the first rows: the counters come from the time stamps,
+    // so a lost packet is a gap (with row numbers it had shortened the time axis without a word)
+    // and two such files are paired on that clock (Awinda stamps every MTw on the master's).
+    bool counts_by_stf = false;
+    double packets_per_tick = 0.0;
+    double clock_start_s = std::numeric_limits<double>::quiet_NaN();
     std::vector<std::string_view> fields;
     double rate_hz = 0.0;
     std::string rate_source;  // where rate_hz came from, for `kneeimu info`
@@ -123,6 +134,26 @@ struct XsensTextReader::Impl {
         return parse_plain_row(line, line_no, st, r, stf) || parse_row(line, line_no, st, r, stf);
     }
     void determine_rate();
+    // The counter of a row from its time stamp (counts_by_stf): the packets since the last stamped
+    // row (uint32 ticks wrap); a row without a stamp is the next packet. nullopt when the stamp
+    // does not advance by a packet (parse_row says so).
+    std::optional<std::int64_t> counter_from_stf(const RowState& st, std::optional<std::uint32_t> stf) const {
+        const std::int64_t next = st.rows == 0 ? 0 : st.counter + 1;
+        if (!stf || !st.have_stf) return next;
+        const std::uint32_t dt = *stf - st.prev_stf;
+        if (dt >= 0x80000000u) return std::nullopt;  // a step back (or a jump of 59 h)
+        const auto c = st.stf_counter + static_cast<std::int64_t>(std::llround(static_cast<double>(dt) * packets_per_tick));
+        if (c < next) return std::nullopt;
+        return c;
+    }
+    static void take_stf_counter(RowState& st, std::int64_t c, std::optional<std::uint32_t> stf, std::size_t line_no) {
+        st.counter = c;
+        if (!stf) return;
+        st.have_stf = true;
+        st.prev_stf = *stf;
+        st.stf_counter = c;
+        st.prev_stf_line = line_no;
+    }
 };
 
 void XsensTextReader::Impl::read_header() {
@@ -237,11 +268,16 @@ bool XsensTextReader::Impl::parse_plain_row(std::string_view line, std::size_t l
         st.counter = st.rows == 0 ? raw : st.counter + delta;
         st.prev_raw_counter = raw;
         st.prev_counter_line = line_no;
-    } else {
+    } else if (!counts_by_stf) {
         st.counter = static_cast<std::int64_t>(st.rows);
     }
     stf.reset();
     if (stf_col.index >= 0 && have_ticks) stf = ticks;
+    if (counts_by_stf) {
+        const auto c = counter_from_stf(st, stf);
+        if (!c) return false;  // parse_row says why
+        take_stf_counter(st, *c, stf, line_no);
+    }
     for (int k = 0; k < 3; ++k) {
         row.acc_m_s2[k] = impossible_acc(v[k]) ? kNaN : v[k];
         row.gyr_rad_s[k] = impossible_gyr(v[3 + k]) ? kNaN : v[3 + k];
@@ -303,7 +339,7 @@ bool XsensTextReader::Impl::parse_row(std::string_view line, std::size_t line_no
         }
         st.prev_raw_counter = raw;
         st.prev_counter_line = line_no;
-    } else {
+    } else if (!counts_by_stf) {
         st.counter = static_cast<std::int64_t>(st.rows);
     }
 
@@ -315,6 +351,15 @@ bool XsensTextReader::Impl::parse_row(std::string_view line, std::size_t line_no
         else if (!std::isnan(t))
             throw Error(where(), fmt::format("column SampleTimeFine: '{}' is not a 32-bit tick count",
                                            trim(fields[static_cast<std::size_t>(stf_col.index)])));
+    }
+    if (counts_by_stf) {
+        const auto c = counter_from_stf(st, stf);
+        if (!c)
+            throw Error(where(), fmt::format("SampleTimeFine {} does not advance by a sample period after {} on line "
+                                             "{}: rows out of order or repeated (the file has no PacketCounter, so "
+                                             "its time stamps are its time axis)",
+                                             *stf, st.prev_stf, st.prev_stf_line));
+        take_stf_counter(st, *c, stf, line_no);
     }
     for (int k = 0; k < 3; ++k) {
         // Beyond any sensor's range (recording.hpp): a bad value, as NaN, never an inf downstream.
@@ -394,6 +439,13 @@ void XsensTextReader::Impl::determine_rate() {
         throw Error(path, "sample rate unknown: the file has no '// Update Rate' line and no SampleTimeFine; "
                           "give it with --rate HZ");
     }
+    if (counter_col.index < 0 && !stamps.empty()) {
+        counts_by_stf = true;
+        packets_per_tick = rate_hz / kTicksPerSecond;
+        // Counters were row numbers in the prescan: the first stamp's row is that many packets in.
+        clock_start_s = static_cast<double>(stamps.front().first) / kTicksPerSecond -
+                        static_cast<double>(stamps.front().second) / rate_hz;
+    }
 }
 
 XsensTextReader::XsensTextReader(const std::string& path, const XsensReadOptions& options) {
@@ -418,6 +470,11 @@ bool XsensTextReader::next(ImuRow& row) {
 const std::string& XsensTextReader::source() const { return impl_->path; }
 const std::string& XsensTextReader::device_id() const { return impl_->device_id; }
 double XsensTextReader::rate_hz() const { return impl_->rate_hz; }
+CounterOrigin XsensTextReader::counter_origin() const {
+    if (impl_->counter_col.index >= 0) return CounterOrigin::packet_counter;
+    return impl_->counts_by_stf ? CounterOrigin::time_column : CounterOrigin::row_number;
+}
+double XsensTextReader::clock_start_s() const { return impl_->clock_start_s; }
 const std::string& XsensTextReader::rate_origin() const { return impl_->rate_source; }
 const std::vector<std::string>& XsensTextReader::columns() const { return impl_->header_columns; }
 std::size_t XsensTextReader::rows_hint() const {
@@ -435,6 +492,8 @@ ImuRecording read_xsens_text(XsensTextReader& reader) {
     rec.source = reader.source();
     rec.rate_hz = reader.rate_hz();
     rec.device_id = reader.device_id();
+    rec.counter_origin = reader.counter_origin();
+    rec.clock_start_s = reader.clock_start_s();
     ImuRow row;
     auto add = [&] {
         rec.counter.push_back(row.counter);
