@@ -80,6 +80,7 @@ void register_gait(CLI::App& app) {
         fmt::print("{}", gait_side_text(g.left, g.left.side ? fmt::format("{}: ", to_string(*g.left.side)) : ""));
         if (g.right) fmt::print("{}", gait_side_text(*g.right, "right: "));
         fmt::print("gait written to {} and {}\n", r.gait_json_path, g.strides_path);
+        print_notices(g.notices);
         if (o->report.empty()) return;
         ReportInputs in;
         in.angles_csv = r.angles_path;

@@ -173,8 +173,9 @@ AlignedSegment aligned_one(const SimResult& sim) { return align(sim.thigh, sim.s
 
 void simulator_grid(int n) {
     // Stride time, knee-curve scale (peak swing 62.5 deg * scale), rate, mounting.
-    Row rows[2];
-    const char* names[2] = {"IMU simulator, knee scale 1.0 (peak ~62 deg)", "IMU simulator, knee scale 0.5 (peak ~31 deg)"};
+    Row rows[3];
+    const char* names[3] = {"IMU simulator, knee scale 1.0 (peak ~62 deg)", "IMU simulator, knee scale 0.5 (peak ~31 deg)",
+                            "IMU simulator, slow: stride 1.7-2.4 s (knee scale 1.0 / 0.5)"};
     const double rates[] = {40.0, 60.0, 100.0, 200.0};
     const SimMounting mounts[] = {SimMounting::Upright, SimMounting::UpsideDown, SimMounting::Random};
     std::mt19937_64 rng(12);
@@ -189,11 +190,14 @@ void simulator_grid(int n) {
         cc.mounting_seed = static_cast<std::uint64_t>(100 + i);
         cc.noise_seed = static_cast<std::uint64_t>(200 + i);
         const Calibration cal = calibrate(aligned_one(simulate(cc)));
+        const double draw = u(rng);
+        for (int slow = 0; slow < 2; ++slow) {
         SimConfig wc = cc;
         wc.motion = SimMotion::Walking;
-        wc.duration_s = 25.0;
+        // Slow walks (the simulator stretches swing with stance: a harder case than real slow gait).
+        wc.stride_time_s = slow ? 1.7 + 0.7 * draw : 0.9 + 0.7 * draw;
+        wc.duration_s = slow ? 20.0 * wc.stride_time_s : 25.0;
         wc.noise_seed = static_cast<std::uint64_t>(300 + i);
-        wc.stride_time_s = 0.9 + 0.7 * u(rng);
         wc.knee_motion_scale = stiff ? 0.5 : 1.0;
         const SimResult sim = simulate(wc);
         const AlignedSegment seg = aligned_one(sim);
@@ -212,17 +216,18 @@ void simulator_grid(int n) {
         });
         GaitScore s = score_gait(truth, within, 0.1);
         s.to_err_s.clear();  // the simulator has no toe-off truth
-        rows[stiff].add(s, 1);
+        rows[slow ? 2 : stiff].add(s, 1);
         if (s.found < s.truth_strides)
             fmt::print("  sim miss: case {} rate {:g} stride {:.2f} scale {:g}: {}/{} ({} bouts, {} excluded)\n", i,
                        wc.rate_hz, wc.stride_time_s, wc.knee_motion_scale, s.found, s.truth_strides, side.bout_count,
                        side.excluded.size());
+        }
     }
     fmt::print("\n## IMU simulator grid: {} walks (simulate -> align -> calibrate -> angle -> gait; 40-200 Hz, "
-               "upright / upside-down / random mountings, stride 0.9-1.6 s; no toe-off truth)\n\n",
+               "upright / upside-down / random mountings, stride 0.9-1.6 s, and each again slow; no toe-off truth)\n\n",
                n);
     print_header();
-    for (int k = 0; k < 2; ++k) print_row(names[k], rows[k]);
+    for (int k = 0; k < 3; ++k) print_row(names[k], rows[k]);
     std::fflush(stdout);
 }
 

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <numeric>
 #include <sstream>
 
@@ -15,6 +16,7 @@
 #include "kneeimu/angle.hpp"
 #include "kneeimu/error.hpp"
 #include "kneeimu/gait.hpp"
+#include "kneeimu/pipeline.hpp"
 #include "kneeimu/read.hpp"
 #include "kneeimu/angles_csv.hpp"
 #include "kneeimu/gait_parameters.hpp"
@@ -74,7 +76,8 @@ class SimWalking : public ::testing::TestWithParam<WalkCase> {};
 
 TEST_P(SimWalking, StridesEventsCadencePeakSwingAgainstTruth) {
     const auto& p = GetParam();
-    SimConfig c = sim_config(SimMotion::Walking, 30.0, p.mounting, p.seed, 40 + p.seed);
+    // 20 steady strides however slow (the faster cases kept their 30 s).
+    SimConfig c = sim_config(SimMotion::Walking, std::max(30.0, 23.0 * p.stride_s), p.mounting, p.seed, 40 + p.seed);
     c.stride_time_s = p.stride_s;
     const Trial t = run_trial(c, calibration_for(p.mounting, p.seed));
     // Both heel-strike rules: the zero crossing is contact itself (within 30 ms); the first minimum
@@ -167,7 +170,11 @@ TEST_P(SimWalking, StridesEventsCadencePeakSwingAgainstTruth) {
 INSTANTIATE_TEST_SUITE_P(Strides, SimWalking,
                          ::testing::Values(WalkCase{1.1, SimMounting::Random, 3, "stride_1_10_random_3"},
                                            WalkCase{0.95, SimMounting::Random, 21, "stride_0_95_random_21"},
-                                           WalkCase{1.3, SimMounting::UpsideDown, 2, "stride_1_30_upside_down"}),
+                                           WalkCase{1.3, SimMounting::UpsideDown, 2, "stride_1_30_upside_down"},
+                                           // Slow walking: toe-off 0.51-0.57 s before mid-swing; with a
+                                           // fixed 0.5 s toe-off window every stride was excluded.
+                                           WalkCase{1.9, SimMounting::Upright, 4, "stride_1_90_upright"},
+                                           WalkCase{1.7, SimMounting::Random, 5, "stride_1_70_random_5"}),
                          [](const auto& info) { return std::string(info.param.name); });
 
 // The live detector, fed one sample at a time, returns exactly the batch events, each within
@@ -326,6 +333,52 @@ TEST(GaitRobust, NegatedShankRateResolvedByAutoPolarity) {
     const GaitSide side = analyse_gait({sig.input()});
     EXPECT_EQ(side.polarity, SwingPolarity::Negative);
     expect_all_found(sig, side, "negated shank rate", 30.0, 40.0);
+}
+
+// One fast movement does not decide a walk's polarity: a standing knee bend (the shank swinging
+// back at 450 deg/s, faster than any of the walk's swings) before the walk. When the largest
+// excursion decided it, every stride came out wrong (read as stair descents) with exit 0.
+TEST(GaitRobust, OneFastMovementDoesNotDecideThePolarity) {
+    for (const bool negate : {false, true}) {
+        GaitSignalConfig c = walk_config(100.0, 1.1, 62.0, 10, 23);
+        c.segments = {GaitSegment::stand(4.0), GaitSegment::walk(10)};
+        c.negate_rate = negate;
+        GaitSignal sig = make_gait_signal(c);
+        const double sign = negate ? -1.0 : 1.0;
+        for (std::size_t k = 0; k < sig.time_s.size(); ++k) {
+            const double t = sig.time_s[k];
+            if (t < 0.5 || t > 3.0) continue;
+            // Back (bend, 0.6 s) and slowly forward again (1.5 s), the knee to 110 deg and back.
+            const double back = t < 1.1 ? std::sin(std::numbers::pi * (t - 0.5) / 0.6) : 0.0;
+            const double fwd = t >= 1.1 && t < 2.6 ? std::sin(std::numbers::pi * (t - 1.1) / 1.5) : 0.0;
+            sig.shank_rate_deg_s[k] += sign * (-450.0 * back + 180.0 * fwd);
+            sig.knee_flexion_deg[k] += 107.0 * (t < 1.1 ? 0.5 - 0.5 * std::cos(std::numbers::pi * (t - 0.5) / 0.6)
+                                                 : t < 2.6 ? 0.5 + 0.5 * std::cos(std::numbers::pi * (t - 1.1) / 1.5)
+                                                           : 0.0);
+        }
+        const GaitSide side = analyse_gait({sig.input()});
+        EXPECT_EQ(side.polarity, negate ? SwingPolarity::Negative : SwingPolarity::Positive);
+        const GaitScore sc = score_gait(sig, side, 0.1);
+        EXPECT_EQ(sc.found, sc.truth_strides) << "negate " << negate;
+        EXPECT_EQ(side.stair_descent.stride_count + side.stair_ascent.stride_count, 0) << "negate " << negate;
+    }
+}
+
+// Strides shorter than --min-stride (0.55 s against 0.6 s: running) make every other swing peak
+// "too close": the strides reported span two. The count is kept and the command warns.
+TEST(GaitRobust, StridesShorterThanTheShortestPlausibleAreCountedAndWarned) {
+    GaitSignalConfig c = walk_config(100.0, 0.55, 55.0, 40, 29);
+    const GaitSignal sig = make_gait_signal(c);
+    const GaitSide side = analyse_gait({sig.input()});
+    EXPECT_GE(side.close_swing_peaks, 15);
+    const auto notes = gait_notices(side, GaitParams{}, "");
+    ASSERT_EQ(notes.size(), 1u);
+    EXPECT_EQ(notes[0].level, Notice::Level::warning);
+    EXPECT_NE(notes[0].text.find("strides shorter than 0.6 s"), std::string::npos) << notes[0].text;
+    // At a normal pace, none.
+    const GaitSide normal = analyse_gait({make_gait_signal(walk_config(100.0, 1.1, 62.0, 20, 29)).input()});
+    EXPECT_EQ(normal.close_swing_peaks, 0);
+    EXPECT_TRUE(gait_notices(normal, GaitParams{}, "").empty());
 }
 
 // A swing too weak to be seen at all (rate peak ~30 deg/s, knee 12 deg) inside a bout where the
@@ -896,6 +949,8 @@ TEST(GaitRealData, NeuraWalkLeftStridesAndMeanCurve) {
     const auto angles = estimate_angles(segs[0], cal);
     const GaitInput in = gait_input(segs[0], angles);
     const GaitSide side = analyse_gait({in});
+    EXPECT_EQ(side.polarity, SwingPolarity::Positive);
+    for (const auto& n : gait_notices(side, GaitParams{}, "")) ADD_FAILURE() << "real walk: " << n.text;
 
     const double rate = in.rate_hz;
     const double bout_from = (1120 - 1) / rate, bout_to = (2074 - 1) / rate;

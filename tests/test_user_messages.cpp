@@ -150,9 +150,11 @@ std::string walking_angles_csv() {
     const auto& t = sim.truth.time_s;
     const auto& f = sim.truth.knee_flexion_rad;
     std::string text = kAnglesCsvHeader;
-    for (std::size_t k = 1; k + 1 < t.size(); ++k)  // a stand-in for the shank rate: the flexion's rate
+    // The shank rate as angles.csv holds it: g2 . j2 (a stand-in, the flexion's rate, peaks twice
+    // a stride, which the gait stage now warns of).
+    for (std::size_t k = 1; k + 1 < t.size(); ++k)
         text += fmt::format("{:.4f},{:.3f},,,{:.3f},0\n", t[k], f[k] * kDegPerRad,
-                            (f[k + 1] - f[k - 1]) / (t[k + 1] - t[k - 1]) * kDegPerRad);
+                            sim.shank.gyr_rad_s[k].dot(sim.truth.j_shank) * kDegPerRad);
     return text;
 }
 

@@ -73,6 +73,10 @@ struct GaitParams {
     /// knee's terminal-swing minimum on neura-walk-left, where the first minimum lags 30-90 ms.
     HeelStrikeRule heel_strike_rule = HeelStrikeRule::ZeroCrossing;
     double toe_off_window_s = 0.5;  ///< toe-off: the last local minimum within this time before the mid-swing peak [s]
+    /// ... or within this share of the time since the previous mid-swing peak, where that is longer
+    /// (at most max_stride_s): toe-off leads mid-swing by ~20 % of the stride, 0.57 s in a 1.9 s
+    /// simulated stride, so a fixed 0.5 s had excluded every stride of strides >= 1.7 s [-].
+    double toe_off_stride_share = 0.35;
     double min_half_window_s = 0.03;  ///< a local minimum is the lowest value within +- this time (no noise wiggles) [s]
     /// Plausible time between consecutive mid-swing peaks of one leg, i.e. a stride [s]. A longer
     /// gap ends a walking bout unless it is a bridged missing swing; a peak closer than
@@ -144,12 +148,12 @@ struct GaitEvent {
 ///
 /// Delay (look-ahead): inside a confirmed bout a mid-swing is returned half the smoothing window
 /// + peak_half_window_s after it occurred, a toe-off with that mid-swing (at most
-/// toe_off_window_s earlier), a heel strike at most half the smoothing window +
+/// toe_off_window_s, or toe_off_stride_share of max_stride_s, earlier), a heel strike at most half the smoothing window +
 /// heel_strike_window_s + min_half_window_s after its mid-swing: max_delay_in_bout_s()
-/// (default 0.825 s). The events of a bout's first strides wait until the bout is confirmed
+/// (default 1.2 s). The events of a bout's first strides wait until the bout is confirmed
 /// (its swing number reaches min_bout_strides; a bridged missing swing counts, so the last gap
-/// may span two strides): max_delay_s() = (min_bout_strides + 1) * max_stride_s +
-/// toe_off_window_s + peak_half_window_s + half the smoothing window (default 10.825 s).
+/// may span two strides): max_delay_s() = (min_bout_strides + 1) * max_stride_s + the longer
+/// toe-off window + peak_half_window_s + half the smoothing window (default 11.2 s).
 /// finish() flushes the end of a recording.
 ///
 /// Cost: O(1) per sample (amortised), independent of the length of a bout; memory: the
@@ -169,6 +173,9 @@ public:
     std::size_t buffer_samples() const { return cap_; }
     SwingPolarity polarity() const { return sign_ > 0 ? SwingPolarity::Positive : SwingPolarity::Negative; }
     const GaitParams& params() const { return params_; }
+    /// Peaks that passed every swing test but came within min_stride_s of the previous swing, so
+    /// were not taken as swings (a stance bump, or strides shorter than min_stride_s) [peaks].
+    std::uint64_t close_peaks() const { return close_peaks_; }
 
 private:
     struct Swing {
@@ -193,6 +200,8 @@ private:
     double rate_hz_;
     double sign_ = 1.0;
     std::size_t half_smooth_, half_peak_, hs_win_, to_win_, half_min_, cap_;
+    std::size_t to_win_max_;  // the toe-off window of the longest stride (toe_off_stride_share)
+    std::uint64_t close_peaks_ = 0;
     std::vector<double> kernel_;
     std::deque<double> raw_, time_, flex_;  // raw signed rate, time, flexion of the last samples
     std::deque<double> smooth_;      // smoothed values; smooth_.back() is index smoothed_count_-1
@@ -235,12 +244,17 @@ inline std::vector<GaitInput> load_gait_inputs(const std::string& path) {
     return gait_inputs(load_angles_csv(path, {.shank_rate = true}));
 }
 
-/// The polarity the data shows: the sign of the largest excursion of the smoothed shank rate.
+/// The polarity the data shows: Negative where the median of the broad negative peaks of the
+/// shank rate (averaged over 0.2 s, each the largest within +-peak_half_window_s, at least
+/// min_swing_peak_deg_s) is more than 1.25 times the positive peaks' median; else Positive (the
+/// convention). A median: one fast movement (a knee bend, a kick) does not decide a walk's sign.
 SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& params = {});
 
 /// The batch path: a fresh GaitEventDetector over every sample, then finish(). With
 /// params.polarity == Auto the polarity is first resolved from the data.
-std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams& params = {});
+/// `close_peaks` (if given) receives GaitEventDetector::close_peaks().
+std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams& params = {},
+                                          std::uint64_t* close_peaks = nullptr);
 
 struct MeanSd {
     double mean = 0.0, sd = 0.0;  ///< SD with n-1; 0 for a single value; NaN for none
@@ -375,6 +389,10 @@ struct GaitSide {
     SwingPolarity polarity = SwingPolarity::Positive;
     std::vector<GaitEvent> events;
     int bout_count = 0;
+    /// Peaks that passed every swing test but came within min_stride_s of the swing before
+    /// (GaitEventDetector::close_peaks): many of them mean strides shorter than min_stride_s,
+    /// each reported stride then spanning two (gait_notices says so) [peaks].
+    int close_swing_peaks = 0;
     std::vector<Stride> strides;
     std::vector<ExcludedStride> excluded;
     double cadence_steps_per_min = 0.0;  ///< 2 * 60 / mean stride time (one leg's strides) [steps/min]

@@ -221,6 +221,7 @@ struct GaitRunParams {
 struct GaitRunResult {
     GaitSide left;
     std::optional<GaitSide> right;
+    std::vector<Notice> notices;  ///< gait_notices of each leg
     std::string strides_path;  ///< the strides CSV written
 };
 std::string strides_path_for(const std::string& gait_json_path);  ///< gait.json -> gait_strides.csv
@@ -231,6 +232,11 @@ GaitRunResult run_gait(const GaitRunParams& params);
 
 std::string calibration_text(const Calibration& c);                ///< `kneeimu calibrate`'s table
 std::string gait_side_text(const GaitSide& s, const std::string& prefix);  ///< `kneeimu gait`'s lines
+/// What a leg's gait analysis needs said beside its numbers: a warning where many swing peaks came
+/// within min_stride_s of the swing before (kGaitCloseSwingPeaksShare; strides shorter than that,
+/// each reported stride spanning two), a note where `params.polarity` was auto and the data's was
+/// negative. `prefix` names the leg ("right: ").
+std::vector<Notice> gait_notices(const GaitSide& s, const GaitParams& params, const std::string& prefix);
 std::string angle_result_text(const std::string& angles_path, const TrialStats& s);  ///< "angles written to ..."
 std::string report_text(const ReportFiles& f);                     ///< "report written to ..."
 std::string file_summary_text(const FileSummary& s);               ///< `kneeimu info`

@@ -70,6 +70,7 @@ void init_gait(py::module_& m) {
         .def_property("heel_strike_rule", [](const GaitParams& p) { return heel_strike_rule_name(p.heel_strike_rule); },
                       [](GaitParams& p, const std::string& s) { p.heel_strike_rule = heel_strike_rule_from(s); })
         .def_readwrite("toe_off_window_s", &GaitParams::toe_off_window_s)
+        .def_readwrite("toe_off_stride_share", &GaitParams::toe_off_stride_share)
         .def_readwrite("min_half_window_s", &GaitParams::min_half_window_s)
         .def_readwrite("min_stride_s", &GaitParams::min_stride_s)
         .def_readwrite("max_stride_s", &GaitParams::max_stride_s)

@@ -215,25 +215,50 @@ double symmetry_index_percent(double left, double right) {
 }
 
 SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& params) {
-    // A mid-swing peak is broad (~0.2-0.3 s), an impact spike is not: compare the largest
-    // excursions of the rate averaged over 0.2 s.
+    // Walking repeats its mid-swing peak every stride; a fast knee bend, a kick or a calibration
+    // movement is a few peaks, and took the trial's sign when the largest excursion decided it
+    // (every stride then wrong, as stair descents). So: the median of each sign's broad peaks (the
+    // rate averaged over 0.2 s, an impact spike is narrow; each the largest within
+    // +-peak_half_window_s, at least min_swing_peak_deg_s), and negative only where its peaks are
+    // clearly the larger: kneeimu's convention makes the swing positive for either leg.
     constexpr double kHalfWindow_s = 0.1;
+    constexpr double kNegativeMargin = 1.25;  // negative peaks' median over positive's [-]
     const std::size_t h = std::max<std::size_t>(1, static_cast<std::size_t>(std::round(kHalfWindow_s * in.rate_hz)));
     const auto& r = in.shank_rate_rad_s;
-    double hi = 0, lo = 0, s = 0;
-    std::size_t n = 0;
-    for (std::size_t k = 0; k < r.size(); ++k) {
-        s += r[k];
-        ++n;
-        if (n > 2 * h + 1) s -= r[k - 2 * h - 1], --n;
-        hi = std::max(hi, s / static_cast<double>(n));
-        lo = std::min(lo, s / static_cast<double>(n));
+    const std::size_t n = r.size();
+    std::vector<double> avg(n);
+    double s = 0;
+    std::size_t m = 0;
+    for (std::size_t k = 0; k < n + h; ++k) {  // centred moving average, truncated at the ends
+        if (k < n) s += r[k], ++m;
+        if (k >= 2 * h + 1 && k - 2 * h - 1 < n) s -= r[k - 2 * h - 1], --m;
+        if (k >= h) avg[k - h] = s / static_cast<double>(m);
     }
-    (void)params;
-    return -lo > hi ? SwingPolarity::Negative : SwingPolarity::Positive;
+    const std::size_t half = std::max<std::size_t>(1, static_cast<std::size_t>(std::round(params.peak_half_window_s * in.rate_hz)));
+    const double floor = params.min_swing_peak_deg_s / kDegPerRad;
+    auto median_peak = [&](double sign, std::size_t& count) {
+        std::vector<double> peaks;
+        for (std::size_t k = 0; k < n; ++k) {
+            const double v = sign * avg[k];
+            if (v < floor) continue;
+            bool peak = true;  // nearest neighbours first: most samples fail at once
+            for (std::size_t d = 1; d <= half && peak; ++d)
+                peak = !(k + d < n && sign * avg[k + d] > v) && !(k >= d && sign * avg[k - d] >= v);
+            if (peak) peaks.push_back(v);
+        }
+        count = peaks.size();
+        if (peaks.empty()) return 0.0;
+        auto mid = peaks.begin() + static_cast<std::ptrdiff_t>(peaks.size() / 2);
+        std::nth_element(peaks.begin(), mid, peaks.end());
+        return *mid;
+    };
+    std::size_t n_pos = 0, n_neg = 0;
+    const double pos = median_peak(1.0, n_pos), neg = median_peak(-1.0, n_neg);
+    return n_neg > 0 && neg > kNegativeMargin * pos ? SwingPolarity::Negative : SwingPolarity::Positive;
 }
 
-std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams& params) {
+std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams& params,
+                                          std::uint64_t* close_peaks) {
     GaitParams p = params;
     if (p.polarity == SwingPolarity::Auto) p.polarity = resolve_swing_polarity(in, p);
     GaitEventDetector det(in.rate_hz, p);
@@ -244,6 +269,7 @@ std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams&
     }
     auto ev = det.finish();
     out.insert(out.end(), ev.begin(), ev.end());
+    if (close_peaks) *close_peaks = det.close_peaks();
     return out;
 }
 
@@ -437,7 +463,9 @@ GaitSide analyse_gait(const std::vector<GaitInput>& tracks, const GaitParams& pa
     int bout_offset = 0;
     for (const auto& in : tracks) {
         const std::size_t first_stride = side.strides.size();
-        const auto bouts = group_by_swing(detect_gait_events(in, p), bout_offset, side.events);
+        std::uint64_t close = 0;
+        const auto bouts = group_by_swing(detect_gait_events(in, p, &close), bout_offset, side.events);
+        side.close_swing_peaks += static_cast<int>(close);
         std::vector<std::pair<double, double>> walking;
         for (const auto& [b, swings] : bouts) {
             walking.emplace_back(swings.begin()->second.ms->time_s - kWalkingMargin_s,

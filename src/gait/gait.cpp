@@ -32,6 +32,7 @@ void check_params(const GaitParams& p, double rate_hz) {
         !(p.relative_swing_flexion >= 0.0 && p.relative_swing_flexion < 1.0))
         bad("relative_swing_peak and relative_swing_flexion must be in [0, 1)");
     if (p.swing_history < 1) bad("swing_history must be >= 1");
+    if (!(p.toe_off_stride_share >= 0.0 && p.toe_off_stride_share < 1.0)) bad("toe_off_stride_share must be in [0, 1)");
     if (!(p.bridge_min_stride_ratio > 1.0 && p.bridge_max_stride_ratio >= p.bridge_min_stride_ratio))
         bad("need 1 < bridge_min_stride_ratio <= bridge_max_stride_ratio");
 }
@@ -45,8 +46,9 @@ GaitEventDetector::GaitEventDetector(double rate_hz, const GaitParams& params) :
     half_peak_ = std::max<std::size_t>(1, samples_of(params_.peak_half_window_s, rate_hz_));
     hs_win_ = std::max<std::size_t>(1, samples_of(params_.heel_strike_window_s, rate_hz_));
     to_win_ = std::max<std::size_t>(1, samples_of(params_.toe_off_window_s, rate_hz_));
+    to_win_max_ = std::max(to_win_, samples_of(params_.toe_off_stride_share * params_.max_stride_s, rate_hz_));
     half_min_ = samples_of(params_.min_half_window_s, rate_hz_);
-    cap_ = std::max({2 * half_peak_, half_peak_ + to_win_ + half_min_, hs_win_ + half_min_}) + 4;
+    cap_ = std::max({2 * half_peak_, half_peak_ + to_win_max_ + half_min_, hs_win_ + half_min_}) + 4;
     // Hann window of 2h+1 taps (the end taps, zero in a Hann window, are not counted).
     kernel_.resize(2 * half_smooth_ + 1);
     for (std::size_t i = 0; i < kernel_.size(); ++i) {
@@ -64,6 +66,7 @@ void GaitEventDetector::reset() {
     forget_bout();
     bout_ = 0;
     next_peak_candidate_ = 0;
+    close_peaks_ = 0;
 }
 
 namespace {
@@ -103,12 +106,12 @@ std::uint64_t GaitEventDetector::bout_timeout_samples() const {
 }
 
 double GaitEventDetector::max_delay_in_bout_s() const {
-    return static_cast<double>(half_smooth_ + std::max(to_win_ + half_peak_, hs_win_ + half_min_)) / rate_hz_;
+    return static_cast<double>(half_smooth_ + std::max(to_win_max_ + half_peak_, hs_win_ + half_min_)) / rate_hz_;
 }
 
 double GaitEventDetector::max_delay_s() const {
     return (params_.min_bout_strides + 1) * params_.max_stride_s +
-           static_cast<double>(half_smooth_ + to_win_ + half_peak_) / rate_hz_;
+           static_cast<double>(half_smooth_ + to_win_max_ + half_peak_) / rate_hz_;
 }
 
 double GaitEventDetector::ys(std::uint64_t k) const {
@@ -261,7 +264,10 @@ void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>
             const double gap = static_cast<double>(c - run_.back().peak);
             const double med = median_stride_samples();
             const double max_stride = params_.max_stride_s * rate_hz_;
-            if (gap < params_.min_stride_s * rate_hz_) continue;  // too close to the last swing: not one
+            if (gap < params_.min_stride_s * rate_hz_) {  // too close to the last swing: not one
+                ++close_peaks_;
+                continue;
+            }
             if (med > 0.0 && gap >= params_.bridge_min_stride_ratio * med &&
                 gap <= std::min(params_.bridge_max_stride_ratio * med, 2.0 * max_stride)) {
                 slot = run_.back().slot + 2;  // one swing missing: bridged, the bout goes on
@@ -278,8 +284,14 @@ void GaitEventDetector::process_smoothed(std::uint64_t n, std::vector<GaitEvent>
         s.peak = c;
         s.slot = slot;
         s.ms = make_event(GaitEventType::MidSwing, c);
-        // Toe-off: the last local minimum before the peak, after the previous heel strike.
-        std::uint64_t floor_k = c >= oldest + to_win_ ? c - to_win_ : oldest;
+        // Toe-off: the last local minimum before the peak, after the previous heel strike, within
+        // the toe-off window (longer in a long stride).
+        std::uint64_t win = to_win_;
+        if (!run_.empty())
+            win = std::clamp<std::uint64_t>(
+                static_cast<std::uint64_t>(params_.toe_off_stride_share * static_cast<double>(c - run_.back().peak)),
+                to_win_, to_win_max_);
+        std::uint64_t floor_k = c >= oldest + win ? c - win : oldest;
         if (!run_.empty() && run_.back().hs) floor_k = std::max(floor_k, run_.back().hs->sample + 1);
         for (std::uint64_t k = c; k-- > floor_k;) {
             if (is_local_min(k, n)) {

@@ -43,6 +43,7 @@ ordered_json side_json(const GaitSide& s, const GaitParams& p) {
                    {"mean_knee_flexion_deg", s.angles.mean_flexion_deg}};
     j["swing_polarity"] = to_string(s.polarity);
     j["bout_count"] = s.bout_count;
+    j["close_swing_peaks"] = s.close_swing_peaks;
     j["stride_count"] = s.strides.size();
     j["excluded_stride_count"] = s.excluded.size();
     j["cadence_steps_per_min"] = s.cadence_steps_per_min;

@@ -20,6 +20,7 @@ inline constexpr GaitSetting kGaitSettings[] = {
     {"heel_strike_window_s", &GaitParams::heel_strike_window_s},
     {"heel_strike_rule"},
     {"toe_off_window_s", &GaitParams::toe_off_window_s},
+    {"toe_off_stride_share", &GaitParams::toe_off_stride_share},
     {"min_half_window_s", &GaitParams::min_half_window_s},
     {"min_stride_s", &GaitParams::min_stride_s},
     {"max_stride_s", &GaitParams::max_stride_s},

@@ -174,6 +174,7 @@ GaitSide load_side(const Obj& o) {
     }
     s.polarity = o.word("swing_polarity", SwingPolarity::Positive);
     s.bout_count = o.count("bout_count");
+    s.close_swing_peaks = o.count("close_swing_peaks");  // older files lack it: 0
     s.cadence_steps_per_min = o.real("cadence_steps_per_min");
     for (const auto& g : kGaitParameters) s.*g.summary = o.mean_sd(g.name);
     o.each("strides", [&](const Obj& x) { s.strides.push_back(load_stride(x)); });

@@ -348,6 +348,8 @@ TrialOutcome run_batch_trial(const BatchTrial& t, const TrialRun& ctx) {
         GaitSide side = analyse_gait(load_gait_inputs(angles_tmp), s.gait, s.sts);
         side.source = "angles.csv";  // beside gait.json: the folder can be moved or copied
         side.side = cal.side;        // the manifest's, else the calibration file's
+        for (const auto& n : gait_notices(side, s.gait, ""))
+            row["notes"] += (row["notes"].empty() ? "" : "; ") + detail::one_line(n.text);
         const auto gait_json = gait_json_output(out("gait.json"), side, nullptr, s.gait);
         staged.stage(gait_json.path, gait_json.write);
         const auto strides = gait_strides_output(out("gait_strides.csv"), side, nullptr);

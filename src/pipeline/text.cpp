@@ -96,6 +96,29 @@ std::string gait_side_text(const GaitSide& s, const std::string& name) {
     return t;
 }
 
+std::vector<Notice> gait_notices(const GaitSide& s, const GaitParams& params, const std::string& prefix) {
+    // A stance bump may pass the swing tests now and then; strides shorter than min_stride_s make
+    // every other peak such a one (0.55 s strides had read as 33 stair descents of 1.1 s).
+    constexpr double kCloseShare = 0.2;  // close peaks per mid-swing beyond which it is the gait [-]
+    std::vector<Notice> out;
+    const auto swings = std::count_if(s.events.begin(), s.events.end(),
+                                      [](const GaitEvent& e) { return e.type == GaitEventType::MidSwing; });
+    if (s.close_swing_peaks >= 3 && static_cast<double>(s.close_swing_peaks) >= kCloseShare * static_cast<double>(swings))
+        out.push_back({Notice::Level::warning,
+                       fmt::format("{}{} swing peaks came within --min-stride ({:g} s) of the swing before and were not "
+                                   "taken as swings ({} were): strides shorter than {:g} s (running, a very fast "
+                                   "cadence) are not analysed, and each stride reported may span two; if these are "
+                                   "strides, lower --min-stride",
+                                   prefix, s.close_swing_peaks, params.min_stride_s, swings, params.min_stride_s)});
+    if (params.polarity == SwingPolarity::Auto && s.polarity == SwingPolarity::Negative)
+        out.push_back({Notice::Level::note,
+                       fmt::format("{}the shank rate's swing peaks point down, so it was analysed with --polarity "
+                                   "negative (kneeimu's angles have them up for either leg: an angles.csv of another "
+                                   "sign convention?)",
+                                   prefix)});
+    return out;
+}
+
 std::optional<Notice> rate_mismatch_notice(double trial_rate_hz, const Calibration& cal) {
     if (!(cal.rate_hz > 0) || !(std::abs(trial_rate_hz - cal.rate_hz) > 0.01 * cal.rate_hz)) return std::nullopt;
     return Notice{Notice::Level::note,

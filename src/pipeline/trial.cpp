@@ -279,6 +279,9 @@ GaitRunResult run_gait(const GaitRunParams& p) {
         r.right->source = p.angles_right_path;
         r.right->side = KneeSide::right;
     }
+    r.notices = gait_notices(r.left, p.gait, r.left.side ? fmt::format("{}: ", to_string(*r.left.side)) : "");
+    if (r.right)
+        for (auto& n : gait_notices(*r.right, p.gait, "right: ")) r.notices.push_back(std::move(n));
     tell(p.progress, "writing");
     const GaitSide* right = r.right ? &*r.right : nullptr;
     // Both or neither: gait.json is not written when the strides file cannot be.
