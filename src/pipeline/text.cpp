@@ -26,10 +26,12 @@ std::string calibration_text(const Calibration& c) {
     const auto& q = c.quality;
     std::string s;
     auto out = std::back_inserter(s);
-    fmt::format_to(out, "  axis thigh  [{:+.4f} {:+.4f} {:+.4f}]  +- {}\n", c.j_thigh.x(), c.j_thigh.y(), c.j_thigh.z(),
-                   fmt_sd_deg(q.j_thigh_sd_deg));
-    fmt::format_to(out, "  axis shank  [{:+.4f} {:+.4f} {:+.4f}]  +- {}\n", c.j_shank.x(), c.j_shank.y(), c.j_shank.z(),
-                   fmt_sd_deg(q.j_shank_sd_deg));
+    // "noise": the SD is the fit's noise alone; a bias (soft tissue, a walk's single-axis motion)
+    // is not in it (README, "What the checks do not see").
+    fmt::format_to(out, "  axis thigh  [{:+.4f} {:+.4f} {:+.4f}]  +- {} (1 SD, noise)\n", c.j_thigh.x(), c.j_thigh.y(),
+                   c.j_thigh.z(), fmt_sd_deg(q.j_thigh_sd_deg));
+    fmt::format_to(out, "  axis shank  [{:+.4f} {:+.4f} {:+.4f}]  +- {} (1 SD, noise)\n", c.j_shank.x(), c.j_shank.y(),
+                   c.j_shank.z(), fmt_sd_deg(q.j_shank_sd_deg));
     fmt::format_to(out, "  pos thigh   [{:+.1f} {:+.1f} {:+.1f}] cm  +- {}\n", 100 * c.o_thigh_m.x(),
                    100 * c.o_thigh_m.y(), 100 * c.o_thigh_m.z(), fmt_sd_cm(q.o_thigh_sd_m));
     fmt::format_to(out, "  pos shank   [{:+.1f} {:+.1f} {:+.1f}] cm  +- {}\n", 100 * c.o_shank_m.x(),
