@@ -333,6 +333,28 @@ TEST_F(Tmp, MovellaDotCsv) {
     EXPECT_NE(msg.find("Gyr_Z"), std::string::npos) << msg;
 }
 
+// The id is the sensor's address where the file has one, never the product's default tag, which
+// two sensors share (two such files were refused as one sensor given twice).
+TEST_F(Tmp, MovellaDotIdIsTheAddressNotTheDefaultTag) {
+    const std::string rows = "PacketCounter,SampleTimeFine,Acc_X,Acc_Y,Acc_Z,Gyr_X,Gyr_Y,Gyr_Z\n"
+                             "0,1000000,0,0,9.8,1,2,3\n1,1016667,0,0,9.8,1,2,3\n2,1033333,0,0,9.8,1,2,3\n";
+    EXPECT_EQ(read_imu(file("a.csv", "DeviceTag:,Movella DOT\nAddress: D4:22:CD:00:11:22\n" + rows)).device_id,
+              "D4:22:CD:00:11:22");
+    EXPECT_EQ(read_imu(file("b.csv", "DeviceTag:,Movella DOT\n" + rows)).device_id, "");
+    EXPECT_EQ(read_imu(file("c.csv", "DeviceTag:,left shank\n" + rows)).device_id, "left shank");
+}
+
+// An MT Manager export saved as .csv without its // lines has a DOT's header, but SampleTimeFine in
+// 10 kHz ticks (100 per packet at 100 Hz) and rad/s: read as a DOT, a 10000 Hz walk with its
+// gyroscope 57 times too small. A DOT records at 120 Hz at most: such a file is an error naming why.
+TEST_F(Tmp, AnMtManagerExportWithoutItsHeaderIsNotReadAsADot) {
+    std::string csv = "PacketCounter,SampleTimeFine,Acc_X,Acc_Y,Acc_Z,Gyr_X,Gyr_Y,Gyr_Z\n";
+    for (int i = 0; i < 50; ++i) csv += fmt::format("{},{},0.1,0.2,9.8,0.01,0.02,0.03\n", 100 + i, 6500000 + 100 * i);
+    const std::string msg = error_of([&] { read_imu(file("mtm.csv", csv)); });
+    EXPECT_NE(msg.find("100 Hz in 10 kHz ticks, as MT Manager"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("'//' header lines"), std::string::npos) << msg;
+}
+
 // ---- APDM CSV --------------------------------------------------------------------------
 TEST(ApdmCsv, OldLayoutReadsEachSensorWithItsUnits) {
     KNEEIMU_REQUIRE_SHARED("data/apdm/imuData01.csv");

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <fmt/format.h>
@@ -206,4 +207,27 @@ TEST_F(TimeColumns, CountersOfDifferentKindsArePairedFromTheirFirstRowsWithANote
     align(read_imu(rows_csv("thigh_rows.csv", sim.thigh), by_row), shank_rows, {}, &trim);
     EXPECT_FALSE(trim.paired_from_first_rows);
 
+}
+
+// Times rounded to whole milliseconds or microseconds alternate between two steps (60 Hz: 16 and 17
+// ms; 128 Hz: 7812 and 7813 us). The rate was 1 / the median step: 58.8 Hz at 60 Hz (an error 0.43 s
+// in), 125 Hz at 120 Hz (a lost packet every 0.2 s interpolated), 127.992 Hz at 128 Hz (an error
+// after 61 s). It is the mean period of the steps near the median.
+TEST_F(TimeColumns, TimesRoundedToWholeUnitsGiveTheRateAndNoLostPackets) {
+    for (const auto& [rate_hz, unit, scale] : {std::tuple{60.0, "ms", 1e3}, std::tuple{120.0, "ms", 1e3},
+                                               std::tuple{128.0, "us", 1e6}}) {
+        SCOPED_TRACE(fmt::format("{} Hz in {}", rate_hz, unit));
+        const std::size_t n = static_cast<std::size_t>(150.0 * rate_hz);
+        std::string s = "t,ax,ay,az,gx,gy,gz\n";
+        for (std::size_t i = 0; i < n; ++i)
+            s += fmt::format("{:.0f},0.1,0.2,9.8,0.01,0.02,0.03\n",
+                             std::round(static_cast<double>(i) / rate_hz * scale));
+        std::ofstream(p("rounded.csv"), std::ios::binary) << s;
+        ReadOptions o = generic();
+        o.time_unit = unit;
+        const ImuRecording r = read_imu(p("rounded.csv"), o);
+        EXPECT_NEAR(r.rate_hz, rate_hz, 1e-3 * rate_hz);
+        ASSERT_EQ(r.size(), n);
+        EXPECT_EQ(r.counter.back() - r.counter.front(), static_cast<std::int64_t>(n) - 1);  // no packet lost
+    }
 }

@@ -17,6 +17,7 @@
 #include "read/apdm_h5_module.hpp"
 #include "read/input_file.hpp"
 #include "read/readers.hpp"
+#include "read/text_util.hpp"
 
 namespace kneeimu::detail {
 namespace {
@@ -191,14 +192,9 @@ MultiRead read_h5_devices(const std::string& path, const ReadOptions& o) {
             r.line.push_back(k + 1);  // sample index
         }
         if (r.acc_m_s2.empty()) throw Error(where, "no samples");
-        std::vector<double> d;
-        for (std::size_t k = 1; k < ts.size(); ++k)
-            if (ts[k] > ts[k - 1]) d.push_back(ts[k] - ts[k - 1]);
-        double file_rate = 0.0;
-        if (!d.empty()) {
-            std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
-            file_rate = 1.0 / d[d.size() / 2];
-        }
+        // Not 1 / the median step: times rounded to whole microseconds at 128 Hz alternate 7812 and
+        // 7813 us, and the median of those drifts a sample every minute (a lost packet or an error).
+        const double file_rate = detail::time_column_rate(ts).value_or(0.0);
         r.rate_hz = resolve_rate(where, file_rate, "its Time dataset", o.rate_hz);
         counters_from_time(r, ts);
         r.clock_start_s = t.front() * 1e-6;  // ts was offset to its first time: the sensor's clock [s]

@@ -147,6 +147,10 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
     rec.source = path;
     dr.gyr_unit = "deg/s";
     std::size_t hl = lines.size();
+    // The device id: the sensor's address (MAC) where the file gives one, else its tag. A tag is the
+    // user's name for the sensor and defaults to the product's ("Movella DOT"), which two sensors
+    // share: as an id it had refused two such files as one sensor given twice.
+    std::string address, tag;
     for (std::size_t i = 0; i < lines.size(); ++i) {
         const auto l = trim(lines[i]);
         if (l.empty()) continue;
@@ -160,11 +164,16 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
             const std::string key = lower(trim(l.substr(0, sep)));
             std::string_view val = trim(l.substr(sep + 1));
             if (!val.empty() && val.front() == ',') val = trim(val.substr(1));
-            if (key.find("tag") != std::string::npos || key.find("device") != std::string::npos ||
-                key.find("mac") != std::string::npos || key.find("address") != std::string::npos)
-                if (rec.device_id.empty()) rec.device_id = std::string(val);
+            if (val.empty()) continue;
+            if (key.find("mac") != std::string::npos || key.find("address") != std::string::npos) {
+                if (address.empty()) address = std::string(val);
+            } else if (key.find("tag") != std::string::npos || key.find("device") != std::string::npos) {
+                const std::string v = lower(std::string(val));
+                if (tag.empty() && v != "movella dot" && v != "xsens dot") tag = std::string(val);
+            }
         }
     }
+    rec.device_id = !address.empty() ? address : tag;
     if (hl == lines.size())
         throw Error(path, "no header line with PacketCounter: not a Movella DOT CSV export");
     std::vector<std::string_view> h, f;
@@ -257,6 +266,17 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
             if (*mid > 0) file_rate = 1e6 / *mid;  // DOT SampleTimeFine: microseconds
         }
     }
+    // A Movella DOT records at 120 Hz at most. An MT Manager export saved as .csv without its `//`
+    // lines has the same header, but SampleTimeFine in 10 kHz ticks and rad/s: read as a DOT it was
+    // a 100 Hz walk at 10000 Hz, its gyroscope 57 times too small, with only a note.
+    constexpr double kMaxDotRate_hz = 1000.0;
+    if (file_rate > kMaxDotRate_hz)
+        throw Error(path, fmt::format("SampleTimeFine advances {:g} per packet: {:g} Hz in microseconds, as a Movella "
+                                      "DOT writes it (at most 120 Hz), or {:g} Hz in 10 kHz ticks, as MT Manager "
+                                      "writes it. An MT Manager export saved without its '//' header lines reads as "
+                                      "a DOT file: restore those lines, or read it as a generic CSV with --columns "
+                                      "(MT Manager: rad/s, m/s^2)",
+                                      1e6 / file_rate, file_rate, file_rate / 100.0));
     rec.rate_hz = resolve_rate(path, file_rate, "its SampleTimeFine column (microseconds)", o.rate_hz);
     dr.rate_origin = file_rate > 0 ? "SampleTimeFine (us)" : "--rate";
     dr.channels = {"Acc_X,Acc_Y,Acc_Z [m/s^2]", "Gyr_X,Gyr_Y,Gyr_Z [deg/s]"};
@@ -412,15 +432,17 @@ MultiRead read_apdm_csv_devices(const std::string& path, const ReadOptions& o) {
     if (t.empty()) throw Error(path, "no data rows");
     const double t_first = t.front();
     for (auto& x : t) x = (x - t_first) * time_scale;  // offset first: epoch microseconds
-    const auto step = median_step(t);
-    double file_rate = stated_rate > 0 ? stated_rate : (step ? 1.0 / *step : 0.0);
+    // The mean period of the steps near the lower median, not 1 / the median step: times rounded to
+    // whole microseconds (128 Hz: 7812 and 7813 us) or milliseconds (60 Hz: 16 and 17 ms) made that
+    // drift by a sample every minute or second, a lost packet or an error (time_column_rate).
+    const auto measured_rate = time_column_rate(t);
+    double file_rate = stated_rate > 0 ? stated_rate : measured_rate.value_or(0.0);
     const char* origin = stated_rate > 0 ? "its 'Sample Rate:' line" : "its Time column";
     const double rate = resolve_rate(path, file_rate, origin, o.rate_hz);
     // A stated rate the times contradict would turn every step into lost packets (or collide counters).
-    if (stated_rate > 0)
-        if (const auto measured = time_column_rate(t))
-            check_stated_rate(fmt::format("{}:{}", path, stated_rate_line), stated_rate, "the 'Sample Rate:' line",
-                              *measured, "the Time column");
+    if (stated_rate > 0 && measured_rate)
+        check_stated_rate(fmt::format("{}:{}", path, stated_rate_line), stated_rate, "the 'Sample Rate:' line",
+                          *measured_rate, "the Time column");
     for (std::size_t s = 0; s < sensors.size(); ++s) {
         DeviceRead dr;
         dr.rec = std::move(recs[s]);
@@ -532,7 +554,7 @@ MultiRead read_generic_csv_devices(const std::string& path, const ReadOptions& o
     if (rec.acc_m_s2.empty()) throw Error(path, "no data rows");
     double file_rate = 0.0;
     if (!t.empty())
-        if (const auto s = median_step(t)) file_rate = 1.0 / *s;
+        file_rate = time_column_rate(t).value_or(0.0);  // as the APDM reader's: rounded times
     rec.rate_hz = resolve_rate(path, file_rate, "its time column", o.rate_hz,
                                file_rate > 0 && !readable_rate(file_rate)
                                    ? time_unit_hint(file_rate, *time_unit)

@@ -267,18 +267,7 @@ inline std::vector<std::string_view> split_lines(std::string_view text) {
     return lines;
 }
 
-/// Median of the positive steps of `t` (nullopt when there is none).
-inline std::optional<double> median_step(const std::vector<double>& t) {
-    std::vector<double> d;
-    for (std::size_t i = 1; i < t.size(); ++i)
-        if (std::isfinite(t[i]) && std::isfinite(t[i - 1]) && t[i] > t[i - 1]) d.push_back(t[i] - t[i - 1]);
-    if (d.empty()) return std::nullopt;
-    auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
-    std::nth_element(d.begin(), mid, d.end());
-    return *mid;
-}
-
-/// The rate a time column advances at [Hz], to check a stated rate against: one sample period is
+/// The rate a time column advances at [Hz] (a file's rate, or to check a stated rate): one sample period is
 /// the lower median of the positive steps (a lost packet makes a longer step, and a short file may
 /// have as many of those as of single steps), the rate the mean of the steps within half a period
 /// of it (times rounded to a few digits alternate between two steps). nullopt without a step.
