@@ -104,7 +104,8 @@ TEST(TrialEnd, FlexionNoKneeReachesIsAnErrorWithItsTime) {
         AlignedSegment s = walk(SimMotion::SitToStand, 20.0, SimMounting::Upright);
         scale(s.thigh_gyr_rad_s, gyr_factor);
         scale(s.shank_gyr_rad_s, gyr_factor);
-        TrialAngles run(chunks_of({s}), cal, s.rate_hz, KneeAngleParams{});
+        // The bound alone (GyrScaleCheck, off as with --force, names the unit first otherwise).
+        TrialAngles run(chunks_of({s}), cal, s.rate_hz, KneeAngleParams{}, true, false);
         double lowest = 0, highest = 0;
         const AngleSink sink = [&](const AlignedChunk&, const std::vector<KneeAngleSample>& a) {
             for (const auto& x : a) lowest = std::min(lowest, x.fused_rad), highest = std::max(highest, x.fused_rad);

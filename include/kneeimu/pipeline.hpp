@@ -139,7 +139,7 @@ class TrialAngles {
 public:
     /// check_roles: judge thigh and shank against the calibration's joint centre (RoleCheck); off
     /// where device ids already confirm them, or with --force. check_timing: judge the instants
-    /// they are paired at (TimingCheck); off with --force.
+    /// they are paired at (TimingCheck) and the gyroscopes' scale (GyrScaleCheck); off with --force.
     TrialAngles(ChunkSource source, const Calibration& calibration, double rate_hz, const KneeAngleParams& params,
                 bool check_roles = true, bool check_timing = true);
     /// One step of the source; false at the end. Throws what the source throws, and at the end

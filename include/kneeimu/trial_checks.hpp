@@ -1,8 +1,9 @@
 // Angle stage: a trial's physics, judged as its samples and angles pass, offline (TrialAngles:
-// angle, batch) and live (the stream's angle writer). Four checks, each needing no threshold
-// fitted to data: the accelerometers' scale against gravity (AccScaleCheck), a flexion no knee
-// reaches, thigh and shank paired at different instants (TimingCheck), and thigh and shank
-// exchanged (RoleCheck, where device ids do not confirm the roles).
+// angle, batch) and live (the stream's angle writer). Five checks, each needing no threshold
+// fitted to data: the accelerometers' scale against gravity (AccScaleCheck), the gyroscopes' scale
+// against the accelerometers' angle (GyrScaleCheck), a flexion no knee reaches, thigh and shank
+// paired at different instants (TimingCheck), and thigh and shank exchanged (RoleCheck, where
+// device ids do not confirm the roles).
 #pragma once
 
 #include <array>
@@ -19,6 +20,7 @@
 #include "kneeimu/align.hpp"
 #include "kneeimu/angle.hpp"
 #include "kneeimu/calibration.hpp"
+#include "kneeimu/gyr_scale_check.hpp"
 #include "kneeimu/role_check.hpp"
 #include "kneeimu/timing_check.hpp"
 
@@ -40,7 +42,9 @@ inline constexpr double kLiveCheckInterval_s = 10.0;
 class TrialChecks {
 public:
     /// check_roles: judge thigh and shank against the calibration's joint centre (RoleCheck);
-    /// check_timing: judge the instants they are paired at the same way (TimingCheck).
+    /// check_timing: judge the instants they are paired at the same way (TimingCheck), and the
+    /// gyroscopes' scale (GyrScaleCheck): both off with --force, as the data fitting the
+    /// calibration as given.
     TrialChecks(const Calibration& calibration, double rate_hz, bool check_roles, bool check_timing);
     /// One segment (offline: a chunk) and its angles; continues: AlignedChunk::continues.
     void add(const AlignedSegment& segment, bool continues, std::span<const KneeAngleSample> angles);
@@ -55,7 +59,7 @@ public:
     void finish() {
         if (timing_) timing_->finish();
     }
-    /// Throws the first Error of: accelerometer scale, flexion beyond the bounds (naming the
+    /// Throws the first Error of: accelerometer scale, gyroscope scale, flexion beyond the bounds (naming the
     /// thigh's file, the value and its time), then thigh and shank exchanged or paired at
     /// different instants (only on angles a knee can make: data beyond them fits no pairing),
     /// the one whose better fit has the lower residual first.
@@ -69,6 +73,7 @@ private:
     /// The best shifted pairing fits better than the roles exchanged (both judged).
     bool instants_explain_better() const;
     AccScaleCheck acc_scale_;
+    std::optional<GyrScaleCheck> gyr_scale_;
     std::optional<RoleCheck> roles_;
     std::optional<TimingCheck> timing_;
     double rate_hz_;

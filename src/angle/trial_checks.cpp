@@ -14,6 +14,7 @@ TrialChecks::TrialChecks(const Calibration& calibration, double rate_hz, bool ch
     : rate_hz_(rate_hz) {
     if (check_roles) roles_.emplace(calibration, rate_hz);
     if (check_timing) timing_.emplace(calibration, rate_hz);
+    if (check_timing) gyr_scale_.emplace(rate_hz);
 }
 
 void TrialChecks::extremes(double fused_rad, double time_s) {
@@ -54,6 +55,7 @@ void TrialChecks::add(const AlignedSegment& seg, bool continues, std::span<const
     acc_scale_.add(seg);
     if (roles_) roles_->add(seg, continues);
     if (timing_) timing_->add(seg, continues);
+    if (gyr_scale_) gyr_scale_->add(angles, !continues);
     for (std::size_t k = 0; k < angles.size(); ++k) extremes(angles[k].fused_rad, seg.time_s(k));
     if (thigh_file_.empty()) thigh_file_ = seg.thigh_sensor.file;
 }
@@ -64,6 +66,7 @@ bool TrialChecks::add(double time_s, const Eigen::Vector3d& thigh_acc_m_s2, cons
     acc_scale_.add(thigh_acc_m_s2, shank_acc_m_s2);
     if (roles_) roles_->add(thigh_gyr_rad_s, shank_gyr_rad_s, thigh_acc_m_s2, shank_acc_m_s2, flags, restart);
     if (timing_) timing_->add(thigh_gyr_rad_s, shank_gyr_rad_s, thigh_acc_m_s2, shank_acc_m_s2, flags, restart);
+    if (gyr_scale_) gyr_scale_->add(angle, restart);
     extremes(angle.fused_rad, time_s);
     const double deg = angle.fused_rad * kDegPerRad;
     if (static_cast<double>(++since_judged_) >= kLiveCheckInterval_s * rate_hz_ || deg < kMinPlausibleFlexion_deg ||
@@ -81,8 +84,9 @@ bool TrialChecks::instants_explain_better() const {
 }
 
 void TrialChecks::check() const {
-    acc_scale_.check();  // the more specific cause first
+    acc_scale_.check();  // the more specific causes first
     const std::string where = thigh_file_.empty() ? std::string("angle") : thigh_file_;
+    if (gyr_scale_) gyr_scale_->check(where);
     const double low = lowest_rad_ * kDegPerRad, high = highest_rad_ * kDegPerRad;
     if (low >= kMinPlausibleFlexion_deg && high <= kMaxPlausibleFlexion_deg) {
         // Exchanged files fit a shifted pairing better too, and offset files can fit the roles

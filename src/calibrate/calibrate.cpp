@@ -122,9 +122,23 @@ Motion collect_motion(const AlignedSegment& seg, const ZeroPose& zero, const Cal
     }
     mo.motion_s = static_cast<double>(mo.moving.size()) / rate;
     if (mo.motion_s < kMinFitMotion_s || mo.moving.size() < kMinFitSamples) {
+        // The accelerometers can show the motion the gyroscopes do not: a gyroscope in rad/s read
+        // as deg/s reads 57 times too little (the leg "still" while it walks).
+        std::size_t acc_moving = 0;
+        for (std::size_t k = 0; k < n; ++k)
+            acc_moving += std::abs(seg.thigh_acc_m_s2[k].norm() - kNominalGravity_m_s2) >= opt.still_acc_dev_m_s2 ||
+                                  std::abs(seg.shank_acc_m_s2[k].norm() - kNominalGravity_m_s2) >= opt.still_acc_dev_m_s2
+                              ? 1
+                              : 0;
+        const double acc_moving_s = static_cast<double>(acc_moving) / rate;
         throw Error(where, fmt::format(
-            "only {:.1f} s of leg motion in {:.1f} s of recording: repeat the calibration, moving the "
-            "whole leg (thigh and shank) and bending the knee", mo.motion_s, static_cast<double>(n) / rate));
+            "only {:.1f} s of leg motion in {:.1f} s of recording{}", mo.motion_s, static_cast<double>(n) / rate,
+            acc_moving_s >= 5.0 * std::max(mo.motion_s, kMinFitMotion_s)
+                ? fmt::format(" by the gyroscopes, while the accelerometers show {:.1f} s of it: a gyroscope in rad/s "
+                              "read as deg/s (57 times too small)? check --gyr-unit or the file's unit",
+                              acc_moving_s)
+                : std::string(": repeat the calibration, moving the whole leg (thigh and shank) and bending the "
+                              "knee")));
     }
     const std::size_t step =
         std::max<std::size_t>(1, (mo.moving.size() + opt.max_fit_samples - 1) / opt.max_fit_samples);
