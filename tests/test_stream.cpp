@@ -162,6 +162,12 @@ TEST_F(Stream, CsvStreamEqualsOfflineAngleOnSimulatedWalk) {
     const auto live = stream_rows(r), offline = offline_rows(p("angles.csv"));
     ASSERT_EQ(live.size(), offline.size());
     for (std::size_t k = 0; k < live.size(); ++k) ASSERT_EQ(live[k], offline[k]) << "sample " << k;
+    // A UTF-8 BOM before the first line (Windows tools) is not part of the first field: the first
+    // sample was NaN and flagged.
+    const auto bom = cli("stream --calibration " + p("c.json"), "\xEF\xBB\xBF" + csv_of(seg));
+    ASSERT_EQ(bom.status, 0) << bom.err;
+    EXPECT_EQ(bom.out, r.out);
+    EXPECT_EQ(bom.err, r.err);
 
     // In memory, to the last bit: assembler + writer == estimate_angles.
     const Calibration cal = load_calibration(p("c.json"));

@@ -305,7 +305,9 @@ private:
     void process(bool at_eof) {
         std::string_view line;
         while (out_ok_ && lines_.next(line, at_eof)) {
-            ++line_no_;
+            // A UTF-8 BOM (Windows tools write one) before the first line: not part of its first field,
+            // which it had made a bad number (the first sample NaN, flagged).
+            if (++line_no_ == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);
             if (!xsens_seen_ && !interleaved_ && looks_like_xsens_text(line)) xsens_seen_ = true;
             LineStatus st = assembler_->push_line(line);
             if (lines_.truncated()) st = LineStatus::TooLong;
