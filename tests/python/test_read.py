@@ -93,6 +93,19 @@ def test_align_flags_lost_packets_and_refuses_long_gaps():
     assert len(kneeimu.align(holey, sim.shank, split=True)) == 2
 
 
+def test_counters_of_different_kinds_are_paired_from_their_first_rows():
+    sim = kneeimu.simulate("walking", duration_s=10)
+    assert sim.thigh.counter_origin == "packet_counter"
+    assert sim.thigh.counter[0] > 60000  # the simulator starts near the 16-bit wrap
+    rows = kneeimu.Recording(sim.shank.acc_m_s2, sim.shank.gyr_rad_s, 100.0)
+    assert rows.counter_origin == "row_number"
+    # A packet counter and row order share no time: the first rows pair (compared, the counter's
+    # 65000 had shifted the shank by the wrap's remainder).
+    seg = kneeimu.align(sim.thigh, rows)[0]
+    assert len(seg) == len(sim.thigh)
+    np.testing.assert_array_equal(seg.shank_gyr_rad_s[:5], sim.shank.gyr_rad_s[:5])
+
+
 def test_align_refuses_one_sensor_twice():
     sim = kneeimu.simulate("walking", duration_s=5)
     with pytest.raises(kneeimu.Error):
