@@ -23,8 +23,9 @@ void register_angle(CLI::App& app) {
     AngleParams& p = o->p;
     add_input_options(cmd, p.input);
     cmd->add_option("--calibration", p.calibration_path, "calibration.json from 'kneeimu calibrate'")->required();
-    cmd->add_flag("--force", p.force, "Use the calibration although it was made with other sensors (device ids) or thigh and shank "
-                  "appear exchanged");
+    cmd->add_flag("--force", p.force, "Use the calibration although it was made with other sensors (device ids), thigh and shank "
+                  "appear exchanged or paired at other instants, or the gyroscopes' scale disagrees with the "
+                  "accelerometers'");
     check_input_ranges(cmd);
     cmd->add_option("--time-constant", p.angle.fusion_time_constant_s, "Fusion time constant [s]")
         ->capture_default_str()->check(in_range(0.0, 60.0, "s"));

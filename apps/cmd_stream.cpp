@@ -40,8 +40,9 @@ void register_stream(CLI::App& app) {
     cmd->add_option("--shank-id", a.shank_id, "xsens-interleaved: the shank sensor's id (first field)");
     cmd->add_option("--time-constant", a.params.fusion_time_constant_s, "Fusion time constant [s] in [0, 100]")
         ->capture_default_str();
-    cmd->add_flag("--force", a.force, "Use the calibration although --thigh-id/--shank-id are not its devices or thigh and shank "
-                  "appear exchanged");
+    cmd->add_flag("--force", a.force, "Use the calibration although --thigh-id/--shank-id are not its devices, thigh and shank "
+                  "appear exchanged or paired at other instants, or the gyroscopes' scale disagrees with the "
+                  "accelerometers'");
     cmd->add_flag("--events", a.events,
                   "Also print gait events: '#event,heel_strike|toe_off,TIME_S' lines (delayed, see docs/stream.md)");
     cmd->callback([] { run(a); });

@@ -771,8 +771,10 @@ TEST_F(AnglesFile, GaitJsonReadBackWritesTheSameFile) {
     params.min_stride_s = 0.55;
     params.heel_strike_rule = HeelStrikeRule::FirstMinimum;
     params.min_stair_bout_strides = 3;
+    params.toe_off_stride_share = 0.4;
     GaitSide left = analyse_gait({stairs.in}), right = analyse_gait({walk.in});
     left.source = "left \"knee\".csv";
+    right.close_swing_peaks = 7;  // not 0, so that a loader dropping it would write another file
     left.excluded.push_back({1, 2.5, 2.9, ExclusionReason::StrideTimeTooShort});
     right.excluded.push_back({0, 7.0, 9.9, ExclusionReason::MissingSwing});
     right.sit_to_stand.repetitions.push_back({1.0, 2.5, 5.0, std::nan(""), std::nan(""), 1.5, 95.0, 2.0});
@@ -789,6 +791,8 @@ TEST_F(AnglesFile, GaitJsonReadBackWritesTheSameFile) {
     EXPECT_EQ(r.params.min_stride_s, 0.55);
     EXPECT_EQ(r.params.heel_strike_rule, HeelStrikeRule::FirstMinimum);
     EXPECT_EQ(r.params.min_stair_bout_strides, 3);
+    EXPECT_EQ(r.params.toe_off_stride_share, 0.4);
+    EXPECT_EQ(r.right->close_swing_peaks, 7);
     EXPECT_EQ(r.side.stride_time_s.mean, left.stride_time_s.mean);
     EXPECT_TRUE(std::isnan(r.right->sit_to_stand.repetitions.at(0).end_s));
     EXPECT_EQ(r.symmetry_index_percent.at("peak_swing_flexion"),

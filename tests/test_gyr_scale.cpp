@@ -85,6 +85,22 @@ TEST(GyrScale, CalibrateNamesTheUnitWhereOnlyTheAccelerometersMove) {
     }
 }
 
+// Still trials at high rates, or with noisy accelerometers: the accelerometer angle's noise alone
+// spanned 10 deg in 4 s at 500 Hz (its tangential term is the gyroscope's derivative) and was judged
+// as motion, refusing correct data as a unit error. Its block means are judged.
+TEST(GyrScale, NoiseOfAStillTrialIsNotMotion) {
+    for (const auto& [rate_hz, acc_noise] : {std::pair{500.0, 0.0}, std::pair{1000.0, 0.0}, std::pair{100.0, 0.8}}) {
+        SCOPED_TRACE(fmt::format("{} Hz, acc noise {}", rate_hz, acc_noise));
+        SimConfig cc = test::realistic_sim_config(SimMotion::Calibration, 30.0, SimMounting::Random, 3, 4);
+        SimConfig hc = test::realistic_sim_config(SimMotion::StaticHold, 40.0, SimMounting::Random, 3, 5);
+        cc.rate_hz = hc.rate_hz = rate_hz;
+        hc.acc_noise_m_s2 += acc_noise;  // the trial's sensors noisier than the calibration's
+        const Calibration cal = calibrate(test::aligned(simulate(cc)));
+        const AlignedSegment s = test::aligned(simulate(hc));
+        EXPECT_EQ(run_trial(s, cal), "");
+    }
+}
+
 // A trial too still to show the knee turning (a static hold) is not judged.
 TEST(GyrScale, AStillTrialIsNotJudged) {
     const AlignedSegment s = test::aligned(simulate(test::sim_config(SimMotion::StaticHold, 30.0, SimMounting::Upright, 1, 2)));

@@ -333,8 +333,8 @@ TEST_F(Tmp, MovellaDotCsv) {
     EXPECT_NE(msg.find("Gyr_Z"), std::string::npos) << msg;
 }
 
-// The id is the sensor's address where the file has one, never the product's default tag, which
-// two sensors share (two such files were refused as one sensor given twice).
+// The id is the first tag or address, never the product's default tag, which two sensors share (two
+// such files were refused as one sensor given twice).
 TEST_F(Tmp, MovellaDotIdIsTheAddressNotTheDefaultTag) {
     const std::string rows = "PacketCounter,SampleTimeFine,Acc_X,Acc_Y,Acc_Z,Gyr_X,Gyr_Y,Gyr_Z\n"
                              "0,1000000,0,0,9.8,1,2,3\n1,1016667,0,0,9.8,1,2,3\n2,1033333,0,0,9.8,1,2,3\n";
@@ -342,6 +342,9 @@ TEST_F(Tmp, MovellaDotIdIsTheAddressNotTheDefaultTag) {
               "D4:22:CD:00:11:22");
     EXPECT_EQ(read_imu(file("b.csv", "DeviceTag:,Movella DOT\n" + rows)).device_id, "");
     EXPECT_EQ(read_imu(file("c.csv", "DeviceTag:,left shank\n" + rows)).device_id, "left shank");
+    // A named tag before the address stays the id, as calibrations made before hold it.
+    EXPECT_EQ(read_imu(file("d.csv", "DeviceTag:,left shank\nAddress: D4:22:CD:00:11:22\n" + rows)).device_id,
+              "left shank");
 }
 
 // An MT Manager export saved as .csv without its // lines has a DOT's header, but SampleTimeFine in

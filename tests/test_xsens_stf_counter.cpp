@@ -115,7 +115,7 @@ TEST_F(XsensStf, APacketCounterAndTimeStampsArePairedFromTheFirstRowsWithANote) 
                                                    without_counter("s.txt", sim.shank), p("cal.json")),
                                        {.stdin_data = {}, .timeout_s = 120.0});
     ASSERT_EQ(r.status, 0) << r.err;
-    EXPECT_NE(r.err.find(p("t.txt") + " has a packet counter and " + p("s.txt") + " a time column: they share no time"),
+    EXPECT_NE(r.err.find(p("t.txt") + " has a packet counter and " + p("s.txt") + " a time column or time stamps: they share no time"),
               std::string::npos)
         << r.err;
 }

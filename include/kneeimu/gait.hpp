@@ -246,7 +246,8 @@ inline std::vector<GaitInput> load_gait_inputs(const std::string& path) {
 
 /// The polarity the data shows: Negative where the median of the broad negative peaks of the
 /// shank rate (averaged over 0.2 s, each the largest within +-peak_half_window_s, at least
-/// min_swing_peak_deg_s) is more than 1.25 times the positive peaks' median; else Positive (the
+/// min_swing_peak_deg_s; at least min_bout_strides of them) is more than 1.25 times the positive
+/// peaks' median; else Positive (the
 /// convention). A median: one fast movement (a knee bend, a kick) does not decide a walk's sign.
 SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& params = {});
 

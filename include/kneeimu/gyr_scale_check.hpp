@@ -21,6 +21,11 @@ namespace kneeimu {
 
 struct GyrScaleLimits {
     double window_s = 4.0;             ///< span of one judged window [s]
+    /// The angles are averaged over blocks of this before their spans are taken: the accelerometer
+    /// angle's noise (its tangential term is the gyroscope's derivative: noise growing with the
+    /// rate) spanned 10 deg in still 4 s windows at 500 Hz and was judged as motion; a knee's
+    /// motion is far slower than 10 Hz [s].
+    double block_s = 0.1;
     double min_acc_span_deg = 10.0;    ///< a window is judged where the accelerometer angle spans this [deg]
     double min_defined_share = 0.8;    ///< ... and is defined in this share of its samples [-]
     std::size_t min_windows = 3;       ///< windows needed for a judgement
@@ -29,7 +34,8 @@ struct GyrScaleLimits {
 inline constexpr GyrScaleLimits kGyrScaleLimits{};
 
 /// Per window of consecutive samples: the ratio of the gyroscope-only angle's span to the
-/// accelerometer-only angle's (each its 10th to 90th percentile, so that impacts do not widen it).
+/// accelerometer-only angle's, each the 10th to 90th percentile of its block means (so that neither
+/// noise nor impacts widen it).
 class GyrScaleCheck {
 public:
     explicit GyrScaleCheck(double rate_hz, const GyrScaleLimits& limits = kGyrScaleLimits);
@@ -43,11 +49,15 @@ public:
     void check(const std::string& where) const;
 
 private:
+    void close_block();
     void close_window();
     GyrScaleLimits limits_;
-    std::size_t window_samples_;
-    std::vector<double> gyr_, acc_;  // the window's angles [rad]; acc_ only where defined
-    std::size_t in_window_ = 0;
+    std::size_t block_samples_, blocks_per_window_;
+    // The block being summed: samples, and the accelerometer angle's defined ones.
+    double gyr_sum_ = 0.0, acc_sum_ = 0.0;
+    std::size_t in_block_ = 0, acc_in_block_ = 0;
+    std::vector<double> gyr_, acc_;  // the window's block means [rad]; acc_ only of blocks mostly defined
+    std::size_t blocks_ = 0;         // blocks in the window
     // The windows' ratios as a histogram of log2(ratio) in kLogStep steps over +-kLogRange (a live
     // stream allocates nothing per sample, however long): the median to 3.5 %.
     static constexpr double kLogStep = 0.05, kLogRange = 8.0;

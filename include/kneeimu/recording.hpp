@@ -61,7 +61,7 @@ enum class CounterOrigin : std::uint8_t {
 inline const char* counter_origin_name(CounterOrigin o) {
     switch (o) {
         case CounterOrigin::packet_counter: return "a packet counter";
-        case CounterOrigin::time_column: return "a time column";
+        case CounterOrigin::time_column: return "a time column or time stamps";
         case CounterOrigin::row_number: return "only its row order (no counter or time column)";
     }
     return "?";

@@ -254,7 +254,10 @@ SwingPolarity resolve_swing_polarity(const GaitInput& in, const GaitParams& para
     };
     std::size_t n_pos = 0, n_neg = 0;
     const double pos = median_peak(1.0, n_pos), neg = median_peak(-1.0, n_neg);
-    return n_neg > 0 && neg > kNegativeMargin * pos ? SwingPolarity::Negative : SwingPolarity::Positive;
+    // A walk's worth of peaks (a bout's strides) or the convention: one knee bend in a trial without
+    // positive peaks is no walk of the other sign.
+    const bool walk_of_negative_peaks = n_neg >= static_cast<std::size_t>(std::max(1, params.min_bout_strides));
+    return walk_of_negative_peaks && neg > kNegativeMargin * pos ? SwingPolarity::Negative : SwingPolarity::Positive;
 }
 
 std::vector<GaitEvent> detect_gait_events(const GaitInput& in, const GaitParams& params,

@@ -147,10 +147,11 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
     rec.source = path;
     dr.gyr_unit = "deg/s";
     std::size_t hl = lines.size();
-    // The device id: the sensor's address (MAC) where the file gives one, else its tag. A tag is the
-    // user's name for the sensor and defaults to the product's ("Movella DOT"), which two sensors
-    // share: as an id it had refused two such files as one sensor given twice.
+    // The device id: the first tag or address line (as calibrations made before hold it), except a
+    // tag that is the product's default ("Movella DOT"), which two sensors share: as an id it had
+    // refused two such files as one sensor given twice; the address is used then.
     std::string address, tag;
+    bool tag_first = false;
     for (std::size_t i = 0; i < lines.size(); ++i) {
         const auto l = trim(lines[i]);
         if (l.empty()) continue;
@@ -169,11 +170,14 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
                 if (address.empty()) address = std::string(val);
             } else if (key.find("tag") != std::string::npos || key.find("device") != std::string::npos) {
                 const std::string v = lower(std::string(val));
-                if (tag.empty() && v != "movella dot" && v != "xsens dot") tag = std::string(val);
+                if (tag.empty() && v != "movella dot" && v != "xsens dot") {
+                    tag = std::string(val);
+                    tag_first = address.empty();
+                }
             }
         }
     }
-    rec.device_id = !address.empty() ? address : tag;
+    rec.device_id = !tag.empty() && (tag_first || address.empty()) ? tag : address;
     if (hl == lines.size())
         throw Error(path, "no header line with PacketCounter: not a Movella DOT CSV export");
     std::vector<std::string_view> h, f;
