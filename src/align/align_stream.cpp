@@ -132,21 +132,21 @@ struct AlignStream::Impl final : BridgeSink {
         const CounterOrigin origin[2] = {src[0]->counter_origin(), src[1]->counter_origin()};
         by_clock = origin[0] == CounterOrigin::time_column && origin[1] == CounterOrigin::time_column &&
                    std::isfinite(clock_s[0]) && std::isfinite(clock_s[1]);
+        // A packet counter, a clock and row order are not one time axis: compared, a thigh
+        // PacketCounter starting at 30000 had dropped the shank's first 300 s and paired the rest
+        // 300 s apart. With no common time, the first rows are the only pairing.
+        const bool both_packet_counters =
+            origin[0] == CounterOrigin::packet_counter && origin[1] == CounterOrigin::packet_counter;
         trim.thigh_origin = origin[0];
         trim.shank_origin = origin[1];
-        if (origin[0] != CounterOrigin::packet_counter || origin[1] != CounterOrigin::packet_counter) {
-            // A packet counter, a clock and row order are not one time axis: compared, a thigh
-            // PacketCounter starting at 30000 had dropped the shank's first 300 s and paired the
-            // rest 300 s apart. With no common time, the first rows are the only pairing.
-            trim.paired_from_first_rows = origin[0] != origin[1];
-        }
+        trim.paired_from_first_rows = origin[0] != origin[1];
         if (by_clock) {
             // Counters from two time columns start at each file's first row: the clocks say how
             // the two starts lie (a file that starts later is not paired from its first row).
             const double d = (clock_s[1] - clock_s[0]) * rate_hz;
             if (!(std::abs(d) < 1e15)) no_common_packets();
             shift = std::llround(d);
-        } else if (origin[0] != CounterOrigin::packet_counter || origin[1] != CounterOrigin::packet_counter) {
+        } else if (!both_packet_counters) {
             shift = row[0]->counter - row[1]->counter;
         } else {
             // Counters restart from the file's first uint16 value when read, so two sensors that

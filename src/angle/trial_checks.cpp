@@ -13,8 +13,10 @@ namespace kneeimu {
 TrialChecks::TrialChecks(const Calibration& calibration, double rate_hz, bool check_roles, bool check_timing)
     : rate_hz_(rate_hz) {
     if (check_roles) roles_.emplace(calibration, rate_hz);
-    if (check_timing) timing_.emplace(calibration, rate_hz);
-    if (check_timing) gyr_scale_.emplace(rate_hz);
+    if (check_timing) {
+        timing_.emplace(calibration, rate_hz);
+        gyr_scale_.emplace(rate_hz);
+    }
 }
 
 void TrialChecks::extremes(double fused_rad, double time_s) {

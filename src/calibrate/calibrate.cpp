@@ -67,10 +67,17 @@ std::pair<std::size_t, std::size_t> find_zero(const AlignedSegment& seg, const C
 
 }  // namespace
 
+namespace {
+// Both accelerometers read gravity alone at sample k (the accelerometers' half of is_still).
+bool acc_still(const AlignedSegment& seg, std::size_t k, const CalibrationOptions& opt) {
+    return std::abs(seg.thigh_acc_m_s2[k].norm() - kNominalGravity_m_s2) < opt.still_acc_dev_m_s2 &&
+           std::abs(seg.shank_acc_m_s2[k].norm() - kNominalGravity_m_s2) < opt.still_acc_dev_m_s2;
+}
+}  // namespace
+
 bool is_still(const AlignedSegment& seg, std::size_t k, const CalibrationOptions& opt) {
     return seg.thigh_gyr_rad_s[k].norm() < opt.still_gyr_rad_s && seg.shank_gyr_rad_s[k].norm() < opt.still_gyr_rad_s &&
-           std::abs(seg.thigh_acc_m_s2[k].norm() - kNominalGravity_m_s2) < opt.still_acc_dev_m_s2 &&
-           std::abs(seg.shank_acc_m_s2[k].norm() - kNominalGravity_m_s2) < opt.still_acc_dev_m_s2;
+           acc_still(seg, k, opt);
 }
 
 // The zero pose gives the gyroscope biases and the direction of gravity in each sensor while the
@@ -125,11 +132,7 @@ Motion collect_motion(const AlignedSegment& seg, const ZeroPose& zero, const Cal
         // The accelerometers can show the motion the gyroscopes do not: a gyroscope in rad/s read
         // as deg/s reads 57 times too little (the leg "still" while it walks).
         std::size_t acc_moving = 0;
-        for (std::size_t k = 0; k < n; ++k)
-            acc_moving += std::abs(seg.thigh_acc_m_s2[k].norm() - kNominalGravity_m_s2) >= opt.still_acc_dev_m_s2 ||
-                                  std::abs(seg.shank_acc_m_s2[k].norm() - kNominalGravity_m_s2) >= opt.still_acc_dev_m_s2
-                              ? 1
-                              : 0;
+        for (std::size_t k = 0; k < n; ++k) acc_moving += acc_still(seg, k, opt) ? 0 : 1;
         const double acc_moving_s = static_cast<double>(acc_moving) / rate;
         throw Error(where, fmt::format(
             "only {:.1f} s of leg motion in {:.1f} s of recording{}", mo.motion_s, static_cast<double>(n) / rate,

@@ -149,9 +149,7 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
     std::size_t hl = lines.size();
     // The device id: the first tag or address line (as calibrations made before hold it), except a
     // tag that is the product's default ("Movella DOT"), which two sensors share: as an id it had
-    // refused two such files as one sensor given twice; the address is used then.
-    std::string address, tag;
-    bool tag_first = false;
+    // refused two such files as one sensor given twice.
     for (std::size_t i = 0; i < lines.size(); ++i) {
         const auto l = trim(lines[i]);
         if (l.empty()) continue;
@@ -165,19 +163,13 @@ MultiRead read_dot_csv_devices(const std::string& path, const ReadOptions& o) {
             const std::string key = lower(trim(l.substr(0, sep)));
             std::string_view val = trim(l.substr(sep + 1));
             if (!val.empty() && val.front() == ',') val = trim(val.substr(1));
-            if (val.empty()) continue;
-            if (key.find("mac") != std::string::npos || key.find("address") != std::string::npos) {
-                if (address.empty()) address = std::string(val);
-            } else if (key.find("tag") != std::string::npos || key.find("device") != std::string::npos) {
-                const std::string v = lower(std::string(val));
-                if (tag.empty() && v != "movella dot" && v != "xsens dot") {
-                    tag = std::string(val);
-                    tag_first = address.empty();
-                }
-            }
+            const bool address = key.find("mac") != std::string::npos || key.find("address") != std::string::npos;
+            const bool tag = key.find("tag") != std::string::npos || key.find("device") != std::string::npos;
+            const std::string v = lower(std::string(val));
+            const bool default_tag = !address && (v == "movella dot" || v == "xsens dot");
+            if ((address || tag) && !default_tag && rec.device_id.empty()) rec.device_id = std::string(val);
         }
     }
-    rec.device_id = !tag.empty() && (tag_first || address.empty()) ? tag : address;
     if (hl == lines.size())
         throw Error(path, "no header line with PacketCounter: not a Movella DOT CSV export");
     std::vector<std::string_view> h, f;
